@@ -25,9 +25,10 @@ use isoscope_mesh::{Topology, TriMesh};
 use rayon::prelude::*;
 
 use crate::local_solver::{
-    CornerGeometry, CornerGeometry8, UNREACHED, update_lanes, update_virtual_source_edge_lanes,
+    CornerFrame8, CornerGeometry, UNREACHED, update_lanes, update_virtual_source_edge_lanes,
     update_virtual_source_edge_soa, update_virtual_source_lanes,
 };
+use crate::trial_heap::TrialHeap;
 use crate::unfold::unfold_obtuse;
 
 /// Sources per batch: one update serves this many sources (8 × f32 = one 256-bit vector).
@@ -75,13 +76,14 @@ struct Stencil {
 }
 
 /// Eight (dependent vertex, stencil) pairs of one vertex, laid out for vectorised evaluation by
-/// the fast-marching order; unused slots have `w == u32::MAX`.
+/// the fast-marching order; unused slots have `w == n`, a sentinel slot whose value no update
+/// beats.
 #[derive(Debug, Clone, Copy)]
 struct MarchBlock {
     w: [u32; 8],
     a: [u32; 8],
     b: [u32; 8],
-    g: CornerGeometry8,
+    g: CornerFrame8,
 }
 
 /// Statistics of a solve.
@@ -203,10 +205,10 @@ impl FimSolver {
             let deps = &dependents[dep_offsets[u] as usize..dep_offsets[u + 1] as usize];
             for chunk in deps.chunks(8) {
                 let mut blk = MarchBlock {
-                    w: [u32::MAX; 8],
+                    w: [n as u32; 8],
                     a: [0; 8],
                     b: [0; 8],
-                    g: CornerGeometry8::default(),
+                    g: CornerFrame8::default(),
                 };
                 for (k, &(w, sid)) in chunk.iter().enumerate() {
                     let st = &stencils[sid as usize];
@@ -482,13 +484,19 @@ impl FimSolver {
     #[inline(always)]
     fn solve_marching_body(&self, source: u32, out: &mut [f32]) {
         let n = self.n;
-        let mut t = vec![UNREACHED; n];
-        let mut done = vec![false; n];
-        let mut heap = IndexedHeap::new(n);
+        // Slot n is the sentinel of unused block lanes: no update goes below its value.
+        let mut t = vec![UNREACHED; n + 1];
+        t[n] = f32::NEG_INFINITY;
+        let mut done = vec![false; n + 1];
+        let mut heap = TrialHeap::default();
         t[source as usize] = 0.0;
-        heap.push_or_decrease(source, &t);
-        while let Some(v) = heap.pop(&t) {
+        heap.push(0.0, source);
+        while let Some((_, v)) = heap.pop() {
             let v = v as usize;
+            // A vertex pushed again after its value fell leaves stale entries behind.
+            if done[v] {
+                continue;
+            }
             done[v] = true;
             // Every stencil reading v, eight at a time.
             let blocks = &self.march_blocks
@@ -496,16 +504,22 @@ impl FimSolver {
             for blk in blocks {
                 let t1: [f32; 8] = std::array::from_fn(|k| t[blk.a[k] as usize]);
                 let t2: [f32; 8] = std::array::from_fn(|k| t[blk.b[k] as usize]);
+                let tw: [f32; 8] = std::array::from_fn(|k| t[blk.w[k] as usize]);
                 let mut q = [UNREACHED; 8];
                 update_virtual_source_edge_soa(&blk.g, &t1, &t2, &mut q);
+                // The lanes that improve, found without a branch per lane.
+                let mut better = 0u32;
                 for k in 0..8 {
+                    better |= ((q[k] < tw[k]) as u32) << k;
+                }
+                while better != 0 {
+                    let k = better.trailing_zeros() as usize;
+                    better &= better - 1;
                     let w = blk.w[k];
-                    if w == u32::MAX {
-                        break;
-                    }
+                    // Two lanes of a block may update the same vertex: compare again.
                     if !done[w as usize] && q[k] < t[w as usize] {
                         t[w as usize] = q[k];
-                        heap.push_or_decrease(w, &t);
+                        heap.push(q[k], w);
                     }
                 }
             }
@@ -587,92 +601,6 @@ impl FimSolver {
     }
 }
 
-/// A binary min-heap of vertex ids keyed by their current value (ties by id), holding each vertex
-/// at most once, with decrease-key: the fast-marching trial set.
-struct IndexedHeap {
-    heap: Vec<u32>,
-    pos: Vec<u32>,
-}
-
-impl IndexedHeap {
-    const ABSENT: u32 = u32::MAX;
-
-    fn new(n: usize) -> Self {
-        IndexedHeap {
-            heap: Vec::new(),
-            pos: vec![Self::ABSENT; n],
-        }
-    }
-
-    #[inline(always)]
-    fn less(t: &[f32], a: u32, b: u32) -> bool {
-        (t[a as usize].to_bits(), a) < (t[b as usize].to_bits(), b)
-    }
-
-    #[inline(always)]
-    fn sift_up(&mut self, mut i: usize, t: &[f32]) {
-        let v = self.heap[i];
-        while i > 0 {
-            let p = (i - 1) / 2;
-            let u = self.heap[p];
-            if !Self::less(t, v, u) {
-                break;
-            }
-            self.heap[i] = u;
-            self.pos[u as usize] = i as u32;
-            i = p;
-        }
-        self.heap[i] = v;
-        self.pos[v as usize] = i as u32;
-    }
-
-    /// Inserts `v`, or moves it up after its value fell.
-    #[inline(always)]
-    fn push_or_decrease(&mut self, v: u32, t: &[f32]) {
-        let i = match self.pos[v as usize] {
-            Self::ABSENT => {
-                self.heap.push(v);
-                self.heap.len() - 1
-            }
-            p => p as usize,
-        };
-        self.sift_up(i, t);
-    }
-
-    /// Removes and returns the vertex of smallest value.
-    #[inline(always)]
-    fn pop(&mut self, t: &[f32]) -> Option<u32> {
-        let top = *self.heap.first()?;
-        self.pos[top as usize] = Self::ABSENT;
-        let last = self.heap.pop().expect("non-empty");
-        if !self.heap.is_empty() {
-            let len = self.heap.len();
-            let mut i = 0;
-            loop {
-                let l = 2 * i + 1;
-                if l >= len {
-                    break;
-                }
-                let r = l + 1;
-                let c = if r < len && Self::less(t, self.heap[r], self.heap[l]) {
-                    r
-                } else {
-                    l
-                };
-                if !Self::less(t, self.heap[c], last) {
-                    break;
-                }
-                self.heap[i] = self.heap[c];
-                self.pos[self.heap[i] as usize] = i as u32;
-                i = c;
-            }
-            self.heap[i] = last;
-            self.pos[last as usize] = i as u32;
-        }
-        Some(top)
-    }
-}
-
 /// A Morton (Z-order) code of each vertex position: vertices close in space get close codes.
 fn morton_order(mesh: &TriMesh) -> Vec<u64> {
     let bb = mesh.bbox();
@@ -698,32 +626,4 @@ fn morton_order(mesh: &TriMesh) -> Vec<u64> {
             spread(q(0)) | (spread(q(1)) << 1) | (spread(q(2)) << 2)
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn indexed_heap_pops_in_order_with_decrease_key() {
-        let n = 200;
-        let mut t: Vec<f32> = (0..n).map(|i| ((i * 7919) % 997) as f32).collect();
-        let mut h = IndexedHeap::new(n);
-        for v in 0..n as u32 {
-            h.push_or_decrease(v, &t);
-        }
-        for v in (0..n).step_by(3) {
-            t[v] *= 0.25;
-            h.push_or_decrease(v as u32, &t);
-        }
-        let mut last = (0u32, 0u32);
-        let mut count = 0;
-        while let Some(v) = h.pop(&t) {
-            let key = (t[v as usize].to_bits(), v);
-            assert!(count == 0 || key > last, "out of order");
-            last = key;
-            count += 1;
-        }
-        assert_eq!(count, n);
-    }
 }

@@ -15,6 +15,7 @@ pub mod local_solver;
 pub mod matrix;
 pub mod npy;
 pub mod sampling;
+pub mod trial_heap;
 pub mod unfold;
 
 pub use accuracy::{ErrorStats, Reference, read_reference, relative_errors};

@@ -54,14 +54,22 @@ impl CornerGeometry {
         let pe = (p[0] * e[0] + p[1] * e[1] + p[2] * e[2]) / el;
         let pp = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
         let h = (pp - pe * pe).max(0.0).sqrt();
-        let d1 = ((pe - el).powi(2) + h * h).sqrt();
+        Self::from_frame(el as f32, pe as f32, h as f32)
+    }
+
+    /// The geometry from the three frame coordinates alone; the derived fields are computed in
+    /// f32 from them, so a solver that stores only the frame ([`CornerFrame8`]) and derives the
+    /// rest gets bit-identical values.
+    #[inline(always)]
+    pub fn from_frame(edge: f32, along: f32, height: f32) -> Self {
+        let a1 = along - edge;
         CornerGeometry {
-            edge: el as f32,
-            along: pe as f32,
-            height: h as f32,
-            inv_edge: (1.0 / el) as f32,
-            d1: d1 as f32,
-            d2: pp.sqrt() as f32,
+            edge,
+            along,
+            height,
+            inv_edge: 1.0 / edge,
+            d1: (a1 * a1 + height * height).sqrt(),
+            d2: (along * along + height * height).sqrt(),
         }
     }
 }
@@ -180,54 +188,40 @@ pub fn update_virtual_source_edge_lanes<const K: usize>(
     }
 }
 
-/// The geometry of eight stencils side by side (struct of arrays), for vectorised evaluation of
-/// different stencils at once.
+/// The frames of eight stencils side by side (struct of arrays), for vectorised evaluation of
+/// different stencils at once; the derived fields of [`CornerGeometry`] are recomputed per
+/// evaluation ([`CornerGeometry::from_frame`]), which halves the memory each stencil streams.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct CornerGeometry8 {
+pub struct CornerFrame8 {
     /// [`CornerGeometry::edge`] of each stencil.
     pub edge: [f32; 8],
     /// [`CornerGeometry::along`] of each stencil.
     pub along: [f32; 8],
     /// [`CornerGeometry::height`] of each stencil.
     pub height: [f32; 8],
-    /// [`CornerGeometry::inv_edge`] of each stencil.
-    pub inv_edge: [f32; 8],
-    /// [`CornerGeometry::d1`] of each stencil.
-    pub d1: [f32; 8],
-    /// [`CornerGeometry::d2`] of each stencil.
-    pub d2: [f32; 8],
 }
 
-impl CornerGeometry8 {
-    /// Puts `g` in slot `k`.
+impl CornerFrame8 {
+    /// Puts the frame of `g` in slot `k`.
     pub fn set(&mut self, k: usize, g: &CornerGeometry) {
         self.edge[k] = g.edge;
         self.along[k] = g.along;
         self.height[k] = g.height;
-        self.inv_edge[k] = g.inv_edge;
-        self.d1[k] = g.d1;
-        self.d2[k] = g.d2;
     }
 }
 
 /// [`update_virtual_source_edge_lanes`] for eight different stencils of one source at once:
-/// `out[k]` is stencil k's value from inputs `t1[k]`, `t2[k]` (same arithmetic per lane).
+/// `out[k]` is stencil k's value from inputs `t1[k]`, `t2[k]` (same arithmetic per lane, so the
+/// same bits as the lane update).
 #[inline(always)]
 pub fn update_virtual_source_edge_soa(
-    g: &CornerGeometry8,
+    g: &CornerFrame8,
     t1: &[f32; 8],
     t2: &[f32; 8],
     out: &mut [f32; 8],
 ) {
     for k in 0..8 {
-        let gk = CornerGeometry {
-            edge: g.edge[k],
-            along: g.along[k],
-            height: g.height[k],
-            inv_edge: g.inv_edge[k],
-            d1: g.d1[k],
-            d2: g.d2[k],
-        };
+        let gk = CornerGeometry::from_frame(g.edge[k], g.along[k], g.height[k]);
         let (a1, a2) = (t1[k], t2[k]);
         let edge = (a1 + gk.d1).min(a2 + gk.d2);
         let (ok, point) = virtual_source(&gk, a1, a2);
