@@ -109,6 +109,7 @@ mod tests {
         }
         want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         assert_eq!(got, want);
-        assert!(h.is_empty() && h.len() == 0);
+        assert!(h.is_empty());
+        assert_eq!(h.len(), 0);
     }
 }
