@@ -86,6 +86,23 @@ struct MarchBlock {
     g: CornerFrame8,
 }
 
+/// A [`FimSolver`]'s precomputed problem as flat arrays ([`FimSolver::tables`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StencilTables {
+    /// Stencils of vertex v: `stencil_offsets[v]..stencil_offsets[v + 1]` (n + 1 entries).
+    pub stencil_offsets: Vec<u32>,
+    /// The two vertices (x1, x2) each stencil reads.
+    pub stencil_inputs: Vec<[u32; 2]>,
+    /// Each stencil's frame: edge length, along, height (see [`CornerGeometry`]), 0.
+    pub stencil_frames: Vec<[f32; 4]>,
+    /// Vertices whose stencils read vertex u: `dependents[dependent_offsets[u]..dependent_offsets[u + 1]]`.
+    pub dependent_offsets: Vec<u32>,
+    /// See `dependent_offsets`; each vertex once, ascending.
+    pub dependents: Vec<u32>,
+    /// Convergence tolerance of each vertex (absolute, in mesh units).
+    pub tolerance: Vec<f32>,
+}
+
 /// Statistics of a solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FimStats {
@@ -260,6 +277,37 @@ impl FimSolver {
         }
     }
 
+    /// The solver's stencils, dependents and tolerances as flat arrays, for an engine that runs
+    /// the same discrete problem elsewhere (the GPU engine).
+    pub fn tables(&self) -> StencilTables {
+        let mut dependent_offsets = Vec::with_capacity(self.n + 1);
+        dependent_offsets.push(0u32);
+        let mut dependents = Vec::new();
+        for u in 0..self.n {
+            let deps =
+                &self.dependents[self.dep_offsets[u] as usize..self.dep_offsets[u + 1] as usize];
+            let start = dependents.len();
+            for &(w, _) in deps {
+                if dependents.len() == start || *dependents.last().unwrap() != w {
+                    dependents.push(w);
+                }
+            }
+            dependent_offsets.push(dependents.len() as u32);
+        }
+        StencilTables {
+            stencil_offsets: self.offsets.clone(),
+            stencil_inputs: self.stencils.iter().map(|s| [s.a, s.b]).collect(),
+            stencil_frames: self
+                .stencils
+                .iter()
+                .map(|s| [s.g.edge, s.g.along, s.g.height, 0.0])
+                .collect(),
+            dependent_offsets,
+            dependents,
+            tolerance: self.eps.clone(),
+        }
+    }
+
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
         self.n
@@ -394,15 +442,10 @@ impl FimSolver {
                     while j < deps.len() && deps[j].0 == w {
                         j += 1;
                     }
-                    // Only lanes where w is inactive and downwind of v: a stencil's value is at least
-                    // its smaller input, so where w is already below v only w's other inputs could
-                    // lower it, and their own convergence re-checks w.
-                    let mut lanes = done & !mask[w as usize];
-                    for k in 0..LANES {
-                        if values[w as usize][k] <= values[v as usize][k] {
-                            lanes &= !(1 << k);
-                        }
-                    }
+                    // Lanes where w is inactive. Not only where w is above v: the virtual-source
+                    // update is not causal (a stencil can give w less than one of its inputs, when
+                    // w is nearer the unfolded source than that input), so w below v may still fall.
+                    let lanes = done & !mask[w as usize];
                     if lanes != 0 {
                         let mut q = [UNREACHED; LANES];
                         for &(_, sid) in &deps[i..j] {

@@ -21,6 +21,6 @@ pub mod unfold;
 pub use accuracy::{ErrorStats, Reference, read_reference, relative_errors};
 pub use dijkstra::dijkstra_rows;
 pub use error::{GeodesicError, Result};
-pub use fim::{FimOptions, FimSolver, FimStats, LANES, LocalSolver};
+pub use fim::{FimOptions, FimSolver, FimStats, LANES, LocalSolver, StencilTables};
 pub use matrix::{Asymmetry, DistanceMatrix, check_fits, matrix_bytes};
 pub use sampling::geodesic_fps;

@@ -133,7 +133,9 @@ pub fn update_lanes<const K: usize>(
 #[inline(always)]
 fn virtual_source(g: &CornerGeometry, a1: f32, a2: f32) -> (bool, f32) {
     let sx = 0.5 * ((a2 - a1) * (a2 + a1) * g.inv_edge + g.edge);
-    let sy2 = a2 * a2 - sx * sx;
+    // (a2 − sx)(a2 + sx), not a2² − sx²: near the edge's line sy² is a small difference and
+    // the square root amplifies its rounding, so keep the cancellation exact.
+    let sy2 = (a2 - sx) * (a2 + sx);
     let sy = -sy2.max(0.0).sqrt();
     let dy = g.height - sy;
     let dx = g.along - sx;

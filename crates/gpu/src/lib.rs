@@ -1,0 +1,13 @@
+//! The GPU engine of isoscope: all-pairs (or many-source) geodesic distances by the Fast
+//! Iterative Method in WGSL compute shaders ([`fim`], `shaders/fim.wgsl`) through wgpu on any
+//! Vulkan device — a real GPU, or Mesa's lavapipe in CI — with the device set up in one place
+//! ([`device`]). It solves the CPU engine's discrete problem (`isoscope_geodesic::FimSolver`'s
+//! stencils, local solver and tolerances), so the two agree to the convergence tolerance.
+
+pub mod device;
+pub mod error;
+pub mod fim;
+
+pub use device::{AdapterChoice, GpuContext};
+pub use error::{GpuError, Result};
+pub use fim::{GpuFim, GpuFimOptions, GpuStats, batch_size};
