@@ -201,7 +201,10 @@ fn advance() {
     let count = atomicLoad(&ctrl[lists.y]);
     atomicStore(&ctrl[CTRL_CURRENT], count);
     atomicStore(&ctrl[lists.x], 0u);
-    atomicAdd(&ctrl[CTRL_ITER], 1u);
+    // Count only iterations that will run: a converged batch's queued empty dispatches do not.
+    if (count > 0u) {
+        atomicAdd(&ctrl[CTRL_ITER], 1u);
+    }
     let lo = atomicLoad(&ctrl[CTRL_UPDATES_LO]);
     atomicStore(&ctrl[CTRL_UPDATES_LO], lo + count);
     if (lo + count < lo) {

@@ -669,7 +669,7 @@ impl GpuFim {
                     self.read_ctrl(rest)?;
                 }
                 let updates = words[CTRL_UPDATES_LO] as u64 | (words[CTRL_UPDATES_HI] as u64) << 32;
-                return Ok((words[CTRL_ITER].saturating_sub(2), updates));
+                return Ok((words[CTRL_ITER].saturating_sub(1), updates));
             }
             // Keep a submission near the target time: the wait covered about one chunk of work.
             let target = self.options.submit_target_s;

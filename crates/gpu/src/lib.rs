@@ -7,6 +7,7 @@
 pub mod device;
 pub mod error;
 pub mod fim;
+pub mod testing;
 
 pub use device::{AdapterChoice, GpuContext};
 pub use error::{GpuError, Result};

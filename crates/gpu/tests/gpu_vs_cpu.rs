@@ -1,62 +1,182 @@
-//! The GPU engine against the CPU engine on the same meshes: the same discrete problem, so the
-//! same distances up to the convergence tolerance.
-
-mod common;
+//! The GPU engine against the CPU engine on the same meshes: they solve the same discrete problem,
+//! so they agree to the convergence tolerance; and the GPU result does not depend on the batch.
 
 use isoscope_geodesic::{FimOptions, FimSolver};
-use isoscope_gpu::{GpuFim, GpuFimOptions};
+use isoscope_gpu::{GpuContext, GpuFim, GpuFimOptions, testing};
 use isoscope_mesh::{Topology, TriMesh, shapes};
 
-/// (max, mean) |GPU − CPU| over all rows, relative to the mesh's bounding-box diagonal.
-fn compare(
-    ctx: isoscope_gpu::GpuContext,
+/// GPU rows for `sources` with at most `max_batch` sources per batch.
+fn gpu_rows(
+    ctx: &GpuContext,
     mesh: &TriMesh,
     sources: &[u32],
     max_batch: Option<usize>,
-) -> (f64, f64, Vec<f32>) {
+) -> Vec<f32> {
     let topo = Topology::build(mesh);
-    let n = mesh.vertex_count();
-    let cpu = FimSolver::new(mesh, &topo, FimOptions::default());
-    let (want, _) = cpu.solve_rows(sources);
     let options = GpuFimOptions {
         max_batch,
         ..Default::default()
     };
-    let mut gpu = GpuFim::new(ctx, mesh, &topo, options).expect("GPU engine");
-    let (got, stats) = gpu.solve_rows(sources).expect("GPU solve");
+    let mut gpu = GpuFim::new(ctx.clone(), mesh, &topo, options).expect("GPU engine");
+    let (rows, stats) = gpu.solve_rows(sources).expect("GPU solve");
     eprintln!(
-        "{n} vertices, {} sources: {} batches of {}, {} iterations, {} updates ({:.1} per pair)",
+        "  GPU: {} vertices, {} sources, {} batches of {}, {} iterations, {:.1} updates per pair",
+        mesh.vertex_count(),
         sources.len(),
         stats.batches,
         stats.batch_size,
         stats.iterations,
-        stats.updates,
-        stats.updates as f64 / (sources.len() * n) as f64
+        stats.updates as f64 / (sources.len() * mesh.vertex_count()).max(1) as f64
     );
-    let bb = mesh.bbox();
-    let diag = ((0..3).map(|k| (bb.max[k] - bb.min[k]).powi(2)).sum::<f64>()).sqrt();
+    rows
+}
+
+fn cpu_rows(mesh: &TriMesh, sources: &[u32]) -> Vec<f32> {
+    let topo = Topology::build(mesh);
+    FimSolver::new(mesh, &topo, FimOptions::default())
+        .solve_rows(sources)
+        .0
+}
+
+/// (max, mean) |a − b| over pairs both reach, relative to `scale`; reachability must match.
+fn difference(a: &[f32], b: &[f32], scale: f64) -> (f64, f64) {
+    assert_eq!(a.len(), b.len());
     let (mut max, mut sum, mut count) = (0.0f64, 0.0f64, 0usize);
-    for (g, c) in got.iter().zip(&want) {
-        if c.is_infinite() || g.is_infinite() {
-            assert_eq!(g.is_infinite(), c.is_infinite(), "reachability differs");
-            continue;
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert_eq!(x.is_finite(), y.is_finite(), "pair {i}: {x} vs {y}");
+        if x.is_finite() {
+            let d = (*x as f64 - *y as f64).abs();
+            max = max.max(d);
+            sum += d;
+            count += 1;
         }
-        let d = (*g as f64 - *c as f64).abs();
-        max = max.max(d);
-        sum += d;
-        count += 1;
     }
-    (max / diag, sum / count.max(1) as f64 / diag, got)
+    (max / scale, sum / count.max(1) as f64 / scale)
+}
+
+/// The geodesic diameter as the engines see it: the largest finite distance computed.
+fn diameter(rows: &[f32]) -> f64 {
+    rows.iter()
+        .copied()
+        .filter(|d| d.is_finite())
+        .fold(0.0f32, f32::max) as f64
+}
+
+fn check_agreement(name: &str, mesh: &TriMesh, sources: &[u32]) {
+    let Some(ctx) = testing::context() else {
+        return;
+    };
+    let want = cpu_rows(mesh, sources);
+    let got = gpu_rows(&ctx, mesh, sources, None);
+    let diam = diameter(&want);
+    let (max, mean) = difference(&got, &want, diam);
+    eprintln!("{name}: |GPU − CPU| max {max:.2e}, mean {mean:.2e} × diameter {diam:.3}");
+    assert!(max <= 1e-4, "{name}: max |GPU − CPU| = {max:e} × diameter");
+    assert!(
+        mean <= 1e-6,
+        "{name}: mean |GPU − CPU| = {mean:e} × diameter"
+    );
 }
 
 #[test]
-fn agrees_with_the_cpu_engine_on_the_creature() {
-    let Some(ctx) = common::context() else { return };
+fn agrees_with_the_cpu_engine_on_the_creature_1k() {
     let shape = shapes::creature_with_vertices(1000, 0.5);
     let n = shape.mesh.vertex_count() as u32;
-    let sources: Vec<u32> = (0..n).step_by(7).collect();
-    let (max, mean, _) = compare(ctx, &shape.mesh, &sources, None);
-    eprintln!("creature 1k: max {max:.2e}, mean {mean:.2e} × diagonal");
-    assert!(max <= 1e-4, "max |GPU − CPU| {max:e} × diagonal");
-    assert!(mean <= 1e-6, "mean |GPU − CPU| {mean:e} × diagonal");
+    let sources: Vec<u32> = (0..n).step_by(5).collect();
+    check_agreement("creature 1k", &shape.mesh, &sources);
+}
+
+#[test]
+fn agrees_with_the_cpu_engine_on_the_creature_5k() {
+    let shape = shapes::creature_with_vertices(5000, 1.0);
+    let n = shape.mesh.vertex_count() as u32;
+    let sources: Vec<u32> = (0..n).step_by(41).collect();
+    check_agreement("creature 5k (pose 1)", &shape.mesh, &sources);
+}
+
+#[test]
+fn agrees_on_a_torus_and_an_open_plane_with_sources_on_the_boundary() {
+    let torus = shapes::torus(1.0, 0.35, 40);
+    let n = torus.mesh.vertex_count() as u32;
+    check_agreement("torus", &torus.mesh, &[0, 1, n / 3, n - 1]);
+    // Plane vertices are numbered row by row: corners, edge midpoints, the last vertex.
+    let cells = 30u32;
+    let plane = shapes::plane(2.0, cells as usize);
+    let side = cells + 1;
+    let n = plane.mesh.vertex_count() as u32;
+    assert_eq!(n, side * side);
+    let boundary = [
+        0,
+        cells,
+        side * cells,
+        n - 1,
+        cells / 2,
+        side * (cells / 2),
+        n / 2,
+    ];
+    check_agreement("plane", &plane.mesh, &boundary);
+}
+
+#[test]
+fn results_do_not_depend_on_the_batch_size() {
+    let Some(ctx) = testing::context() else {
+        return;
+    };
+    let shape = shapes::creature_with_vertices(1000, 0.0);
+    let n = shape.mesh.vertex_count() as u32;
+    let sources: Vec<u32> = (0..n).step_by(23).chain([n - 1, 0]).collect();
+    let all = gpu_rows(&ctx, &shape.mesh, &sources, None);
+    for batch in [1, 7, 16] {
+        let split = gpu_rows(&ctx, &shape.mesh, &sources, Some(batch));
+        assert!(
+            all.iter()
+                .zip(&split)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "batches of {batch} differ from one batch"
+        );
+    }
+}
+
+#[test]
+fn disconnected_components_are_infinite_in_both_engines() {
+    // Two spheres side by side in one mesh: distances across them are +inf in both engines.
+    let a = shapes::icosphere(1.0, 6).mesh;
+    let na = a.vertex_count() as u32;
+    let mut positions = a.positions.clone();
+    positions.extend(a.positions.iter().map(|p| [p[0] + 3.0, p[1], p[2]]));
+    let mut triangles = a.triangles.clone();
+    triangles.extend(a.triangles.iter().map(|t| t.map(|v| v + na)));
+    let mesh = TriMesh::new(positions, triangles);
+    let sources = [0, na - 1, na, 2 * na - 1];
+    let want = cpu_rows(&mesh, &sources);
+    check_agreement("two spheres", &mesh, &sources);
+    let n = mesh.vertex_count();
+    for (r, &s) in sources.iter().enumerate() {
+        let row = &want[r * n..(r + 1) * n];
+        let own = if s < na {
+            0..na as usize
+        } else {
+            na as usize..n
+        };
+        for (v, d) in row.iter().enumerate() {
+            assert_eq!(
+                d.is_finite(),
+                own.contains(&v),
+                "source {s}, vertex {v}: {d}"
+            );
+        }
+    }
+}
+
+#[test]
+fn out_of_range_sources_are_an_error() {
+    let Some(ctx) = testing::context() else {
+        return;
+    };
+    let shape = shapes::icosphere(1.0, 3);
+    let topo = Topology::build(&shape.mesh);
+    let mut gpu = GpuFim::new(ctx, &shape.mesh, &topo, GpuFimOptions::default()).unwrap();
+    let n = shape.mesh.vertex_count() as u32;
+    let err = gpu.solve_rows(&[0, n]).unwrap_err().to_string();
+    assert!(err.contains(&n.to_string()), "{err}");
 }
