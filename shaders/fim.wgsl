@@ -1,41 +1,50 @@
-// Batched multi-source Fast Iterative Method on a triangle mesh: one (source, vertex) pair per
-// invocation, S sources × n vertices per batch. Driven by crates/gpu/src/fim.rs, which documents
-// the scheme; in short, per iteration:
+// Batched multi-source Fast Iterative Method on a triangle mesh. Driven by crates/gpu/src/fim.rs,
+// which documents the scheme.
 //
-//   solve   (indirect) every active pair re-solves its vertex from all its stencils, reading the
-//           distances of the previous iteration, into `pending` (Jacobi: no writes to `dist`);
-//   commit  (indirect) every active pair that fell keeps its new value; where it fell by more than
-//           the vertex's tolerance, the pairs whose stencils read it join the next active list
-//           (once each: `stamp` holds the iteration that last queued a pair);
-//   advance (one invocation) the next list's length becomes the current one, the indirect
-//           arguments are written from it, the consumed list's counter is reset.
+// Layout: the sources of a batch come in groups of LANES (8); a tile is (group g, vertex v) and
+// holds the 8 distances of v from the group's sources side by side, dist[(g·n + v)·8 + lane], so
+// 8 consecutive invocations work on one tile: the same vertex, the same stencils, 32 contiguous
+// bytes (the GPU form of the CPU engine's struct-of-arrays lanes). Active tiles are listed with a
+// mask of their active lanes.
 //
-// Distances are f32; UNREACHED marks pairs no front has reached. The local solver is the CPU
-// engine's default (isoscope_geodesic::local_solver::update_virtual_source_edge_lanes) on the same
-// stencils, obtuse corners unfolded, with the derived geometry computed as in
-// CornerGeometry::from_frame.
+// One iteration:
+//   advance (1 invocation)  the list filled by the last commit becomes current; indirect
+//                           arguments for 8 invocations per tile;
+//   solve   (indirect)      each active (tile, lane) re-solves its vertex from all its stencils,
+//                           reading the distances as they were when the iteration began, into
+//                           `pending` (Jacobi: nothing writes `dist` meanwhile);
+//   commit  (indirect)      a lane whose value fell keeps it; where it fell by more than the
+//                           vertex's tolerance, the same lane of every tile whose stencils read
+//                           the vertex is activated for the next iteration (its mask bit set, the
+//                           tile listed once: `stamp` holds the iteration that last listed it).
+//
+// A lane's values depend only on its own source, never on scheduling or the other lanes, so
+// results are bit-identical for any batch size or grouping. UNREACHED marks pairs no front has
+// reached. The local solver is the CPU engine's default
+// (isoscope_geodesic::local_solver::update_virtual_source_edge_lanes) on the same stencils
+// (obtuse corners unfolded), with the derived geometry computed as in CornerGeometry::from_frame.
 
 struct Params {
     // Vertices of the mesh.
     n: u32,
-    // Sources in this batch.
-    sources: u32,
-    // sources × n: the pairs of this batch.
-    total: u32,
+    // Source groups (of LANES) in this batch.
+    groups: u32,
+    // groups × n: the tiles of this batch.
+    tiles: u32,
     // Padding to 16 bytes.
     _pad: u32,
 }
 
 const UNREACHED: f32 = 1e30;
+const LANES: u32 = 8u;
 const WORKGROUP: u32 = 64u;
 // Most workgroups along one dimension of a dispatch (the WebGPU default limit).
 const MAX_GROUPS_X: u32 = 65535u;
 
-// Control words: [0], [1] the lengths of lists 0 and 1; the iteration; the current list length;
-// the pair updates so far (low and high words).
-const CTRL_ITER: u32 = 2u;
-const CTRL_CURRENT: u32 = 3u;
-const CTRL_UPDATES_LO: u32 = 4u;
+// Control words.
+const CTRL_ITER: u32 = 2u;        // iteration, from 1
+const CTRL_CURRENT: u32 = 3u;     // tiles in the current list
+const CTRL_UPDATES_LO: u32 = 4u;  // tiles solved so far (low and high words)
 const CTRL_UPDATES_HI: u32 = 5u;
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -50,26 +59,28 @@ const CTRL_UPDATES_HI: u32 = 5u;
 @group(0) @binding(5) var<storage, read> dependents: array<u32>;
 // Convergence tolerance of each vertex (relative tolerance × mean incident edge length).
 @group(0) @binding(6) var<storage, read> tolerance: array<f32>;
-// The source vertex of each row of the batch.
+// The source vertex of each lane of the batch (groups × LANES; 0xffffffff: an unused lane).
 @group(0) @binding(7) var<storage, read> batch_sources: array<u32>;
 
-// Distances, row-major: dist[s * n + v].
+// Distances: dist[(g·n + v)·LANES + lane].
 @group(1) @binding(0) var<storage, read_write> dist: array<f32>;
-// Iteration that last queued each pair (0: never).
-@group(1) @binding(1) var<storage, read_write> stamp: array<atomic<u32>>;
-// The new value of each active pair, by list position.
-@group(1) @binding(2) var<storage, read_write> pending: array<f32>;
-// Control words (see CTRL_*).
-@group(1) @binding(3) var<storage, read_write> ctrl: array<atomic<u32>, 8>;
+// The new value of each active (tile, lane), by list position: pending[i·LANES + lane].
+@group(1) @binding(1) var<storage, read_write> pending: array<f32>;
+// Active lanes of each tile (bit per lane), set by commit, taken by solve.
+@group(1) @binding(2) var<storage, read_write> mask: array<atomic<u32>>;
+// Iteration that last listed each tile (0: never).
+@group(1) @binding(3) var<storage, read_write> stamp: array<atomic<u32>>;
+// Control words (see CTRL_*); [0], [1] are the lengths of lists 0 and 1.
+@group(1) @binding(4) var<storage, read_write> ctrl: array<atomic<u32>, 8>;
+
+// The tile list being consumed and the one being filled, and their counters' indices in ctrl.
+@group(2) @binding(0) var<storage, read> list_in: array<u32>;
+@group(2) @binding(1) var<storage, read_write> list_out: array<u32>;
+@group(2) @binding(2) var<uniform> lists: vec4<u32>;
+
 // Indirect dispatch arguments (x, y, z) for the current list; a group of its own, bound only for
 // `advance`, because a buffer may not be written and read as indirect arguments in one dispatch.
 @group(3) @binding(0) var<storage, read_write> dispatch_args: array<u32, 3>;
-
-// The active list being consumed and the one being filled.
-@group(2) @binding(0) var<storage, read> list_in: array<u32>;
-@group(2) @binding(1) var<storage, read_write> list_out: array<u32>;
-// x: index of list_in's counter in ctrl; y: index of list_out's counter.
-@group(2) @binding(2) var<uniform> lists: vec4<u32>;
 
 // The virtual-source update with the two edge updates as fallback: the value at x3 from t1 at x1
 // and t2 at x2, for a stencil with frame f.
@@ -103,15 +114,22 @@ fn linear_id(wid: vec3<u32>, nwg: vec3<u32>, lid: vec3<u32>) -> u32 {
     return (wid.y * nwg.x + wid.x) * WORKGROUP + lid.x;
 }
 
+// Activates `lane` of tile `t` for the next iteration, listing the tile if it is not yet.
+fn activate(t: u32, lane: u32, iter: u32) {
+    atomicOr(&mask[t], 1u << lane);
+    if (atomicMax(&stamp[t], iter) < iter) {
+        let slot = atomicAdd(&ctrl[lists.y], 1u);
+        list_out[slot] = t;
+    }
+}
+
 // Resets the control words for a new batch.
 @compute @workgroup_size(1)
 fn begin() {
-    atomicStore(&ctrl[0], 0u);
-    atomicStore(&ctrl[1], 0u);
+    for (var i = 0u; i < 8u; i++) {
+        atomicStore(&ctrl[i], 0u);
+    }
     atomicStore(&ctrl[CTRL_ITER], 1u);
-    atomicStore(&ctrl[CTRL_CURRENT], 0u);
-    atomicStore(&ctrl[CTRL_UPDATES_LO], 0u);
-    atomicStore(&ctrl[CTRL_UPDATES_HI], 0u);
 }
 
 // Every pair of the batch unreached.
@@ -119,89 +137,38 @@ fn begin() {
 fn fill(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
         @builtin(local_invocation_id) lid: vec3<u32>) {
     let i = linear_id(wid, nwg, lid);
-    if (i < params.total) {
+    if (i < params.tiles * LANES) {
         dist[i] = UNREACHED;
     }
 }
 
-// Each source at 0; the pairs whose stencils read it form the first active list (list_out).
+// Each source at 0; its lane of the tiles whose stencils read it forms the first list (list_out).
 @compute @workgroup_size(64)
 fn seed(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let s = gid.x;
-    if (s >= params.sources) {
+    let i = gid.x;
+    if (i >= params.groups * LANES) {
         return;
     }
-    let base = s * params.n;
-    let src = batch_sources[s];
-    dist[base + src] = 0.0;
+    let src = batch_sources[i];
+    if (src == 0xffffffffu) {
+        return;
+    }
+    let g = i / LANES;
+    let lane = i % LANES;
+    dist[(g * params.n + src) * LANES + lane] = 0.0;
     let iter = atomicLoad(&ctrl[CTRL_ITER]);
     for (var k = dependent_offsets[src]; k < dependent_offsets[src + 1u]; k++) {
-        let idx = base + dependents[k];
-        if (atomicMax(&stamp[idx], iter) < iter) {
-            let slot = atomicAdd(&ctrl[lists.y], 1u);
-            list_out[slot] = idx;
-        }
+        activate(g * params.n + dependents[k], lane, iter);
     }
 }
 
-// Jacobi re-solve of every active pair into `pending`.
-@compute @workgroup_size(64)
-fn solve(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
-         @builtin(local_invocation_id) lid: vec3<u32>) {
-    let i = linear_id(wid, nwg, lid);
-    if (i >= atomicLoad(&ctrl[CTRL_CURRENT])) {
-        return;
-    }
-    let e = list_in[i];
-    let s = e / params.n;
-    let v = e - s * params.n;
-    let base = s * params.n;
-    var best = dist[e];
-    for (var k = stencil_offsets[v]; k < stencil_offsets[v + 1u]; k++) {
-        let ab = stencil_inputs[k];
-        best = min(best, local_update(stencil_frames[k], dist[base + ab.x], dist[base + ab.y]));
-    }
-    pending[i] = best;
-}
-
-// Keeps the fallen values; queues the dependents of pairs that fell by more than the tolerance.
-@compute @workgroup_size(64)
-fn commit(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
-          @builtin(local_invocation_id) lid: vec3<u32>) {
-    let i = linear_id(wid, nwg, lid);
-    if (i >= atomicLoad(&ctrl[CTRL_CURRENT])) {
-        return;
-    }
-    let e = list_in[i];
-    let fresh = pending[i];
-    let old = dist[e];
-    if (!(fresh < old)) {
-        return;
-    }
-    dist[e] = fresh;
-    let s = e / params.n;
-    let v = e - s * params.n;
-    if (old - fresh <= tolerance[v]) {
-        return;
-    }
-    let base = s * params.n;
-    let iter = atomicLoad(&ctrl[CTRL_ITER]);
-    for (var k = dependent_offsets[v]; k < dependent_offsets[v + 1u]; k++) {
-        let idx = base + dependents[k];
-        if (atomicMax(&stamp[idx], iter) < iter) {
-            let slot = atomicAdd(&ctrl[lists.y], 1u);
-            list_out[slot] = idx;
-        }
-    }
-}
-
-// The filled list becomes current: its length, the indirect arguments for it, the next iteration.
+// The filled list becomes current: its length, the indirect arguments, the next iteration.
 @compute @workgroup_size(1)
 fn advance() {
     let count = atomicLoad(&ctrl[lists.y]);
     atomicStore(&ctrl[CTRL_CURRENT], count);
     atomicStore(&ctrl[lists.x], 0u);
-    // Count only iterations that will run: a converged batch's queued empty dispatches do not.
+    // Count only iterations that run: a converged batch's queued chunk runs empty.
     if (count > 0u) {
         atomicAdd(&ctrl[CTRL_ITER], 1u);
     }
@@ -210,7 +177,7 @@ fn advance() {
     if (lo + count < lo) {
         atomicAdd(&ctrl[CTRL_UPDATES_HI], 1u);
     }
-    let groups = (count + WORKGROUP - 1u) / WORKGROUP;
+    let groups = (count * LANES + WORKGROUP - 1u) / WORKGROUP;
     let gx = min(groups, MAX_GROUPS_X);
     var gy = 1u;
     if (gx > 0u) {
@@ -219,4 +186,61 @@ fn advance() {
     dispatch_args[0] = gx;
     dispatch_args[1] = gy;
     dispatch_args[2] = 1u;
+}
+
+// Jacobi re-solve of every active (tile, lane) into `pending`; an inactive lane keeps its value.
+@compute @workgroup_size(64)
+fn solve(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+         @builtin(local_invocation_id) lid: vec3<u32>) {
+    let i = linear_id(wid, nwg, lid);
+    let slot = i / LANES;
+    if (slot >= atomicLoad(&ctrl[CTRL_CURRENT])) {
+        return;
+    }
+    let lane = i % LANES;
+    let t = list_in[slot];
+    let g = t / params.n;
+    let v = t - g * params.n;
+    let row = g * params.n;
+    var best = dist[t * LANES + lane];
+    // Take this lane's activation (commit sets the bits of the next iteration afterwards).
+    let bit = 1u << lane;
+    if ((atomicAnd(&mask[t], ~bit) & bit) != 0u) {
+        for (var k = stencil_offsets[v]; k < stencil_offsets[v + 1u]; k++) {
+            let ab = stencil_inputs[k];
+            let t1 = dist[(row + ab.x) * LANES + lane];
+            let t2 = dist[(row + ab.y) * LANES + lane];
+            best = min(best, local_update(stencil_frames[k], t1, t2));
+        }
+    }
+    pending[i] = best;
+}
+
+// Keeps the fallen values; activates this lane of the dependents where a value fell by more
+// than the tolerance.
+@compute @workgroup_size(64)
+fn commit(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+          @builtin(local_invocation_id) lid: vec3<u32>) {
+    let i = linear_id(wid, nwg, lid);
+    let slot = i / LANES;
+    if (slot >= atomicLoad(&ctrl[CTRL_CURRENT])) {
+        return;
+    }
+    let lane = i % LANES;
+    let t = list_in[slot];
+    let fresh = pending[i];
+    let old = dist[t * LANES + lane];
+    if (!(fresh < old)) {
+        return;
+    }
+    dist[t * LANES + lane] = fresh;
+    let g = t / params.n;
+    let v = t - g * params.n;
+    if (old - fresh <= tolerance[v]) {
+        return;
+    }
+    let iter = atomicLoad(&ctrl[CTRL_ITER]);
+    for (var k = dependent_offsets[v]; k < dependent_offsets[v + 1u]; k++) {
+        activate(g * params.n + dependents[k], lane, iter);
+    }
 }

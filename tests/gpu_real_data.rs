@@ -20,7 +20,7 @@ fn gpu_agrees_with_cpu_on_tosca_wolf() {
     let sources: Vec<u32> = (0..n as u32).step_by(53).collect();
     let cpu = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
     let (want, _) = cpu.solve_rows(&sources);
-    let mut gpu = GpuFim::new(ctx, &m.mesh, &m.topology, GpuFimOptions::default()).unwrap();
+    let mut gpu = GpuFim::new(ctx, &cpu, GpuFimOptions::default()).unwrap();
     let (got, _) = gpu.solve_rows(&sources).unwrap();
     let diam = want.iter().copied().fold(0.0f32, f32::max) as f64;
     let (mut max, mut sum) = (0.0f64, 0.0f64);

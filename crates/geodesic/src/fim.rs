@@ -95,7 +95,7 @@ pub struct StencilTables {
     pub stencil_inputs: Vec<[u32; 2]>,
     /// Each stencil's frame: edge length, along, height (see [`CornerGeometry`]), 0.
     pub stencil_frames: Vec<[f32; 4]>,
-    /// Vertices whose stencils read vertex u: `dependents[dependent_offsets[u]..dependent_offsets[u + 1]]`.
+    /// Vertices with a stencil that reads vertex u: `dependents[dependent_offsets[u]..dependent_offsets[u + 1]]`.
     pub dependent_offsets: Vec<u32>,
     /// See `dependent_offsets`; each vertex once, ascending.
     pub dependents: Vec<u32>,
@@ -282,13 +282,13 @@ impl FimSolver {
     pub fn tables(&self) -> StencilTables {
         let mut dependent_offsets = Vec::with_capacity(self.n + 1);
         dependent_offsets.push(0u32);
-        let mut dependents = Vec::new();
+        let mut dependents: Vec<u32> = Vec::new();
         for u in 0..self.n {
+            let start = dependents.len();
             let deps =
                 &self.dependents[self.dep_offsets[u] as usize..self.dep_offsets[u + 1] as usize];
-            let start = dependents.len();
             for &(w, _) in deps {
-                if dependents.len() == start || *dependents.last().unwrap() != w {
+                if dependents.len() == start || dependents.last() != Some(&w) {
                     dependents.push(w);
                 }
             }
@@ -306,6 +306,14 @@ impl FimSolver {
             dependents,
             tolerance: self.eps.clone(),
         }
+    }
+
+    /// The positions of `sources` reordered so that nearby sources come together (by the Morton
+    /// code of their vertex, ties by position): the grouping the batched solvers use.
+    pub fn locality_order(&self, sources: &[u32]) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..sources.len()).collect();
+        order.sort_by_key(|&i| (self.locality[sources[i] as usize], i));
+        order
     }
 
     /// Number of vertices.
@@ -616,8 +624,7 @@ impl FimSolver {
         assert_eq!(out.len(), sources.len() * n);
         // Batch nearby sources together: their fronts overlap, so one sweep of the active list
         // serves all lanes. Lanes are independent, so the grouping changes speed, never results.
-        let mut order: Vec<usize> = (0..sources.len()).collect();
-        order.sort_by_key(|&i| (self.locality[sources[i] as usize], i));
+        let order = self.locality_order(sources);
         // Rows are computed in super-blocks (a few batches per thread) and scattered to their
         // places, so the extra memory is one super-block, not a second matrix.
         let block = LANES * 8 * rayon::current_num_threads().max(1);

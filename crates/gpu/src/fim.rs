@@ -1,24 +1,31 @@
 //! Batched multi-source FIM on the GPU (`shaders/fim.wgsl`), rows streamed to the host.
 //!
 //! # Scheme
-//! A batch is S sources × n vertices, one f32 distance per (source, vertex) pair, solved on the
-//! same stencils (obtuse corners unfolded), local solver and per-vertex tolerance as the CPU
-//! engine ([`isoscope_geodesic::FimSolver::tables`]). The active set is a list of pairs. One
+//! The CPU engine's discrete problem ([`isoscope_geodesic::FimSolver::tables`]: the same stencils
+//! with obtuse corners unfolded, the same local solver, the same per-vertex tolerance), solved
+//! for a batch of sources at once. Sources are sorted so that nearby ones come together and cut
+//! into groups of [`LANES`]; a *tile* is (group, vertex) and holds that vertex's 8 distances side
+//! by side, so 8 consecutive invocations share one vertex, its stencils and 32 contiguous bytes
+//! — the GPU form of the CPU engine's struct-of-arrays lanes (coalesced on a GPU, one 256-bit
+//! vector on lavapipe). The active set is a list of tiles with a mask of active lanes. One
 //! iteration is three dispatches:
 //!
-//! 1. `solve` re-solves every active pair from all its stencils, reading the distances as they
-//!    were when the iteration began, into a side array — a **Jacobi** step;
-//! 2. `commit` stores each value that fell and, where it fell by more than the tolerance, queues
-//!    the pairs whose stencils read it for the next iteration (each pair once per iteration: an
-//!    `atomicMax` on a per-pair iteration stamp);
-//! 3. `advance` turns the queued list into the current one and writes the indirect-dispatch
-//!    arguments for it, so the host never reads the list length to launch the next iteration.
+//! 1. `solve` re-solves every active (tile, lane) from all the vertex's stencils, reading the
+//!    distances as they were when the iteration began, into a side array — a **Jacobi** step;
+//! 2. `commit` stores each value that fell and, where it fell by more than the tolerance,
+//!    activates the same lane of the tiles whose stencils read the vertex (mask bit by
+//!    `atomicOr`; the tile listed once per iteration by an `atomicMax` on its stamp);
+//! 3. `advance` turns the filled list into the current one and writes the indirect-dispatch
+//!    arguments for it, so the host never reads a list length to launch the next iteration.
 //!
-//! Why Jacobi rather than `atomicMin` in place (Gauss–Seidel): the values a pair reads never
-//! depend on the order in which the GPU schedules invocations, so the result is bit-for-bit the
-//! same for every batch size, every binding split and every run, like the CPU engine's. The
-//! cost is more iterations than an in-place sweep, each of them cheap (a few hundred per batch on
-//! a 5k mesh), while an in-place scheme would also need atomics on every distance read-modify-write.
+//! Why Jacobi rather than an in-place `atomicMin` on the distances (Gauss–Seidel): a lane's values
+//! then depend only on its own source, never on how the GPU schedules invocations or on the
+//! other lanes, so the result is bit-for-bit the same for every batch size, grouping and run, like
+//! the CPU engine's; the in-place scheme converges in fewer iterations but not reproducibly.
+//! Measured on lavapipe (5k creature, all pairs), the layouts tried: one (source, vertex) pair
+//! per invocation in random order, pulling, 67 s; the same pushing from changed pairs with
+//! `atomicMin` candidates, 108 s (more atomics, no fewer stencils); tiles of 8 lanes, see the
+//! README.
 //!
 //! Convergence is read back every few iterations only: the host submits chunks of iterations,
 //! keeps the next chunk queued while it reads the current list length of the previous one (a
@@ -29,9 +36,10 @@
 //! staging buffers, and the next batch starts on the GPU before the host maps the staging buffer
 //! and hands the rows to the caller. Host memory is two batches of rows.
 //!
-//! Memory: 20 bytes per pair on the device (distance, stamp, pending value, two lists) plus 8 of
-//! host-visible staging; batches are sized so that every buffer fits one storage binding
-//! (`max_storage_buffer_binding_size`: 128 MiB on lavapipe) and the device budget.
+//! Memory: 10 bytes per pair on the device (distance and pending value; mask, stamp and two list
+//! entries per tile of 8) plus 8 of host-visible staging; batches are sized so that every buffer
+//! fits one storage binding (`max_storage_buffer_binding_size`: 128 MiB on lavapipe) and the
+//! device budget.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -47,8 +55,11 @@ use crate::error::{GpuError, Result};
 /// The WGSL source of the FIM kernels.
 pub const FIM_WGSL: &str = include_str!("../../../shaders/fim.wgsl");
 
-/// Device bytes per (source, vertex) pair of a batch: distance, stamp, pending, two lists.
-pub const DEVICE_BYTES_PER_PAIR: u64 = 20;
+/// Device bytes per (source, vertex) pair of a batch: distance, pending value, and a lane's share
+/// of its tile's mask, stamp and two list entries.
+pub const DEVICE_BYTES_PER_PAIR: u64 = 10;
+/// Sources per tile: the lanes that share a vertex.
+pub const LANES: usize = 8;
 /// Host-visible staging bytes per pair (two batches of rows).
 pub const STAGING_BYTES_PER_PAIR: u64 = 8;
 
@@ -56,8 +67,8 @@ const WORKGROUP: u32 = 64;
 const MAX_GROUPS_X: u32 = 65535;
 /// Control words read back: see `CTRL_*` in the shader.
 const CTRL_WORDS: usize = 8;
-const CTRL_CURRENT: usize = 3;
 const CTRL_ITER: usize = 2;
+const CTRL_CURRENT: usize = 3;
 const CTRL_UPDATES_LO: usize = 4;
 const CTRL_UPDATES_HI: usize = 5;
 
@@ -95,7 +106,7 @@ pub struct GpuStats {
     pub batch_size: usize,
     /// Iterations of the longest batch.
     pub iterations: u32,
-    /// (source, vertex) pair re-solves, all batches.
+    /// Tile solves (one vertex for up to 8 sources), all batches.
     pub updates: u64,
 }
 
@@ -103,8 +114,8 @@ pub struct GpuStats {
 #[repr(C)]
 struct Params {
     n: u32,
-    sources: u32,
-    total: u32,
+    groups: u32,
+    tiles: u32,
     _pad: u32,
 }
 
@@ -122,6 +133,7 @@ struct BatchState {
     params: wgpu::Buffer,
     sources: wgpu::Buffer,
     dist: wgpu::Buffer,
+    mask: wgpu::Buffer,
     stamp: wgpu::Buffer,
     ctrl: wgpu::Buffer,
     args: wgpu::Buffer,
@@ -131,6 +143,7 @@ struct BatchState {
     group1: wgpu::BindGroup,
     /// Parity bind groups: [0] reads list 0 and fills list 1, [1] the reverse.
     group2: [wgpu::BindGroup; 2],
+    /// The indirect arguments, bound only for `advance`.
     group3: wgpu::BindGroup,
 }
 
@@ -143,9 +156,9 @@ struct Chunk {
 
 /// A converged batch's rows on their way to the host.
 struct Rows {
-    first: usize,
-    count: usize,
+    positions: Vec<usize>,
     slot: usize,
+    bytes: u64,
     index: wgpu::SubmissionIndex,
     mapped: Arc<AtomicBool>,
 }
@@ -165,6 +178,8 @@ fn map_flag(buf: &wgpu::Buffer, range: impl std::ops::RangeBounds<u64>) -> Arc<A
 pub struct GpuFim {
     ctx: GpuContext,
     n: usize,
+    /// Each vertex's rank in the CPU engine's locality order, to group nearby sources.
+    rank: Vec<u32>,
     options: GpuFimOptions,
     pipelines: Pipelines,
     state: BatchState,
@@ -190,16 +205,23 @@ pub fn batch_size(ctx: &GpuContext, n: usize, options: &GpuFimOptions) -> Result
         .min(by_pairs)
         .min(by_index)
         .min(by_dispatch);
-    if s == 0 {
+    if s < LANES as u64 {
         return Err(GpuError::TooLarge(format!(
-            "one row of {n} vertices needs {} bytes per buffer and {} bytes in all; the device allows {} per binding and the budget is {} (set ISOSCOPE_GPU_MEMORY_MIB to raise it)",
-            4 * n64,
-            (DEVICE_BYTES_PER_PAIR + STAGING_BYTES_PER_PAIR) * n64,
+            "one tile of {LANES} rows of {n} vertices needs {} bytes per buffer and {} bytes in all; the device allows {} per binding and the budget is {} (set ISOSCOPE_GPU_MEMORY_MIB to raise it)",
+            4 * LANES as u64 * n64,
+            (DEVICE_BYTES_PER_PAIR + STAGING_BYTES_PER_PAIR) * LANES as u64 * n64,
             binding,
             ctx.memory_budget
         )));
     }
-    Ok(options.max_batch.map_or(s, |m| (m as u64).min(s)).max(1) as usize)
+    let s = options.max_batch.map_or(s, |m| (m as u64).min(s));
+    // Whole tiles, unless fewer sources are asked for (the tile is then padded).
+    let lanes = LANES as u64;
+    Ok(if s >= lanes {
+        s / lanes * lanes
+    } else {
+        s.max(1)
+    } as usize)
 }
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
@@ -280,20 +302,31 @@ fn buffer(
 impl GpuFim {
     /// Builds the engine for `mesh` on `ctx`: the CPU engine's stencils uploaded, the pipelines
     /// compiled, the batch buffers allocated (an out-of-memory here is an error, not a crash).
-    pub fn new(
+    pub fn for_mesh(
         ctx: GpuContext,
         mesh: &TriMesh,
         topo: &Topology,
         options: GpuFimOptions,
     ) -> Result<Self> {
-        let solver = FimSolver::new(mesh, topo, options.fim);
-        Self::from_tables(ctx, &solver.tables(), options)
+        Self::new(ctx, &FimSolver::new(mesh, topo, options.fim), options)
     }
 
-    /// Builds the engine from a CPU solver's tables.
-    pub fn from_tables(
+    /// Builds the engine for the problem of a CPU solver (its `options.fim` are not used).
+    pub fn new(ctx: GpuContext, solver: &FimSolver, options: GpuFimOptions) -> Result<Self> {
+        let tables = solver.tables();
+        let n = tables.tolerance.len();
+        let all: Vec<u32> = (0..n as u32).collect();
+        let mut rank = vec![0u32; n];
+        for (r, i) in solver.locality_order(&all).into_iter().enumerate() {
+            rank[i] = r as u32;
+        }
+        Self::build(ctx, &tables, rank, options)
+    }
+
+    fn build(
         ctx: GpuContext,
         tables: &StencilTables,
+        rank: Vec<u32>,
         options: GpuFimOptions,
     ) -> Result<Self> {
         let n = tables.tolerance.len();
@@ -321,16 +354,7 @@ impl GpuFim {
         });
         let bgl1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("fim batch"),
-            entries: &[
-                storage_entry(0, false),
-                storage_entry(1, false),
-                storage_entry(2, false),
-                storage_entry(3, false),
-            ],
-        });
-        let bgl3 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("fim dispatch args"),
-            entries: &[storage_entry(0, false)],
+            entries: &(0..5).map(|i| storage_entry(i, false)).collect::<Vec<_>>(),
         });
         let bgl2 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("fim lists"),
@@ -339,6 +363,10 @@ impl GpuFim {
                 storage_entry(1, false),
                 uniform_entry(2),
             ],
+        });
+        let bgl3 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("fim dispatch args"),
+            entries: &[storage_entry(0, false)],
         });
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("fim"),
@@ -374,12 +402,14 @@ impl GpuFim {
         };
 
         use wgpu::BufferUsages as U;
-        let pairs = (batch * n) as u64;
+        let lanes_total = (batch.div_ceil(LANES) * LANES) as u64;
+        let tiles = lanes_total / LANES as u64 * n as u64;
+        let pairs = lanes_total * n as u64;
         let params = buffer(device, "params", 16, U::UNIFORM | U::COPY_DST);
         let sources = buffer(
             device,
             "batch sources",
-            4 * batch as u64,
+            4 * lanes_total,
             U::STORAGE | U::COPY_DST,
         );
         let offsets = upload(device, "stencil offsets", &tables.stencil_offsets);
@@ -389,10 +419,11 @@ impl GpuFim {
         let deps = upload(device, "dependents", &tables.dependents);
         let tolerance = upload(device, "tolerance", &tables.tolerance);
         let dist = buffer(device, "distances", 4 * pairs, U::STORAGE | U::COPY_SRC);
-        let stamp = buffer(device, "stamps", 4 * pairs, U::STORAGE | U::COPY_DST);
         let pending = buffer(device, "pending", 4 * pairs, U::STORAGE);
-        let list0 = buffer(device, "list 0", 4 * pairs, U::STORAGE);
-        let list1 = buffer(device, "list 1", 4 * pairs, U::STORAGE);
+        let mask = buffer(device, "masks", 4 * tiles, U::STORAGE | U::COPY_DST);
+        let stamp = buffer(device, "stamps", 4 * tiles, U::STORAGE | U::COPY_DST);
+        let list0 = buffer(device, "list 0", 4 * tiles, U::STORAGE);
+        let list1 = buffer(device, "list 1", 4 * tiles, U::STORAGE);
         let ctrl = buffer(
             device,
             "control",
@@ -419,7 +450,7 @@ impl GpuFim {
         let parity = [[0u32, 1, 0, 0], [1u32, 0, 0, 0]].map(|p| {
             use wgpu::util::DeviceExt;
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("parity"),
+                label: Some("list parity"),
                 contents: bytemuck::cast_slice(&p),
                 usage: U::UNIFORM,
             })
@@ -443,9 +474,8 @@ impl GpuFim {
             device,
             &bgl1,
             "fim batch",
-            &[&dist, &stamp, &pending, &ctrl],
+            &[&dist, &pending, &mask, &stamp, &ctrl],
         );
-        let group3 = bind_group(device, &bgl3, "fim dispatch args", &[&args]);
         let group2 = [
             bind_group(
                 device,
@@ -460,6 +490,7 @@ impl GpuFim {
                 &[&list1, &list0, &parity[1]],
             ),
         ];
+        let group3 = bind_group(device, &bgl3, "fim dispatch args", &[&args]);
         if let Some(e) = pollster::block_on(validation.pop()) {
             return Err(GpuError::Wgpu(e.to_string()));
         }
@@ -475,10 +506,12 @@ impl GpuFim {
             n,
             options,
             pipelines,
+            rank,
             state: BatchState {
                 params,
                 sources,
                 dist,
+                mask,
                 stamp,
                 ctrl,
                 args,
@@ -535,11 +568,12 @@ impl GpuFim {
         (gx, groups.div_ceil(gx).max(1))
     }
 
-    /// Records batch initialisation: control words, distances, stamps, seeds, first list.
-    fn encode_start(&self, enc: &mut wgpu::CommandEncoder, sources: usize) {
+    /// Records batch initialisation: control words, distances, masks, stamps, seeds, first list.
+    fn encode_start(&self, enc: &mut wgpu::CommandEncoder, groups: usize) {
         let st = &self.state;
-        let total = (sources * self.n) as u64;
-        enc.clear_buffer(&st.stamp, 0, Some(4 * total.max(1)));
+        let tiles = (groups * self.n) as u64;
+        enc.clear_buffer(&st.stamp, 0, Some(4 * tiles.max(1)));
+        enc.clear_buffer(&st.mask, 0, Some(4 * tiles.max(1)));
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("fim start"),
             timestamp_writes: None,
@@ -547,20 +581,20 @@ impl GpuFim {
         pass.set_bind_group(0, &st.group0, &[]);
         pass.set_bind_group(1, &st.group1, &[]);
         pass.set_bind_group(2, &st.group2[1], &[]);
+        pass.set_bind_group(3, &st.group3, &[]);
         pass.set_pipeline(&self.pipelines.begin);
         pass.dispatch_workgroups(1, 1, 1);
-        let (gx, gy) = Self::groups_2d((total as u32).div_ceil(WORKGROUP));
+        let (gx, gy) = Self::groups_2d((tiles * LANES as u64).div_ceil(WORKGROUP as u64) as u32);
         pass.set_pipeline(&self.pipelines.fill);
         pass.dispatch_workgroups(gx, gy, 1);
         pass.set_pipeline(&self.pipelines.seed);
-        pass.dispatch_workgroups((sources as u32).div_ceil(WORKGROUP), 1, 1);
+        pass.dispatch_workgroups(((groups * LANES) as u32).div_ceil(WORKGROUP), 1, 1);
         pass.set_pipeline(&self.pipelines.advance);
-        pass.set_bind_group(3, &st.group3, &[]);
         pass.dispatch_workgroups(1, 1, 1);
     }
 
-    /// Records `count` iterations (starting with parity 0, as every chunk does: a chunk has an
-    /// even number of iterations) and a copy of the control words to `readback`.
+    /// Records `count` iterations (an even number, starting from list 0 as every chunk does) and a
+    /// copy of the control words to `readback`.
     fn encode_iterations(&self, enc: &mut wgpu::CommandEncoder, count: u32, readback: usize) {
         let st = &self.state;
         {
@@ -627,13 +661,17 @@ impl GpuFim {
         }
     }
 
-    /// Starts a batch: uploads its sources, submits its start and two chunks of iterations.
+    /// Starts a batch: uploads its sources (padded to whole tiles with unused lanes), submits its
+    /// start and two chunks of iterations.
     fn start_batch(&self, batch: &[u32]) -> VecDeque<Chunk> {
         let st = &self.state;
+        let groups = batch.len().div_ceil(LANES);
+        let mut lanes = batch.to_vec();
+        lanes.resize(groups * LANES, u32::MAX);
         let params = Params {
             n: self.n as u32,
-            sources: batch.len() as u32,
-            total: (batch.len() * self.n) as u32,
+            groups: groups as u32,
+            tiles: (groups * self.n) as u32,
             _pad: 0,
         };
         self.ctx
@@ -641,14 +679,14 @@ impl GpuFim {
             .write_buffer(&st.params, 0, bytemuck::bytes_of(&params));
         self.ctx
             .queue
-            .write_buffer(&st.sources, 0, bytemuck::cast_slice(batch));
+            .write_buffer(&st.sources, 0, bytemuck::cast_slice(&lanes));
         let mut enc = self
             .ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("fim start"),
             });
-        self.encode_start(&mut enc, batch.len());
+        self.encode_start(&mut enc, groups);
         self.ctx.queue.submit([enc.finish()]);
         (0..2).map(|rb| self.submit_chunk(rb)).collect()
     }
@@ -662,6 +700,7 @@ impl GpuFim {
             let started = Instant::now();
             let words = self.read_ctrl(chunk)?;
             let waited = started.elapsed().as_secs_f64();
+            // Converged when the list for the next iteration is empty.
             if words[CTRL_CURRENT] == 0 {
                 // The chunk queued behind runs as empty dispatches; collect it so its readback
                 // buffer is free again.
@@ -682,13 +721,14 @@ impl GpuFim {
         }
     }
 
-    /// Distances from every source in `sources`, in order, handed to `sink` a batch at a time as
-    /// (index of the batch's first source, its rows: `batch × n`, row-major). Unreached pairs
-    /// (another component) are `f32::INFINITY`, as in the CPU engine.
+    /// Distances from every source in `sources`, handed to `sink` a batch at a time as (the
+    /// positions in `sources` of the batch's rows, the rows: `positions.len() × n`, row-major).
+    /// Sources are batched by locality, not in the order given. Unreached pairs (another
+    /// component) are `f32::INFINITY`, as in the CPU engine.
     pub fn solve_rows_with(
         &mut self,
         sources: &[u32],
-        mut sink: impl FnMut(usize, &[f32]) -> Result<()>,
+        mut sink: impl FnMut(&[usize], &[f32]) -> Result<()>,
     ) -> Result<GpuStats> {
         let n = self.n;
         if let Some(&bad) = sources.iter().find(|&&s| s as usize >= n) {
@@ -700,23 +740,24 @@ impl GpuFim {
             batch_size: self.batch.min(sources.len()),
             ..Default::default()
         };
-        let batches: Vec<&[u32]> = sources.chunks(self.batch.max(1)).collect();
+        let mut order: Vec<usize> = (0..sources.len()).collect();
+        order.sort_by_key(|&i| (self.rank[sources[i] as usize], i));
         // The batch whose rows wait in a staging buffer.
         let mut waiting: Option<Rows> = None;
-        let mut row = Vec::new();
-        let mut first = 0usize;
-        for (b, batch) in batches.iter().enumerate() {
-            let in_flight = self.start_batch(batch);
+        let mut rows = Vec::new();
+        for (b, positions) in order.chunks(self.batch.max(1)).enumerate() {
+            let batch: Vec<u32> = positions.iter().map(|&i| sources[i]).collect();
+            let in_flight = self.start_batch(&batch);
             // While this batch runs, hand over the previous one's rows.
             if let Some(w) = waiting.take() {
-                self.deliver(w, &mut row, &mut sink)?;
+                self.deliver(w, &mut rows, &mut sink)?;
             }
             let (iters, updates) = self.converge(in_flight)?;
             stats.iterations = stats.iterations.max(iters);
             stats.updates += updates;
             stats.batches += 1;
             let slot = b % 2;
-            let bytes = 4 * (batch.len() * n) as u64;
+            let bytes = 4 * (batch.len().div_ceil(LANES) * LANES * n) as u64;
             let mut enc = self
                 .ctx
                 .device
@@ -727,60 +768,66 @@ impl GpuFim {
             let index = self.ctx.queue.submit([enc.finish()]);
             let mapped = map_flag(&self.state.staging[slot], ..bytes);
             waiting = Some(Rows {
-                first,
-                count: batch.len(),
+                positions: positions.to_vec(),
                 slot,
+                bytes,
                 index,
                 mapped,
             });
-            first += batch.len();
         }
         if let Some(w) = waiting.take() {
-            self.deliver(w, &mut row, &mut sink)?;
+            self.deliver(w, &mut rows, &mut sink)?;
         }
         Ok(stats)
     }
 
-    /// Waits for a batch's rows in staging and hands them to `sink`.
+    /// Waits for a batch's tiles in staging, turns them into rows and hands them to `sink`.
     fn deliver(
         &self,
         Rows {
-            first,
-            count,
+            positions,
             slot,
+            bytes,
             index,
             mapped,
         }: Rows,
-        row: &mut Vec<f32>,
-        sink: &mut impl FnMut(usize, &[f32]) -> Result<()>,
+        rows: &mut Vec<f32>,
+        sink: &mut impl FnMut(&[usize], &[f32]) -> Result<()>,
     ) -> Result<()> {
         self.wait(Some(index))?;
         if !mapped.load(Ordering::Acquire) {
             return Err(GpuError::Wgpu("could not map the distance rows".into()));
         }
+        let n = self.n;
         let buf = &self.state.staging[slot];
-        let bytes = 4 * (count * self.n) as u64;
         {
             let view = buf
                 .get_mapped_range(..bytes)
                 .map_err(|e| GpuError::Wgpu(e.to_string()))?;
-            let d: &[f32] = bytemuck::cast_slice(&view);
-            row.clear();
-            row.extend(
-                d.iter()
-                    .map(|&x| if x >= UNREACHED { f32::INFINITY } else { x }),
-            );
+            let tiles: &[f32] = bytemuck::cast_slice(&view);
+            rows.clear();
+            rows.resize(positions.len() * n, 0.0);
+            for (r, row) in rows.chunks_exact_mut(n).enumerate() {
+                let (g, lane) = (r / LANES, r % LANES);
+                let group = &tiles[g * n * LANES..(g + 1) * n * LANES];
+                for (v, d) in row.iter_mut().enumerate() {
+                    let x = group[v * LANES + lane];
+                    *d = if x >= UNREACHED { f32::INFINITY } else { x };
+                }
+            }
         }
         buf.unmap();
-        sink(first, row)
+        sink(&positions, rows)
     }
 
-    /// Distances from every source (`sources.len() × n`, row-major).
+    /// Distances from every source (`sources.len() × n`, row-major, in the order given).
     pub fn solve_rows(&mut self, sources: &[u32]) -> Result<(Vec<f32>, GpuStats)> {
         let n = self.n;
         let mut out = vec![0.0f32; sources.len() * n];
-        let stats = self.solve_rows_with(sources, |first, rows| {
-            out[first * n..first * n + rows.len()].copy_from_slice(rows);
+        let stats = self.solve_rows_with(sources, |positions, rows| {
+            for (&p, row) in positions.iter().zip(rows.chunks_exact(n)) {
+                out[p * n..(p + 1) * n].copy_from_slice(row);
+            }
             Ok(())
         })?;
         Ok((out, stats))

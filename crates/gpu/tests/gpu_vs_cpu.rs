@@ -17,7 +17,7 @@ fn gpu_rows(
         max_batch,
         ..Default::default()
     };
-    let mut gpu = GpuFim::new(ctx.clone(), mesh, &topo, options).expect("GPU engine");
+    let mut gpu = GpuFim::for_mesh(ctx.clone(), mesh, &topo, options).expect("GPU engine");
     let (rows, stats) = gpu.solve_rows(sources).expect("GPU solve");
     eprintln!(
         "  GPU: {} vertices, {} sources, {} batches of {}, {} iterations, {:.1} updates per pair",
@@ -175,7 +175,7 @@ fn out_of_range_sources_are_an_error() {
     };
     let shape = shapes::icosphere(1.0, 3);
     let topo = Topology::build(&shape.mesh);
-    let mut gpu = GpuFim::new(ctx, &shape.mesh, &topo, GpuFimOptions::default()).unwrap();
+    let mut gpu = GpuFim::for_mesh(ctx, &shape.mesh, &topo, GpuFimOptions::default()).unwrap();
     let n = shape.mesh.vertex_count() as u32;
     let err = gpu.solve_rows(&[0, n]).unwrap_err().to_string();
     assert!(err.contains(&n.to_string()), "{err}");

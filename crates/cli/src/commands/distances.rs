@@ -10,6 +10,7 @@ use isoscope_geodesic::{
     DistanceMatrix, FimOptions, FimSolver, LANES, check_fits, dijkstra_rows, geodesic_fps,
     matrix_bytes,
 };
+use isoscope_gpu::{AdapterChoice, GpuContext, GpuFim, GpuFimOptions};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{LoadedMesh, SaveOptions, VertexField};
 use serde::Serialize;
@@ -28,6 +29,12 @@ pub enum Backend {
     Fmm,
     /// Dijkstra on the edge graph (fast, biased upward).
     Dijkstra,
+    /// The FIM on the GPU (WGSL compute shaders through Vulkan): a real GPU when present,
+    /// otherwise a software adapter (lavapipe, much slower than the CPU engine).
+    Gpu,
+    /// `gpu` on a real (hardware) GPU when one opens, otherwise `fim` on the CPU, with a warning;
+    /// a GPU failure mid-run (device lost, out of memory) falls back to `fim` as well.
+    Auto,
 }
 
 /// Arguments of `isoscope distances`.
@@ -55,6 +62,10 @@ pub struct Args {
     /// `--symmetrize`, the file is then symmetrised in tiles before it is moved into place).
     #[arg(long)]
     stream: bool,
+    /// GPU backends: at most this many sources per batch (default: as many as the device's
+    /// binding size and memory budget allow).
+    #[arg(long)]
+    gpu_batch: Option<usize>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -70,6 +81,8 @@ struct Summary {
     mesh: String,
     output: String,
     backend: Backend,
+    /// The engine that computed the rows (`fim` where `auto` fell back, the adapter for `gpu`).
+    engine: String,
     rows: usize,
     cols: usize,
     threads: usize,
@@ -169,7 +182,8 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
             ))
             .into());
         }
-        let rows = compute(args.backend, &m, &solver, &args.from, &|_| {});
+        let mut engine = Engine::open(args, &m, &solver, ctx)?;
+        let rows = engine.rows(&args.from, &|_| {})?;
         let fields = args
             .from
             .iter()
@@ -203,8 +217,10 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
     if args.symmetrize && rows != n {
         return Err(UsageError("--symmetrize needs all pairs (--sources all)".into()).into());
     }
-    // Memory: the matrix (unless streamed) plus one block of rows per worker.
-    let block_rows = (LANES * threads * 8).min(rows);
+    let mut engine = Engine::open(args, &m, &solver, ctx)?;
+    // Memory: the matrix (unless streamed) plus one block of rows per worker (CPU) or a few
+    // batches of rows in flight (GPU).
+    let block_rows = engine.block_rows(threads).min(rows).max(1);
     let working = matrix_bytes(block_rows, n) + 64 * n as u64 * LANES as u64 * threads as u64;
     if args.stream {
         check_fits(0, 0, working)?;
@@ -225,7 +241,7 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
     if args.stream {
         let mut w = NpyRowWriter::create(&args.output, rows, n)?;
         for chunk in sources.chunks(block_rows.max(1)) {
-            let block = compute(args.backend, &m, &solver, chunk, &tick);
+            let block = engine.rows(chunk, &tick)?;
             w.write_rows(&block)?;
         }
         if args.symmetrize {
@@ -237,7 +253,7 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
             w.finish()?;
         }
     } else {
-        let data = compute(args.backend, &m, &solver, &sources, &tick);
+        let data = engine.rows(&sources, &tick)?;
         let mut d = DistanceMatrix::from_rows(rows, n, data);
         if args.symmetrize {
             asym = Some(d.symmetrize());
@@ -250,6 +266,7 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
         mesh: m.path.display().to_string(),
         output: args.output.display().to_string(),
         backend: args.backend,
+        engine: engine.describe(),
         rows,
         cols: n,
         threads,
@@ -262,8 +279,9 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else if !ctx.quiet {
         eprintln!(
-            "wrote {} ({rows}×{n} float32, {:.2} s, {:.3e} pairs/s, {threads} threads{})",
+            "wrote {} ({rows}×{n} float32, {}, {:.2} s, {:.3e} pairs/s, {threads} threads{})",
             summary.output,
+            summary.engine,
             secs,
             summary.pairs_per_second,
             asym.map(|a| format!(", asymmetry max {:.3e} mean {:.3e}", a.max_abs, a.mean_abs))
@@ -273,8 +291,116 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
     Ok(())
 }
 
-/// Distance rows from `sources` with the chosen backend.
-fn compute(
+/// The engine chosen for a run: one of the CPU backends, or the GPU engine (which keeps its
+/// device and buffers between calls).
+enum Engine<'a> {
+    Cpu(Backend, &'a LoadedMesh, &'a FimSolver),
+    Gpu {
+        gpu: Box<GpuFim>,
+        fallback: bool,
+        m: &'a LoadedMesh,
+        solver: &'a FimSolver,
+    },
+}
+
+impl<'a> Engine<'a> {
+    /// Opens the engine for `backend`; `auto` without a hardware GPU is the CPU FIM, with a warning.
+    fn open(args: &Args, m: &'a LoadedMesh, solver: &'a FimSolver, ctx: &Context) -> Result<Self> {
+        let backend = args.backend;
+        let choice = match backend {
+            Backend::Gpu => AdapterChoice::Any,
+            Backend::Auto => AdapterChoice::Hardware,
+            cpu => return Ok(Engine::Cpu(cpu, m, solver)),
+        };
+        let fallback = backend == Backend::Auto;
+        let opened = GpuContext::new(choice).and_then(|gctx| {
+            if gctx.is_software() && !ctx.quiet {
+                tracing::warn!(
+                    "{} is a software adapter: expect it to be slower than the CPU engine (--backend fim)",
+                    gctx.describe()
+                );
+            }
+            let options = GpuFimOptions {
+                max_batch: args.gpu_batch,
+                ..Default::default()
+            };
+            GpuFim::new(gctx, solver, options)
+        });
+        match opened {
+            Ok(gpu) => {
+                tracing::info!(
+                    "GPU engine on {} ({} sources per batch)",
+                    gpu.context().describe(),
+                    gpu.batch_size()
+                );
+                Ok(Engine::Gpu {
+                    gpu: Box::new(gpu),
+                    fallback,
+                    m,
+                    solver,
+                })
+            }
+            Err(e) if fallback => {
+                tracing::warn!("no usable hardware GPU ({e}); using the CPU engine (fim)");
+                Ok(Engine::Cpu(Backend::Fim, m, solver))
+            }
+            Err(e) => Err(anyhow::Error::new(e).context("--backend gpu")),
+        }
+    }
+
+    /// Rows per block when streaming to disk.
+    fn block_rows(&self, threads: usize) -> usize {
+        match self {
+            Engine::Cpu(..) => LANES * threads * 8,
+            Engine::Gpu { gpu, .. } => gpu.batch_size() * 2,
+        }
+    }
+
+    /// What computes the rows, for the summary.
+    fn describe(&self) -> String {
+        match self {
+            Engine::Cpu(b, ..) => format!("{b:?}").to_lowercase(),
+            Engine::Gpu { gpu, .. } => format!("gpu: {}", gpu.context().info.name),
+        }
+    }
+
+    /// Distance rows from `sources`. Under `auto`, a GPU failure switches to the CPU FIM for this
+    /// call and the rest of the run, with a warning.
+    fn rows(&mut self, sources: &[u32], tick: &(dyn Fn(usize) + Sync)) -> Result<Vec<f32>> {
+        match self {
+            Engine::Cpu(backend, m, solver) => Ok(cpu_rows(*backend, m, solver, sources, tick)),
+            Engine::Gpu {
+                gpu,
+                fallback,
+                m,
+                solver,
+            } => {
+                let n = gpu.vertex_count();
+                let mut out = vec![0.0f32; sources.len() * n];
+                let done = gpu.solve_rows_with(sources, |positions, rows| {
+                    for (&p, row) in positions.iter().zip(rows.chunks_exact(n)) {
+                        out[p * n..(p + 1) * n].copy_from_slice(row);
+                    }
+                    tick(positions.len());
+                    Ok(())
+                });
+                match done {
+                    Ok(_) => Ok(out),
+                    Err(e) if *fallback => {
+                        tracing::warn!("the GPU failed ({e}); continuing on the CPU engine (fim)");
+                        let (m, solver) = (*m, *solver);
+                        *self = Engine::Cpu(Backend::Fim, m, solver);
+                        self.rows(sources, tick)
+                    }
+                    Err(e) => Err(anyhow::Error::new(e).context("GPU engine")),
+                }
+            }
+        }
+    }
+}
+
+/// Distance rows from `sources` with a CPU backend.
+fn cpu_rows(
     backend: Backend,
     m: &LoadedMesh,
     solver: &FimSolver,
@@ -282,11 +408,6 @@ fn compute(
     tick: &(dyn Fn(usize) + Sync),
 ) -> Vec<f32> {
     match backend {
-        Backend::Fim => {
-            let mut out = vec![0.0f32; sources.len() * solver.vertex_count()];
-            solver.solve_rows_into(sources, &mut out, tick);
-            out
-        }
         Backend::Fmm => {
             let mut out = vec![0.0f32; sources.len() * solver.vertex_count()];
             solver.marching_rows_into(sources, &mut out, tick);
@@ -295,6 +416,12 @@ fn compute(
         Backend::Dijkstra => {
             let out = dijkstra_rows(&m.mesh, &m.topology, sources);
             tick(sources.len());
+            out
+        }
+        // The GPU backends reach here only as the fallback, which is the FIM.
+        Backend::Fim | Backend::Gpu | Backend::Auto => {
+            let mut out = vec![0.0f32; sources.len() * solver.vertex_count()];
+            solver.solve_rows_into(sources, &mut out, tick);
             out
         }
     }
