@@ -483,3 +483,98 @@ fn distances_matrices_fields_and_determinism() {
     }
     assert!(!d.join("x.npy").exists() && !d.join("x.ply").exists() && !d.join("x.txt").exists());
 }
+
+#[test]
+fn gpu_and_auto_backends_agree_with_the_cpu_engine() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let mesh = "builtin:creature:30:0.5";
+    let cpu = isoscope(&["distances", mesh, "-o", &p("cpu.npy"), "-q"]);
+    assert_eq!(cpu.status.code(), Some(0));
+    let gpu = isoscope(&[
+        "distances",
+        mesh,
+        "--backend",
+        "gpu",
+        "--json",
+        "-o",
+        &p("gpu.npy"),
+    ]);
+    if gpu.status.code() != Some(0) {
+        let err = String::from_utf8_lossy(&gpu.stderr).to_string();
+        assert!(
+            !isoscope_gpu::testing::adapter_required(),
+            "--backend gpu failed where an adapter is required: {err}"
+        );
+        assert!(err.contains("adapter"), "{err}");
+        eprintln!("SKIPPED: {err}");
+        return;
+    }
+    let json: serde_json::Value = serde_json::from_slice(&gpu.stdout).unwrap();
+    assert!(
+        json["engine"].as_str().unwrap().starts_with("gpu: "),
+        "{json}"
+    );
+    // Streamed GPU rows are the same file as in-memory ones.
+    let streamed = isoscope(&[
+        "distances",
+        mesh,
+        "--backend",
+        "gpu",
+        "--stream",
+        "--gpu-batch",
+        "16",
+        "-q",
+        "-o",
+        &p("gpu_st.npy"),
+    ]);
+    assert_eq!(
+        streamed.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&streamed.stderr)
+    );
+    assert_eq!(
+        std::fs::read(p("gpu.npy")).unwrap(),
+        std::fs::read(p("gpu_st.npy")).unwrap()
+    );
+    // `auto` uses a hardware GPU or falls back to the CPU FIM: either way the same distances.
+    let auto = isoscope(&[
+        "distances",
+        mesh,
+        "--backend",
+        "auto",
+        "--json",
+        "-o",
+        &p("auto.npy"),
+    ]);
+    assert_eq!(
+        auto.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&auto.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&auto.stdout).unwrap();
+    let engine = json["engine"].as_str().unwrap();
+    assert!(engine == "fim" || engine.starts_with("gpu: "), "{engine}");
+    let read = |name: &str| {
+        isoscope_geodesic::npy::read_matrix(&d.join(name))
+            .unwrap()
+            .2
+    };
+    let want = read("cpu.npy");
+    for name in ["gpu.npy", "auto.npy"] {
+        let got = read(name);
+        let max = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        let diam = want.iter().copied().fold(0.0f32, f32::max);
+        assert!(
+            max <= 1e-4 * diam,
+            "{name}: max |diff| {max} (diameter {diam})"
+        );
+    }
+}

@@ -99,7 +99,11 @@ fn main() {
                 stats.batch_size,
                 (n * n) as f64 / gpu_s,
                 sample.len(),
-                if sample.len() < n { " (extrapolated)" } else { "" },
+                if sample.len() < n {
+                    " (extrapolated)"
+                } else {
+                    ""
+                },
                 gpu_s / cpu_s,
                 max / diam as f64,
                 sum / count.max(1) as f64 / diam as f64,
