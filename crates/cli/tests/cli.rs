@@ -578,3 +578,39 @@ fn gpu_and_auto_backends_agree_with_the_cpu_engine() {
         );
     }
 }
+
+#[test]
+fn without_any_vulkan_driver_gpu_is_a_clear_error_and_auto_falls_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.npy");
+    let run = |backend: &str| {
+        Command::new(env!("CARGO_BIN_EXE_isoscope"))
+            .args([
+                "distances",
+                "builtin:creature:24",
+                "--backend",
+                backend,
+                "-o",
+            ])
+            .arg(&out)
+            .env("ISOSCOPE_LOG", "warn")
+            // The Vulkan loader then finds no driver at all.
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .output()
+            .unwrap()
+    };
+    let gpu = run("gpu");
+    let err = String::from_utf8_lossy(&gpu.stderr);
+    assert_eq!(gpu.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("--backend gpu") && err.contains("adapter"),
+        "{err}"
+    );
+    assert!(!out.exists(), "no output after a failure");
+    let auto = run("auto");
+    let err = String::from_utf8_lossy(&auto.stderr);
+    assert_eq!(auto.status.code(), Some(0), "{err}");
+    assert!(err.contains("using the CPU engine"), "{err}");
+    assert!(out.exists());
+}

@@ -344,7 +344,7 @@ impl<'a> Engine<'a> {
                 tracing::warn!("no usable hardware GPU ({e}); using the CPU engine (fim)");
                 Ok(Engine::Cpu(Backend::Fim, m, solver))
             }
-            Err(e) => Err(anyhow::Error::new(e).context("--backend gpu")),
+            Err(e) => Err(anyhow::anyhow!("--backend gpu: {e}")),
         }
     }
 
@@ -392,7 +392,7 @@ impl<'a> Engine<'a> {
                         *self = Engine::Cpu(Backend::Fim, m, solver);
                         self.rows(sources, tick)
                     }
-                    Err(e) => Err(anyhow::Error::new(e).context("GPU engine")),
+                    Err(e) => Err(anyhow::anyhow!("GPU engine: {e}")),
                 }
             }
         }
