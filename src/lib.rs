@@ -5,3 +5,4 @@
 pub use isoscope_geodesic as geodesic;
 pub use isoscope_gpu as gpu;
 pub use isoscope_mesh as mesh;
+pub use isoscope_spectral as spectral;

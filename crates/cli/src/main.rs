@@ -37,6 +37,8 @@ enum Command {
     Shapes(commands::shapes::Args),
     /// Geodesic distance matrices (.npy) or distance fields (.ply).
     Distances(commands::distances::Args),
+    /// Top-k eigenpairs of the geodesic distance matrix (.npz).
+    Spectrum(commands::spectrum::Args),
 }
 
 fn main() -> ExitCode {
@@ -72,6 +74,7 @@ fn main() -> ExitCode {
         Command::Convert(a) => commands::convert::run(a, &ctx),
         Command::Shapes(a) => commands::shapes::run(a, &ctx),
         Command::Distances(a) => commands::distances::run(a, &ctx),
+        Command::Spectrum(a) => commands::spectrum::run(a, &ctx),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -614,3 +614,74 @@ fn without_any_vulkan_driver_gpu_is_a_clear_error_and_auto_falls_back() {
     assert!(err.contains("using the CPU engine"), "{err}");
     assert!(out.exists());
 }
+
+#[test]
+fn spectrum_from_a_mesh_and_from_a_cached_matrix() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let mesh = "builtin:creature:24:0.5";
+    let run = |args: &[&str]| {
+        let o = isoscope(args);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o
+    };
+    let a = run(&["spectrum", mesh, "-k", "6", "--json", "-o", &p("a.npz")]);
+    run(&["distances", mesh, "--symmetrize", "-q", "-o", &p("D.npy")]);
+    let b = run(&[
+        "spectrum",
+        &p("D.npy"),
+        "-k",
+        "6",
+        "--json",
+        "-o",
+        &p("b.npz"),
+    ]);
+    let va: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+    let vb: serde_json::Value = serde_json::from_slice(&b.stdout).unwrap();
+    assert_eq!(
+        va["values"], vb["values"],
+        "mesh and cached matrix give the same spectrum"
+    );
+    assert_eq!(
+        std::fs::read(p("a.npz")).unwrap(),
+        std::fs::read(p("b.npz")).unwrap()
+    );
+    let values: Vec<f64> = va["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        values.windows(2).all(|w| w[0].abs() >= w[1].abs()),
+        "{values:?}"
+    );
+    // A zip archive: local header magic first, end-of-central-directory record last.
+    let z = std::fs::read(p("a.npz")).unwrap();
+    assert_eq!(&z[..4], b"PK\x03\x04");
+    assert_eq!(&z[z.len() - 22..z.len() - 18], b"PK\x05\x06");
+    // Bad requests: exit 2, no file.
+    for (args, needle) in [
+        (
+            vec!["spectrum", mesh, "-k", "0", "-o", &p("c.npz")][..].to_vec(),
+            "-k 0",
+        ),
+        (vec!["spectrum", mesh, "-o", &p("c.npy")], ".npz"),
+        (
+            vec!["spectrum", &p("D.npy"), "-k", "100000", "-o", &p("c.npz")],
+            "-k 100000",
+        ),
+    ] {
+        let o = isoscope(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{err}");
+        assert!(!d.join("c.npz").exists() && !d.join("c.npy").exists());
+    }
+}

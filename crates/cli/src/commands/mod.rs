@@ -5,6 +5,7 @@ pub mod decimate;
 pub mod distances;
 pub mod info;
 pub mod shapes;
+pub mod spectrum;
 
 use isoscope_mesh::MeshError;
 

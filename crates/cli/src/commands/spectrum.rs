@@ -1,0 +1,146 @@
+//! `isoscope spectrum`: the top-k eigenpairs of a geodesic distance matrix (from a mesh, computed
+//! with the CPU FIM and symmetrised, or from a cached square `D.npy`) to `.npz`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context as _, Result};
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
+use isoscope_spectral::{DistanceOperator, Kernel, top_k};
+use serde::Serialize;
+
+use super::{Context, RepairArgs, UsageError};
+use crate::input;
+
+/// The matrix decomposed.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KernelArg {
+    /// D_g itself (the paper).
+    Raw,
+    /// D_g ∘ D_g.
+    Squared,
+    /// −½ J (D_g ∘ D_g) J: classical multidimensional scaling.
+    Mds,
+}
+
+impl From<KernelArg> for Kernel {
+    fn from(k: KernelArg) -> Kernel {
+        match k {
+            KernelArg::Raw => Kernel::Raw,
+            KernelArg::Squared => Kernel::Squared,
+            KernelArg::Mds => Kernel::Mds,
+        }
+    }
+}
+
+/// Arguments of `isoscope spectrum`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A mesh (or builtin:NAME[:RES[:POSE]]) or a square float32 distance matrix `.npy`.
+    input: PathBuf,
+    /// Number of eigenpairs (largest |eigenvalue| first).
+    #[arg(short, default_value_t = 20)]
+    k: usize,
+    /// Which kernel of the distances.
+    #[arg(long, value_enum, default_value_t = KernelArg::Raw)]
+    kernel: KernelArg,
+    /// Output `.npz`: `values` (k,) and `vectors` (n, k), float64.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Print a JSON summary.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    repair: RepairArgs,
+}
+
+#[derive(Serialize)]
+struct Summary {
+    input: String,
+    output: String,
+    kernel: &'static str,
+    n: usize,
+    k: usize,
+    values: Vec<f64>,
+    distance_seconds: f64,
+    eigen_seconds: f64,
+}
+
+/// Runs `isoscope spectrum`.
+pub fn run(args: Args, ctx: &Context) -> Result<()> {
+    if args
+        .output
+        .extension()
+        .is_none_or(|e| !e.eq_ignore_ascii_case("npz"))
+    {
+        return Err(UsageError("the spectrum is written as .npz".into()).into());
+    }
+    let start = Instant::now();
+    let is_npy = args
+        .input
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+    let matrix = if is_npy {
+        let m = DistanceMatrix::read_npy(&args.input)?;
+        if m.rows() != m.cols() {
+            return Err(UsageError(format!(
+                "{}: a {}×{} matrix is not square (the spectrum needs all pairs)",
+                args.input.display(),
+                m.rows(),
+                m.cols()
+            ))
+            .into());
+        }
+        m
+    } else {
+        let m = input::load(&args.input, &args.repair.options())?;
+        let n = m.mesh.vertex_count();
+        check_fits(n, n, 0)?;
+        let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
+        let all: Vec<u32> = (0..n as u32).collect();
+        let pb = crate::progress::rows_bar(n as u64, ctx.quiet || args.json);
+        let mut d = DistanceMatrix::zeros(n, n)?;
+        solver.solve_rows_into(&all, d.as_mut_slice(), &|k| pb.inc(k as u64));
+        pb.finish_and_clear();
+        d.symmetrize();
+        d
+    };
+    let distance_seconds = start.elapsed().as_secs_f64();
+    let n = matrix.rows();
+    let kernel: Kernel = args.kernel.into();
+    let op = DistanceOperator::new(matrix.as_slice(), n, kernel)
+        .map_err(|e| UsageError(format!("{}: {e}", args.input.display())))?;
+    if args.k == 0 || args.k > n {
+        return Err(UsageError(format!("-k {}: between 1 and {n}", args.k)).into());
+    }
+    let t = Instant::now();
+    let spectrum = top_k(&op, args.k, 1e-10).context("eigensolver")?;
+    let eigen_seconds = t.elapsed().as_secs_f64();
+    isoscope_spectral::npz::write_spectrum(&args.output, &spectrum)?;
+    let summary = Summary {
+        input: args.input.display().to_string(),
+        output: args.output.display().to_string(),
+        kernel: kernel.name(),
+        n,
+        k: spectrum.k(),
+        values: spectrum.values.clone(),
+        distance_seconds,
+        eigen_seconds,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!("  k  eigenvalue ({} kernel, n = {n})", kernel.name());
+        for (j, v) in spectrum.values.iter().enumerate() {
+            println!("{:>3}  {v:>16.6}", j + 1);
+        }
+        if !ctx.quiet {
+            eprintln!(
+                "wrote {} ({} eigenpairs; distances {distance_seconds:.2} s, eigensolver {eigen_seconds:.2} s)",
+                summary.output,
+                spectrum.k()
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,123 @@
+//! The eigensolver call: the top-k eigenpairs of a distance kernel by largest |eigenvalue|
+//! (faer's Krylov–Schur `partial_self_adjoint_eigen`), with a deterministic order and sign.
+//!
+//! Order: |λ| descending ("lower-order" eigenvectors in the paper's sense come first; Φ¹ of the
+//! raw D_g is the Perron vector). D_g is indefinite, so large negative eigenvalues are among them.
+//! Sign: each eigenvector is flipped so that its third moment Σ φ(p)³ is positive — a choice that
+//! depends only on the distribution of values, not on vertex order, so two isometric shapes with
+//! different numberings get the same signs where the distribution is skewed; where it is nearly
+//! symmetric (|Σφ³| below 1e-9 of Σ|φ|³) the entry of largest magnitude is made positive.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::matrix_free::eigen::{
+    PartialEigenParams, partial_self_adjoint_eigen, partial_self_adjoint_eigen_scratch,
+};
+use faer::{Col, Mat, Par};
+
+use crate::error::{Result, SpectralError};
+use crate::operator::DistanceOperator;
+
+/// Top-k eigenpairs of a symmetric kernel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spectrum {
+    /// Eigenvalues, |λ| descending.
+    pub values: Vec<f64>,
+    /// Eigenvectors (unit length), column j for `values[j]`, stored column-major: n × k.
+    pub vectors: Vec<f64>,
+    /// Matrix order.
+    pub n: usize,
+}
+
+impl Spectrum {
+    /// Number of eigenpairs.
+    pub fn k(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Eigenvector j.
+    pub fn vector(&self, j: usize) -> &[f64] {
+        &self.vectors[j * self.n..(j + 1) * self.n]
+    }
+}
+
+/// Flips `v` to the sign convention of the module.
+fn orient(v: &mut [f64]) {
+    let m3: f64 = v.iter().map(|x| x * x * x).sum();
+    let a3: f64 = v.iter().map(|x| (x * x * x).abs()).sum();
+    let flip = if m3.abs() > 1e-9 * a3 {
+        m3 < 0.0
+    } else {
+        let big = v
+            .iter()
+            .copied()
+            .fold(0.0f64, |b, x| if x.abs() > b.abs() { x } else { b });
+        big < 0.0
+    };
+    if flip {
+        v.iter_mut().for_each(|x| *x = -*x);
+    }
+}
+
+/// The `k` eigenpairs of largest |λ| of `op`, to relative tolerance `tol` (1e-10 is plenty).
+pub fn top_k(op: &DistanceOperator<'_>, k: usize, tol: f64) -> Result<Spectrum> {
+    let n = op.dim();
+    if k == 0 || k > n {
+        return Err(SpectralError::Request(format!(
+            "asked for {k} eigenpairs of a {n}×{n} matrix (1..={n})"
+        )));
+    }
+    let par = if rayon::current_num_threads() > 1 {
+        Par::rayon(0)
+    } else {
+        Par::Seq
+    };
+    // Ask for a few more pairs than needed: the last requested ones then converge reliably.
+    let want = (k + 4).min(n);
+    let params = PartialEigenParams {
+        max_dim: (2 * want).max(32).min(n),
+        ..Default::default()
+    };
+    let mut vecs = Mat::<f64>::zeros(n, want);
+    let mut vals = vec![0.0f64; want];
+    // A deterministic start vector with components in every direction (the all-ones vector is
+    // in the null space of the MDS kernel).
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let v0 = Col::<f64>::from_fn(n, |_| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    });
+    let mut mem = MemBuffer::new(partial_self_adjoint_eigen_scratch::<f64>(
+        op, want, par, params,
+    ));
+    let info = partial_self_adjoint_eigen(
+        vecs.as_mut(),
+        &mut vals,
+        op,
+        v0.as_ref(),
+        tol,
+        par,
+        MemStack::new(&mut mem),
+        params,
+    );
+    if info.n_converged_eigen < k {
+        return Err(SpectralError::NotConverged {
+            converged: info.n_converged_eigen,
+            wanted: k,
+        });
+    }
+    let mut order: Vec<usize> = (0..info.n_converged_eigen.min(want)).collect();
+    order.sort_by(|&a, &b| vals[b].abs().total_cmp(&vals[a].abs()).then(a.cmp(&b)));
+    order.truncate(k);
+    let mut vectors = Vec::with_capacity(n * k);
+    let mut values = Vec::with_capacity(k);
+    for &j in &order {
+        let mut v: Vec<f64> = (0..n).map(|i| vecs[(i, j)]).collect();
+        orient(&mut v);
+        vectors.extend(v);
+        values.push(vals[j]);
+    }
+    tracing::debug!(n, k, converged = info.n_converged_eigen, "eigenpairs");
+    Ok(Spectrum { values, vectors, n })
+}
