@@ -1,0 +1,90 @@
+//! Evaluation of a vertex map against ground truth: the geodesic error of each point,
+//! d_Y(π(p), π_gt(p)) / √area(Y), measured with Y's distance matrix, as correspondence
+//! benchmarks report it; a map that is the symmetric flip of the truth (left ↔ right) can be
+//! forgiven and is then counted.
+
+/// Errors of one map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapError {
+    /// Per point of the source, d_Y(π(p), π_gt(p)) / √area(Y).
+    pub per_point: Vec<f64>,
+    /// Their mean.
+    pub mean: f64,
+    /// Share of points with error ≤ 0.25.
+    pub within_quarter: f64,
+    /// The cumulative curve: (threshold, share of points within it) for thresholds 0, 0.01, …, 0.25.
+    pub curve: Vec<(f64, f64)>,
+    /// Whether the map was measured against the symmetric flip of the truth (it was closer).
+    pub flipped: bool,
+}
+
+fn errors(d_y: &[f32], n_y: usize, map: &[u32], truth: &[u32], scale: f64) -> Vec<f64> {
+    map.iter()
+        .zip(truth)
+        .map(|(&a, &b)| d_y[a as usize * n_y + b as usize] as f64 / scale)
+        .collect()
+}
+
+/// The errors of `map` (source vertex → Y vertex) against `truth` (the same), with distances of
+/// Y from `d_y` (n_y × n_y) and Y's surface area. With `symmetry` (Y's symmetry map), a map
+/// closer to `symmetry ∘ truth` is measured against that instead and marked `flipped`.
+pub fn map_error(
+    d_y: &[f32],
+    n_y: usize,
+    area_y: f64,
+    map: &[u32],
+    truth: &[u32],
+    symmetry: Option<&[u32]>,
+) -> MapError {
+    assert_eq!(map.len(), truth.len(), "map and truth of different length");
+    let scale = area_y.sqrt();
+    let mut per_point = errors(d_y, n_y, map, truth, scale);
+    let mean_of = |e: &[f64]| e.iter().sum::<f64>() / e.len().max(1) as f64;
+    let mut flipped = false;
+    if let Some(sym) = symmetry {
+        let flipped_truth: Vec<u32> = truth.iter().map(|&t| sym[t as usize]).collect();
+        let alt = errors(d_y, n_y, map, &flipped_truth, scale);
+        if mean_of(&alt) < mean_of(&per_point) {
+            per_point = alt;
+            flipped = true;
+        }
+    }
+    let count = per_point.len().max(1) as f64;
+    let share = |t: f64| per_point.iter().filter(|&&e| e <= t).count() as f64 / count;
+    let curve = (0..=25)
+        .map(|i| i as f64 / 100.0)
+        .map(|t| (t, share(t)))
+        .collect();
+    MapError {
+        mean: mean_of(&per_point),
+        within_quarter: share(0.25),
+        curve,
+        flipped,
+        per_point,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_maps_score_zero_and_symmetric_flips_are_forgiven_and_counted() {
+        // Four points on a line 0-1-2-3 (unit spacing), mirror 0↔3, 1↔2.
+        let n = 4;
+        let d: Vec<f32> = (0..16).map(|i| ((i / 4) as f32 - (i % 4) as f32).abs()).collect();
+        let truth = [0u32, 1, 2, 3];
+        let sym = [3u32, 2, 1, 0];
+        let e = map_error(&d, n, 1.0, &truth, &truth, Some(&sym));
+        assert_eq!((e.mean, e.flipped), (0.0, false));
+        let e = map_error(&d, n, 1.0, &sym, &truth, Some(&sym));
+        assert_eq!((e.mean, e.flipped), (0.0, true));
+        let e = map_error(&d, n, 1.0, &sym, &truth, None);
+        assert_eq!(e.mean, 2.0);
+        assert_eq!(e.within_quarter, 0.0);
+        // Area 4: errors are divided by √4.
+        let e = map_error(&d, n, 4.0, &[1, 1, 2, 3], &truth, None);
+        assert_eq!(e.per_point, vec![0.5, 0.0, 0.0, 0.0]);
+        assert_eq!(e.curve.len(), 26);
+    }
+}

@@ -1,0 +1,15 @@
+//! What isoscope does with the spectrum of D_g: spectral embeddings ([`embedding`]), nearest
+//! neighbours in them ([`nearest`]), the intrinsic self-symmetry map ([`symmetry`]) and the
+//! evaluation of maps against ground truth ([`evaluate`]).
+
+// Embedding loops index several parallel arrays by coordinate.
+#![allow(clippy::needless_range_loop)]
+
+pub mod embedding;
+pub mod evaluate;
+pub mod nearest;
+pub mod symmetry;
+
+pub use embedding::Embedding;
+pub use evaluate::{MapError, map_error};
+pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};

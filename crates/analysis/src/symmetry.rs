@@ -1,0 +1,243 @@
+//! The intrinsic self-symmetry map p ↦ s(p) from the spectrum of D_g, with no prior map.
+//!
+//! An intrinsic symmetry s preserves D_g, so it permutes each eigenspace; for an eigenvalue that
+//! is not repeated, φ∘s = ±φ. A reflection is therefore a sign pattern σ on the low-order
+//! eigenvectors, and s(p) is the vertex whose embedding is nearest σ ⊙ Φ(p). Steps:
+//!
+//! 1. Candidates: an eigenvector flipped by the symmetry has a value distribution symmetric
+//!    about 0; its *asymmetry* is the 1-Wasserstein distance between the values of φ and of −φ,
+//!    relative to mean |φ|. The `free` eigenvectors of smallest asymmetry (Φ¹, the Perron vector,
+//!    never: it is positive) take both signs, the others keep +1: 2^free patterns.
+//! 2. Score: each pattern's map on a sample of vertex pairs by the geodesic distortion
+//!    mean |D(p,q) − D(s(p),s(q))| / mean D(p,q); patterns whose map moves the sampled vertices
+//!    by less than a tenth of the mean distance on average (the identity and maps near it, which
+//!    distort little too) are not symmetries we look for. The lowest distortion wins.
+//! 3. Refine (functional-map style, as in ZoomOut): with the map, the k × k matrix
+//!    C = Φ_kᵀ Φ_k[s] that carries the eigenvectors across it (which also rotates nearly repeated
+//!    eigenvalues' subspaces correctly), then s(p) = nearest Φ_k(p) C, for k growing to the
+//!    spectrum's size.
+
+use crate::embedding::Embedding;
+use crate::nearest::nearest;
+use isoscope_spectral::Spectrum;
+
+/// Settings of [`symmetry_map`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SymmetryOptions {
+    /// Eigenvectors of the initial sign search (the paper's k0 ≤ 20).
+    pub k0: usize,
+    /// How many of them take both signs (2^free patterns are scored).
+    pub free: usize,
+    /// Vertex pairs sampled to score a pattern.
+    pub sample_pairs: usize,
+    /// Refinement rounds per basis size.
+    pub rounds: usize,
+    /// Sign patterns (best first by their initial distortion) refined to the end.
+    pub candidates: usize,
+}
+
+impl Default for SymmetryOptions {
+    fn default() -> Self {
+        SymmetryOptions {
+            k0: 10,
+            free: 6,
+            sample_pairs: 400,
+            rounds: 2,
+            candidates: 4,
+        }
+    }
+}
+
+/// A found symmetry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SymmetryMap {
+    /// `map[p]`: the vertex symmetric to p.
+    pub map: Vec<u32>,
+    /// The sign pattern chosen on the first `k0` eigenvectors.
+    pub signs: Vec<f64>,
+    /// Asymmetry of the value distribution of each of the `k0` eigenvectors (step 1).
+    pub asymmetry: Vec<f64>,
+    /// Geodesic distortion of the final map on the sample, relative to the mean distance.
+    pub distortion: f64,
+    /// Per vertex: the paper's measure (eq. symm, read with |Φ^k|, see docs/METHOD.md)
+    /// |Σ_{k≤k0} |Φ^k(p)| − Σ_{k≤k0} |Φ^k(s(p))||.
+    pub measure: Vec<f64>,
+    /// ε: the 95th percentile of `measure` (pairs beyond it are the least symmetric 5 %).
+    pub epsilon: f64,
+}
+
+/// Deterministic pseudo-random vertex pairs (p ≠ q).
+fn sample_pairs(n: usize, count: usize) -> Vec<(usize, usize)> {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % n as u64) as usize
+    };
+    (0..count)
+        .map(|_| {
+            loop {
+                let (p, q) = (next(), next());
+                if p != q {
+                    break (p, q);
+                }
+            }
+        })
+        .collect()
+}
+
+/// Asymmetry of a value distribution: W1(φ, −φ) / mean|φ|.
+fn asymmetry(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    let w1: f64 = (0..n).map(|i| (s[i] + s[n - 1 - i]).abs()).sum::<f64>() / n as f64;
+    let mean: f64 = v.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
+    w1 / mean.max(f64::MIN_POSITIVE)
+}
+
+/// mean |D(p,q) − D(s(p),s(q))| over `pairs`, relative to mean D(p,q), with `s` given on the
+/// sampled vertices through `lookup`.
+fn distortion(d: &[f32], n: usize, pairs: &[(usize, usize)], s: impl Fn(usize) -> usize) -> f64 {
+    let (mut err, mut total) = (0.0f64, 0.0f64);
+    for &(p, q) in pairs {
+        let a = d[p * n + q] as f64;
+        let b = d[s(p) * n + s(q)] as f64;
+        err += (a - b).abs();
+        total += a;
+    }
+    err / total.max(f64::MIN_POSITIVE)
+}
+
+/// Functional-map refinement of a map in the unscaled eigenbasis: C = Φ_kᵀ Φ_k[s], then
+/// s(p) = nearest Φ_k(p) C, `rounds` times for each k from `k0` to the spectrum's size.
+fn refine(spectrum: &Spectrum, mut map: Vec<u32>, k0: usize, rounds: usize) -> Vec<u32> {
+    let n = spectrum.n;
+    let kmax = spectrum.k();
+    let mut k = k0.min(kmax);
+    loop {
+        let basis = Embedding {
+            n,
+            k,
+            coords: (0..n)
+                .flat_map(|p| (0..k).map(move |j| spectrum.vector(j)[p]))
+                .collect(),
+        };
+        for _ in 0..rounds {
+            // Φ has orthonormal columns, so the least-squares C is Φᵀ Φ[s].
+            let mut c = vec![0.0f64; k * k];
+            for p in 0..n {
+                let x = basis.point(p);
+                let y = basis.point(map[p] as usize);
+                for i in 0..k {
+                    for j in 0..k {
+                        c[i * k + j] += x[i] * y[j];
+                    }
+                }
+            }
+            map = nearest(&basis.transformed(&c), &basis);
+        }
+        if k >= kmax {
+            return map;
+        }
+        k = (k + 2).min(kmax);
+    }
+}
+
+/// The intrinsic symmetry of a shape from its distance matrix `d` (n × n, row-major) and the
+/// spectrum of it (of the raw kernel, |λ| descending).
+pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) -> SymmetryMap {
+    let n = spectrum.n;
+    assert_eq!(d.len(), n * n, "distance matrix and spectrum disagree");
+    let k0 = options.k0.min(spectrum.k()).max(1);
+    let asym: Vec<f64> = (0..k0).map(|j| asymmetry(spectrum.vector(j))).collect();
+    // The eigenvectors free to flip: smallest asymmetry first, never the Perron vector.
+    let mut order: Vec<usize> = (1..k0).collect();
+    order.sort_by(|&a, &b| asym[a].total_cmp(&asym[b]).then(a.cmp(&b)));
+    let free: Vec<usize> = order.into_iter().take(options.free.min(k0 - 1)).collect();
+    let emb = Embedding::from_spectrum(spectrum, k0);
+    let pairs = sample_pairs(n, options.sample_pairs.max(1));
+    // The sampled vertices, as a small embedding to map.
+    let mut sampled: Vec<usize> = pairs.iter().flat_map(|&(p, q)| [p, q]).collect();
+    sampled.sort_unstable();
+    sampled.dedup();
+    let sub = Embedding {
+        n: sampled.len(),
+        k: k0,
+        coords: sampled
+            .iter()
+            .flat_map(|&p| emb.point(p).to_vec())
+            .collect(),
+    };
+    let index_of = |p: usize| sampled.binary_search(&p).expect("sampled vertex");
+    let mean_distance =
+        pairs.iter().map(|&(p, q)| d[p * n + q] as f64).sum::<f64>() / pairs.len() as f64;
+    let mut scored: Vec<(f64, Vec<f64>)> = Vec::new();
+    for pattern in 1u32..(1u32 << free.len()) {
+        let mut signs = vec![1.0; k0];
+        for (b, &j) in free.iter().enumerate() {
+            if pattern & (1 << b) != 0 {
+                signs[j] = -1.0;
+            }
+        }
+        let image = nearest(&sub.flipped(&signs), &emb);
+        // A symmetry worth the name moves points: the identity and maps near it (each point to
+        // a neighbour) have tiny distortion too, so require a mean displacement of at least a
+        // tenth of the mean distance.
+        let moved: f64 = sampled
+            .iter()
+            .zip(&image)
+            .map(|(&p, &s)| d[p * n + s as usize] as f64)
+            .sum::<f64>()
+            / sampled.len() as f64;
+        if moved < 0.1 * mean_distance {
+            continue;
+        }
+        let score = distortion(d, n, &pairs, |p| image[index_of(p)] as usize);
+        scored.push((score, signs));
+    }
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if scored.is_empty() {
+        scored.push((f64::INFINITY, vec![1.0; k0]));
+    }
+    // The best few patterns are refined; the lowest distortion after refinement wins.
+    let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
+    for (_, signs) in scored.into_iter().take(options.candidates.max(1)) {
+        let map = refine(
+            spectrum,
+            nearest(&emb.flipped(&signs), &emb),
+            k0,
+            options.rounds,
+        );
+        let score = distortion(d, n, &pairs, |p| map[p] as usize);
+        if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
+            best = Some((score, signs, map));
+        }
+    }
+    let (_, signs, map) = best.expect("at least one candidate");
+    let final_distortion = distortion(d, n, &pairs, |p| map[p] as usize);
+    let sums: Vec<f64> = (0..n)
+        .map(|p| (0..k0).map(|j| spectrum.vector(j)[p].abs()).sum())
+        .collect();
+    let measure: Vec<f64> = (0..n)
+        .map(|p| (sums[p] - sums[map[p] as usize]).abs())
+        .collect();
+    let mut sorted = measure.clone();
+    sorted.sort_by(f64::total_cmp);
+    let epsilon = sorted[((sorted.len() as f64 * 0.95) as usize).min(sorted.len() - 1)];
+    tracing::debug!(
+        ?signs,
+        distortion = final_distortion,
+        epsilon,
+        "symmetry map"
+    );
+    SymmetryMap {
+        map,
+        signs,
+        asymmetry: asym,
+        distortion: final_distortion,
+        measure,
+        epsilon,
+    }
+}
