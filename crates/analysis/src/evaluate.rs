@@ -72,7 +72,9 @@ mod tests {
     fn exact_maps_score_zero_and_symmetric_flips_are_forgiven_and_counted() {
         // Four points on a line 0-1-2-3 (unit spacing), mirror 0↔3, 1↔2.
         let n = 4;
-        let d: Vec<f32> = (0..16).map(|i| ((i / 4) as f32 - (i % 4) as f32).abs()).collect();
+        let d: Vec<f32> = (0..16)
+            .map(|i| ((i / 4) as f32 - (i % 4) as f32).abs())
+            .collect();
         let truth = [0u32, 1, 2, 3];
         let sym = [3u32, 2, 1, 0];
         let e = map_error(&d, n, 1.0, &truth, &truth, Some(&sym));

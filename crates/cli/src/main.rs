@@ -39,6 +39,8 @@ enum Command {
     Distances(commands::distances::Args),
     /// Top-k eigenpairs of the geodesic distance matrix (.npz).
     Spectrum(commands::spectrum::Args),
+    /// Intrinsic self-symmetry map of a mesh (.ply fields, partner list, ε).
+    Symmetry(commands::symmetry::Args),
 }
 
 fn main() -> ExitCode {
@@ -75,6 +77,7 @@ fn main() -> ExitCode {
         Command::Shapes(a) => commands::shapes::run(a, &ctx),
         Command::Distances(a) => commands::distances::run(a, &ctx),
         Command::Spectrum(a) => commands::spectrum::run(a, &ctx),
+        Command::Symmetry(a) => commands::symmetry::run(a, &ctx),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -685,3 +685,64 @@ fn spectrum_from_a_mesh_and_from_a_cached_matrix() {
         assert!(!d.join("c.npz").exists() && !d.join("c.npy").exists());
     }
 }
+
+#[test]
+fn symmetry_of_the_creature_matches_its_mirror() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let made = isoscope(&[
+        "shapes",
+        "creature",
+        "--vertices",
+        "1200",
+        "-o",
+        &p("c.off"),
+        "--symmetry",
+        &p("truth.txt"),
+    ]);
+    assert_eq!(
+        made.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let o = isoscope(&[
+        "symmetry",
+        &p("c.off"),
+        "-o",
+        &p("sym.ply"),
+        "--map",
+        &p("map.txt"),
+        "--truth",
+        &p("truth.txt"),
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let err = json["mean_error"].as_f64().unwrap();
+    assert!(err <= 0.02, "mean error {err}");
+    let map = std::fs::read_to_string(p("map.txt")).unwrap();
+    let truth = std::fs::read_to_string(p("truth.txt")).unwrap();
+    assert_eq!(map.lines().count(), truth.lines().count());
+    let info = isoscope(&["info", &p("sym.ply")]);
+    assert_eq!(info.status.code(), Some(0));
+    // A truth file of the wrong length is a usage error.
+    std::fs::write(p("short.txt"), "0\n1\n").unwrap();
+    let bad = isoscope(&[
+        "symmetry",
+        &p("c.off"),
+        "-o",
+        &p("x.ply"),
+        "--truth",
+        &p("short.txt"),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("2 ids"));
+    assert!(!d.join("x.ply").exists());
+}

@@ -6,6 +6,7 @@ pub mod distances;
 pub mod info;
 pub mod shapes;
 pub mod spectrum;
+pub mod symmetry;
 
 use isoscope_mesh::MeshError;
 

@@ -1,0 +1,217 @@
+//! `isoscope symmetry`: the intrinsic self-symmetry map of a mesh from the spectrum of its
+//! geodesic distance matrix, as a PLY with per-vertex fields, a partner list and a JSON report.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context as _, Result};
+use isoscope_analysis::{SymmetryOptions, map_error, symmetry_map};
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
+use isoscope_mesh::io::PlyOptions;
+use isoscope_mesh::{SaveOptions, VertexField};
+use isoscope_spectral::{DistanceOperator, Kernel, top_k};
+use serde::Serialize;
+
+use super::{Context, RepairArgs, UsageError, write_id_list};
+use crate::input;
+
+/// Arguments of `isoscope symmetry`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Input mesh (or builtin:NAME[:RES[:POSE]]).
+    mesh: PathBuf,
+    /// Output PLY with fields `partner` (the symmetric vertex), `measure` (the paper's symmetry
+    /// measure) and `displacement` (geodesic distance to the partner).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Also write the map: line p holds the 0-based vertex symmetric to p.
+    #[arg(long)]
+    map: Option<PathBuf>,
+    /// A cached square distance matrix of this mesh (`isoscope distances --symmetrize`).
+    #[arg(long)]
+    distances: Option<PathBuf>,
+    /// Eigenpairs computed (the refinement grows the basis up to this).
+    #[arg(short, default_value_t = 20)]
+    k: usize,
+    /// Eigenvectors of the initial sign search (k0 ≤ 20 in the paper).
+    #[arg(long, default_value_t = 10)]
+    k0: usize,
+    /// Ground truth to evaluate against: a file of partner ids, one per line (as `isoscope
+    /// shapes --symmetry` writes).
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Print a JSON report.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    repair: RepairArgs,
+}
+
+#[derive(Serialize)]
+struct Report {
+    mesh: String,
+    vertices: usize,
+    epsilon: f64,
+    distortion: f64,
+    signs: Vec<f64>,
+    mean_error: Option<f64>,
+    within_quarter: Option<f64>,
+    seconds: f64,
+}
+
+fn read_ids(path: &Path, n: usize) -> Result<Vec<u32>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let mut ids = Vec::with_capacity(n);
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        let v: usize = t.parse().map_err(|_| {
+            UsageError(format!(
+                "{}:{}: expected a vertex id, found {t:?}",
+                path.display(),
+                i + 1
+            ))
+        })?;
+        if v >= n {
+            return Err(UsageError(format!(
+                "{}:{}: vertex id {v} out of range (the mesh has {n} vertices)",
+                path.display(),
+                i + 1
+            ))
+            .into());
+        }
+        ids.push(v as u32);
+    }
+    if ids.len() != n {
+        return Err(UsageError(format!(
+            "{}: {} ids for a mesh of {n} vertices",
+            path.display(),
+            ids.len()
+        ))
+        .into());
+    }
+    Ok(ids)
+}
+
+/// Runs `isoscope symmetry`.
+pub fn run(args: Args, ctx: &Context) -> Result<()> {
+    if args
+        .output
+        .extension()
+        .is_none_or(|e| !e.eq_ignore_ascii_case("ply"))
+    {
+        return Err(UsageError("the symmetry fields are written as .ply".into()).into());
+    }
+    let start = Instant::now();
+    let m = input::load(&args.mesh, &args.repair.options())?;
+    let n = m.mesh.vertex_count();
+    let truth = args.truth.as_deref().map(|p| read_ids(p, n)).transpose()?;
+    if args.k == 0 || args.k > n || args.k0 == 0 || args.k0 > args.k {
+        return Err(UsageError(format!(
+            "-k {} --k0 {}: need 1 ≤ k0 ≤ k ≤ {n}",
+            args.k, args.k0
+        ))
+        .into());
+    }
+    let matrix = match &args.distances {
+        Some(path) => {
+            let d = DistanceMatrix::read_npy(path)?;
+            if d.rows() != n || d.cols() != n {
+                return Err(UsageError(format!(
+                    "{}: a {}×{} matrix for a mesh of {n} vertices",
+                    path.display(),
+                    d.rows(),
+                    d.cols()
+                ))
+                .into());
+            }
+            d
+        }
+        None => {
+            check_fits(n, n, 0)?;
+            let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
+            let all: Vec<u32> = (0..n as u32).collect();
+            let pb = crate::progress::rows_bar(n as u64, ctx.quiet || args.json);
+            let mut d = DistanceMatrix::zeros(n, n)?;
+            solver.solve_rows_into(&all, d.as_mut_slice(), &|k| pb.inc(k as u64));
+            pb.finish_and_clear();
+            d.symmetrize();
+            d
+        }
+    };
+    let d = matrix.as_slice();
+    let op = DistanceOperator::new(d, n, Kernel::Raw)
+        .map_err(|e| UsageError(format!("{}: {e}", args.mesh.display())))?;
+    let spectrum = top_k(&op, args.k, 1e-10).context("eigensolver")?;
+    let options = SymmetryOptions {
+        k0: args.k0,
+        ..Default::default()
+    };
+    let sym = symmetry_map(d, &spectrum, options);
+    let evaluation = truth
+        .as_ref()
+        .map(|t| map_error(d, n, m.mesh.total_area(), &sym.map, t, None));
+    let fields = vec![
+        VertexField {
+            name: "partner".into(),
+            values: sym.map.iter().map(|&s| s as f32).collect(),
+        },
+        VertexField {
+            name: "measure".into(),
+            values: sym.measure.iter().map(|&x| x as f32).collect(),
+        },
+        VertexField {
+            name: "displacement".into(),
+            values: (0..n).map(|p| d[p * n + sym.map[p] as usize]).collect(),
+        },
+    ];
+    let opts = SaveOptions {
+        fields,
+        ply: PlyOptions {
+            ascii: false,
+            double: false,
+        },
+        ..Default::default()
+    };
+    isoscope_mesh::save(&args.output, &m.mesh, &opts)?;
+    if let Some(path) = &args.map {
+        write_id_list(path, &sym.map)?;
+    }
+    let report = Report {
+        mesh: m.path.display().to_string(),
+        vertices: n,
+        epsilon: sym.epsilon,
+        distortion: sym.distortion,
+        signs: sym.signs.clone(),
+        mean_error: evaluation.as_ref().map(|e| e.mean),
+        within_quarter: evaluation.as_ref().map(|e| e.within_quarter),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("vertices      {n}");
+        println!(
+            "epsilon       {:.6}  (95th percentile of the symmetry measure)",
+            sym.epsilon
+        );
+        println!(
+            "distortion    {:.6}  (mean |D(p,q) − D(s(p),s(q))| / mean D)",
+            sym.distortion
+        );
+        if let Some(e) = &evaluation {
+            println!(
+                "vs truth      mean error {:.6} (÷ √area), {:.1} % within 0.25",
+                e.mean,
+                100.0 * e.within_quarter
+            );
+        }
+        if !ctx.quiet {
+            eprintln!("wrote {} ({:.2} s)", args.output.display(), report.seconds);
+        }
+    }
+    Ok(())
+}
