@@ -5,11 +5,15 @@
 // Embedding loops index several parallel arrays by coordinate.
 #![allow(clippy::needless_range_loop)]
 
+pub mod correspondence;
+pub mod distortion;
 pub mod embedding;
 pub mod evaluate;
 pub mod nearest;
+pub mod refine;
 pub mod symmetry;
 
+pub use correspondence::{Correspondence, CorrespondenceOptions, correspond};
 pub use embedding::Embedding;
 pub use evaluate::{MapError, map_error};
 pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};

@@ -17,8 +17,10 @@
 //!    eigenvalues' subspaces correctly), then s(p) = nearest Φ_k(p) C, for k growing to the
 //!    spectrum's size.
 
+use crate::distortion::{asymmetry, distortion, sample_pairs};
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
+use crate::refine::refine_map;
 use isoscope_spectral::Spectrum;
 
 /// Settings of [`symmetry_map`].
@@ -64,85 +66,6 @@ pub struct SymmetryMap {
     pub measure: Vec<f64>,
     /// ε: the 95th percentile of `measure` (pairs beyond it are the least symmetric 5 %).
     pub epsilon: f64,
-}
-
-/// Deterministic pseudo-random vertex pairs (p ≠ q).
-fn sample_pairs(n: usize, count: usize) -> Vec<(usize, usize)> {
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state % n as u64) as usize
-    };
-    (0..count)
-        .map(|_| {
-            loop {
-                let (p, q) = (next(), next());
-                if p != q {
-                    break (p, q);
-                }
-            }
-        })
-        .collect()
-}
-
-/// Asymmetry of a value distribution: W1(φ, −φ) / mean|φ|.
-fn asymmetry(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    let w1: f64 = (0..n).map(|i| (s[i] + s[n - 1 - i]).abs()).sum::<f64>() / n as f64;
-    let mean: f64 = v.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
-    w1 / mean.max(f64::MIN_POSITIVE)
-}
-
-/// mean |D(p,q) − D(s(p),s(q))| over `pairs`, relative to mean D(p,q), with `s` given on the
-/// sampled vertices through `lookup`.
-fn distortion(d: &[f32], n: usize, pairs: &[(usize, usize)], s: impl Fn(usize) -> usize) -> f64 {
-    let (mut err, mut total) = (0.0f64, 0.0f64);
-    for &(p, q) in pairs {
-        let a = d[p * n + q] as f64;
-        let b = d[s(p) * n + s(q)] as f64;
-        err += (a - b).abs();
-        total += a;
-    }
-    err / total.max(f64::MIN_POSITIVE)
-}
-
-/// Functional-map refinement of a map in the unscaled eigenbasis: C = Φ_kᵀ Φ_k[s], then
-/// s(p) = nearest Φ_k(p) C, `rounds` times for each k from `k0` to the spectrum's size.
-fn refine(spectrum: &Spectrum, mut map: Vec<u32>, k0: usize, rounds: usize) -> Vec<u32> {
-    let n = spectrum.n;
-    let kmax = spectrum.k();
-    let mut k = k0.min(kmax);
-    loop {
-        let basis = Embedding {
-            n,
-            k,
-            coords: (0..n)
-                .flat_map(|p| (0..k).map(move |j| spectrum.vector(j)[p]))
-                .collect(),
-        };
-        for _ in 0..rounds {
-            // Φ has orthonormal columns, so the least-squares C is Φᵀ Φ[s].
-            let mut c = vec![0.0f64; k * k];
-            for p in 0..n {
-                let x = basis.point(p);
-                let y = basis.point(map[p] as usize);
-                for i in 0..k {
-                    for j in 0..k {
-                        c[i * k + j] += x[i] * y[j];
-                    }
-                }
-            }
-            map = nearest(&basis.transformed(&c), &basis);
-        }
-        if k >= kmax {
-            return map;
-        }
-        k = (k + 2).min(kmax);
-    }
 }
 
 /// The intrinsic symmetry of a shape from its distance matrix `d` (n × n, row-major) and the
@@ -194,7 +117,7 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
         if moved < 0.1 * mean_distance {
             continue;
         }
-        let score = distortion(d, n, &pairs, |p| image[index_of(p)] as usize);
+        let score = distortion(d, n, d, n, &pairs, |p| image[index_of(p)] as usize);
         scored.push((score, signs));
     }
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -204,19 +127,20 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
     // The best few patterns are refined; the lowest distortion after refinement wins.
     let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
     for (_, signs) in scored.into_iter().take(options.candidates.max(1)) {
-        let map = refine(
+        let map = refine_map(
+            spectrum,
             spectrum,
             nearest(&emb.flipped(&signs), &emb),
             k0,
             options.rounds,
         );
-        let score = distortion(d, n, &pairs, |p| map[p] as usize);
+        let score = distortion(d, n, d, n, &pairs, |p| map[p] as usize);
         if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
             best = Some((score, signs, map));
         }
     }
     let (_, signs, map) = best.expect("at least one candidate");
-    let final_distortion = distortion(d, n, &pairs, |p| map[p] as usize);
+    let final_distortion = distortion(d, n, d, n, &pairs, |p| map[p] as usize);
     let sums: Vec<f64> = (0..n)
         .map(|p| (0..k0).map(|j| spectrum.vector(j)[p].abs()).sum())
         .collect();

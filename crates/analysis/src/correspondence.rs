@@ -1,0 +1,164 @@
+//! Correspondence X → Y between two (near-)isometric shapes with no prior map, no landmarks and
+//! no use of vertex order: only the two distance matrices and their spectra.
+//!
+//! 1. Embeddings: p ↦ (√|λ_j| φ_j(p))_{j<k0} for each shape, divided by area^¼. This is
+//!    independent of the sampling density (φ ~ 1/√n, λ ~ n·mean distance) and of scale, so the
+//!    two clouds are comparable up to the sign of each eigenvector (and rotations within nearly
+//!    repeated eigenvalues, left to step 4).
+//! 2. Signs: both spectra follow the third-moment convention (isoscope_spectral::eigen), which
+//!    fixes the sign of every eigenvector with a skewed value distribution the same way on both
+//!    shapes. The `free` eigenvectors least skewed on either shape take both signs: 2^free
+//!    hypotheses (the Perron vector is never flipped).
+//! 3. Score: each hypothesis maps a sample of X's vertices to their nearest neighbours in Y's
+//!    embedding and is scored by the geodesic distortion mean |D_X(p,q) − D_Y(π(p),π(q))| /
+//!    mean D_X on sampled pairs — where D_g itself decides between hypotheses.
+//! 4. Refine the best few (functional maps, growing k: [`crate::refine::refine_map`]) and keep
+//!    the least distorted. A shape's intrinsic symmetry makes two maps equally good: which one
+//!    comes out is not defined (evaluation forgives the flip and counts it).
+
+use isoscope_spectral::Spectrum;
+
+use crate::distortion::{asymmetry, distortion, sample_pairs};
+use crate::embedding::Embedding;
+use crate::nearest::nearest;
+use crate::refine::refine_map;
+
+/// Settings of [`correspond`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorrespondenceOptions {
+    /// Eigenvectors of the sign search (the paper's k0 ≤ 20).
+    pub k0: usize,
+    /// How many of them take both signs.
+    pub free: usize,
+    /// Vertex pairs of X sampled to score a hypothesis.
+    pub sample_pairs: usize,
+    /// Refinement rounds per basis size.
+    pub rounds: usize,
+    /// Hypotheses refined to the end.
+    pub candidates: usize,
+}
+
+impl Default for CorrespondenceOptions {
+    fn default() -> Self {
+        CorrespondenceOptions {
+            k0: 10,
+            free: 6,
+            sample_pairs: 400,
+            rounds: 2,
+            candidates: 4,
+        }
+    }
+}
+
+/// A map X → Y and its measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Correspondence {
+    /// `map[p]`: the vertex of Y matched to vertex p of X.
+    pub map: Vec<u32>,
+    /// Sign of each of the first k0 eigenvectors of Y relative to X's.
+    pub signs: Vec<f64>,
+    /// Geodesic distortion of the map on the sample (relative to the mean distance of X).
+    pub distortion: f64,
+    /// The paper's correspondence error C_XY = Σ_{k≤k0} |Φ̄_X^k − Φ̄_Y^k∘π|_2 with Φ̄ = √n·φ (unit
+    /// mean square, so shapes of different vertex counts compare) and the signs above.
+    pub c_xy: f64,
+    /// Per vertex of X: |Φ̄_X(p) − Φ̄_Y(π(p))|_2 over the first k0 eigenvectors — small where the
+    /// two shapes agree (the stability field of the paper's eq. stable).
+    pub stability: Vec<f64>,
+}
+
+/// The correspondence from X to Y; `dx`, `dy` are their distance matrices (row-major, square),
+/// `x`, `y` the spectra of their raw kernels (|λ| descending), `area_x`, `area_y` their areas.
+pub fn correspond(
+    dx: &[f32],
+    x: &Spectrum,
+    area_x: f64,
+    dy: &[f32],
+    y: &Spectrum,
+    area_y: f64,
+    options: CorrespondenceOptions,
+) -> Correspondence {
+    let (nx, ny) = (x.n, y.n);
+    assert_eq!(
+        dx.len(),
+        nx * nx,
+        "X's distance matrix and spectrum disagree"
+    );
+    assert_eq!(
+        dy.len(),
+        ny * ny,
+        "Y's distance matrix and spectrum disagree"
+    );
+    let k0 = options.k0.min(x.k()).min(y.k()).max(1);
+    let scale = |e: Embedding, area: f64| {
+        let s = area.powf(-0.25);
+        Embedding {
+            coords: e.coords.iter().map(|c| c * s).collect(),
+            ..e
+        }
+    };
+    let ex = scale(Embedding::from_spectrum(x, k0), area_x);
+    let ey = scale(Embedding::from_spectrum(y, k0), area_y);
+    let skew: Vec<f64> = (0..k0)
+        .map(|j| asymmetry(x.vector(j)).min(asymmetry(y.vector(j))))
+        .collect();
+    let mut order: Vec<usize> = (1..k0).collect();
+    order.sort_by(|&a, &b| skew[a].total_cmp(&skew[b]).then(a.cmp(&b)));
+    let free: Vec<usize> = order.into_iter().take(options.free.min(k0 - 1)).collect();
+    let pairs = sample_pairs(nx, options.sample_pairs.max(1));
+    let mut sampled: Vec<usize> = pairs.iter().flat_map(|&(p, q)| [p, q]).collect();
+    sampled.sort_unstable();
+    sampled.dedup();
+    let sub = Embedding {
+        n: sampled.len(),
+        k: k0,
+        coords: sampled.iter().flat_map(|&p| ex.point(p).to_vec()).collect(),
+    };
+    let index_of = |p: usize| sampled.binary_search(&p).expect("sampled vertex");
+    let mut scored: Vec<(f64, Vec<f64>)> = (0u32..(1u32 << free.len()))
+        .map(|pattern| {
+            let mut signs = vec![1.0; k0];
+            for (b, &j) in free.iter().enumerate() {
+                if pattern & (1 << b) != 0 {
+                    signs[j] = -1.0;
+                }
+            }
+            let image = nearest(&sub.flipped(&signs), &ey);
+            let score = distortion(dx, nx, dy, ny, &pairs, |p| image[index_of(p)] as usize);
+            (score, signs)
+        })
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
+    for (_, signs) in scored.into_iter().take(options.candidates.max(1)) {
+        let map = refine_map(x, y, nearest(&ex.flipped(&signs), &ey), k0, options.rounds);
+        let score = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
+        if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
+            best = Some((score, signs, map));
+        }
+    }
+    let (dist, signs, map) = best.expect("at least one hypothesis");
+    // C_XY and the stability field with Φ̄ = √n φ.
+    let (sx, sy) = ((nx as f64).sqrt(), (ny as f64).sqrt());
+    let mut c_xy = 0.0;
+    let mut stability = vec![0.0f64; nx];
+    for k in 0..k0 {
+        let (vx, vy) = (x.vector(k), y.vector(k));
+        let mut sq = 0.0;
+        for p in 0..nx {
+            let diff = signs[k] * sx * vx[p] - sy * vy[map[p] as usize];
+            sq += diff * diff;
+            stability[p] += diff * diff;
+        }
+        c_xy += (sq / nx as f64).sqrt();
+    }
+    stability.iter_mut().for_each(|s| *s = s.sqrt());
+    tracing::debug!(distortion = dist, c_xy, "correspondence");
+    Correspondence {
+        map,
+        signs,
+        distortion: dist,
+        c_xy,
+        stability,
+    }
+}

@@ -1,0 +1,53 @@
+//! Scores shared by the map searches: sampled vertex pairs, the geodesic distortion of a map,
+//! the asymmetry of an eigenvector's value distribution.
+
+/// Deterministic pseudo-random vertex pairs (p ≠ q).
+pub fn sample_pairs(n: usize, count: usize) -> Vec<(usize, usize)> {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % n as u64) as usize
+    };
+    (0..count)
+        .map(|_| {
+            loop {
+                let (p, q) = (next(), next());
+                if p != q {
+                    break (p, q);
+                }
+            }
+        })
+        .collect()
+}
+
+/// Asymmetry of a value distribution: W1(φ, −φ) / mean|φ|.
+pub fn asymmetry(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    let w1: f64 = (0..n).map(|i| (s[i] + s[n - 1 - i]).abs()).sum::<f64>() / n as f64;
+    let mean: f64 = v.iter().map(|x| x.abs()).sum::<f64>() / n as f64;
+    w1 / mean.max(f64::MIN_POSITIVE)
+}
+
+/// mean |D_X(p,q) − D_Y(s(p),s(q))| over `pairs`, relative to mean D_X(p,q): how far the map
+/// `s` from X to Y is from an isometry (X = Y for a self-map).
+pub fn distortion(
+    dx: &[f32],
+    nx: usize,
+    dy: &[f32],
+    ny: usize,
+    pairs: &[(usize, usize)],
+    s: impl Fn(usize) -> usize,
+) -> f64 {
+    let (mut err, mut total) = (0.0f64, 0.0f64);
+    for &(p, q) in pairs {
+        let a = dx[p * nx + q] as f64;
+        let b = dy[s(p) * ny + s(q)] as f64;
+        err += (a - b).abs();
+        total += a;
+    }
+    err / total.max(f64::MIN_POSITIVE)
+}

@@ -1,0 +1,106 @@
+//! Pose-to-pose correspondence of the procedural creature with no prior map: Y's vertices are
+//! renumbered at random, so vertex order cannot help; the truth is the renumbering.
+
+use isoscope_analysis::{CorrespondenceOptions, correspond, map_error};
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
+use isoscope_mesh::{Topology, TriMesh, shapes};
+use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+
+fn distances(mesh: &TriMesh) -> Vec<f32> {
+    let topo = Topology::build(mesh);
+    let n = mesh.vertex_count();
+    let fim = FimSolver::new(mesh, &topo, FimOptions::default());
+    let all: Vec<u32> = (0..n as u32).collect();
+    let (rows, _) = fim.solve_rows(&all);
+    let mut dm = DistanceMatrix::from_rows(n, n, rows);
+    dm.symmetrize();
+    dm.as_slice().to_vec()
+}
+
+fn spectrum(d: &[f32], n: usize) -> Spectrum {
+    top_k(
+        &DistanceOperator::new(d, n, Kernel::Raw).unwrap(),
+        20,
+        1e-10,
+    )
+    .unwrap()
+}
+
+/// `mesh` with vertex i moved to position perm[i] (new id of old vertex i).
+fn renumbered(mesh: &TriMesh, perm: &[u32]) -> TriMesh {
+    let mut positions = vec![[0.0; 3]; mesh.vertex_count()];
+    for (old, &new) in perm.iter().enumerate() {
+        positions[new as usize] = mesh.positions[old];
+    }
+    let triangles = mesh
+        .triangles
+        .iter()
+        .map(|t| t.map(|v| perm[v as usize]))
+        .collect();
+    TriMesh::new(positions, triangles)
+}
+
+#[test]
+fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
+    let x = shapes::creature_with_vertices(1500, 0.0);
+    let y0 = shapes::creature_with_vertices(1500, 1.0);
+    let n = x.mesh.vertex_count();
+    assert_eq!(n, y0.mesh.vertex_count());
+    // A fixed shuffle: new id of old vertex i.
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    let mut state = 12345u64;
+    for i in (1..n).rev() {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1);
+        perm.swap(i, (state >> 33) as usize % (i + 1));
+    }
+    let y = renumbered(&y0.mesh, &perm);
+    let (dx, dy) = (distances(&x.mesh), distances(&y));
+    let (sx, sy) = (spectrum(&dx, n), spectrum(&dy, n));
+    let c = correspond(
+        &dx,
+        &sx,
+        x.mesh.total_area(),
+        &dy,
+        &sy,
+        y.total_area(),
+        CorrespondenceOptions::default(),
+    );
+    // Truth: vertex p of X is vertex perm[p] of Y; Y's mirror: perm ∘ mirror ∘ perm⁻¹.
+    let mut inverse = vec![0u32; n];
+    for (old, &new) in perm.iter().enumerate() {
+        inverse[new as usize] = old as u32;
+    }
+    let sym_y: Vec<u32> = (0..n)
+        .map(|q| perm[y0.symmetry[inverse[q] as usize] as usize])
+        .collect();
+    let err = map_error(&dy, n, y.total_area(), &c.map, &perm, Some(&sym_y));
+    eprintln!(
+        "creature pose 0 → 1 ({n} v, Y shuffled): mean error {:.4} (flipped: {}), {:.1} % within 0.25, distortion {:.4}, C_XY {:.3}",
+        err.mean,
+        err.flipped,
+        100.0 * err.within_quarter,
+        c.distortion,
+        c.c_xy
+    );
+    assert!(err.mean <= 0.02, "mean error {}", err.mean);
+    // Renumbering Y renumbers the result and nothing else (up to the eigensolver's rounding,
+    // which may flip a near-tie of the nearest-neighbour search).
+    let dy0 = distances(&y0.mesh);
+    let sy0 = spectrum(&dy0, n);
+    let c0 = correspond(
+        &dx,
+        &sx,
+        x.mesh.total_area(),
+        &dy0,
+        &sy0,
+        y0.mesh.total_area(),
+        CorrespondenceOptions::default(),
+    );
+    let same = (0..n)
+        .filter(|&p| c.map[p] == perm[c0.map[p] as usize])
+        .count();
+    assert!(
+        same * 100 >= n * 99,
+        "{same} of {n} agree after renumbering Y"
+    );
+}
