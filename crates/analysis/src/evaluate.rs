@@ -18,13 +18,6 @@ pub struct MapError {
     pub flipped: bool,
 }
 
-fn errors(d_y: &[f32], n_y: usize, map: &[u32], truth: &[u32], scale: f64) -> Vec<f64> {
-    map.iter()
-        .zip(truth)
-        .map(|(&a, &b)| d_y[a as usize * n_y + b as usize] as f64 / scale)
-        .collect()
-}
-
 /// The errors of `map` (source vertex → Y vertex) against `truth` (the same), with distances of
 /// Y from `d_y` (n_y × n_y) and Y's surface area. With `symmetry` (Y's symmetry map), a map
 /// closer to `symmetry ∘ truth` is measured against that instead and marked `flipped`.
@@ -37,13 +30,44 @@ pub fn map_error(
     symmetry: Option<&[u32]>,
 ) -> MapError {
     assert_eq!(map.len(), truth.len(), "map and truth of different length");
+    let points: Vec<u32> = (0..map.len() as u32).collect();
+    let flipped: Option<Vec<u32>> =
+        symmetry.map(|s| truth.iter().map(|&t| s[t as usize]).collect());
+    map_error_at(d_y, n_y, area_y, map, &points, truth, flipped.as_deref())
+}
+
+/// The errors of `map` at the source vertices `points` only, whose true images are `truth` (and,
+/// for the symmetric ground truth, `flipped_truth`): the form of benchmark ground truth that
+/// lists corresponding points (BCICP `.vts`). The whole map counts as flipped when it is closer
+/// to the flipped truth on average.
+pub fn map_error_at(
+    d_y: &[f32],
+    n_y: usize,
+    area_y: f64,
+    map: &[u32],
+    points: &[u32],
+    truth: &[u32],
+    flipped_truth: Option<&[u32]>,
+) -> MapError {
+    assert_eq!(
+        points.len(),
+        truth.len(),
+        "points and truth of different length"
+    );
     let scale = area_y.sqrt();
-    let mut per_point = errors(d_y, n_y, map, truth, scale);
+    let errors = |t: &[u32]| -> Vec<f64> {
+        points
+            .iter()
+            .zip(t)
+            .map(|(&p, &q)| d_y[map[p as usize] as usize * n_y + q as usize] as f64 / scale)
+            .collect()
+    };
     let mean_of = |e: &[f64]| e.iter().sum::<f64>() / e.len().max(1) as f64;
+    let mut per_point = errors(truth);
     let mut flipped = false;
-    if let Some(sym) = symmetry {
-        let flipped_truth: Vec<u32> = truth.iter().map(|&t| sym[t as usize]).collect();
-        let alt = errors(d_y, n_y, map, &flipped_truth, scale);
+    if let Some(ft) = flipped_truth {
+        assert_eq!(ft.len(), points.len(), "flipped truth of different length");
+        let alt = errors(ft);
         if mean_of(&alt) < mean_of(&per_point) {
             per_point = alt;
             flipped = true;

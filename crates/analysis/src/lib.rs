@@ -15,5 +15,5 @@ pub mod symmetry;
 
 pub use correspondence::{Correspondence, CorrespondenceOptions, correspond};
 pub use embedding::Embedding;
-pub use evaluate::{MapError, map_error};
+pub use evaluate::{MapError, map_error, map_error_at};
 pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};

@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input or usage (a broken mesh file, a bad argument), 1 any other
 //! failure. Errors print one line; `-v` adds the cause chain.
 
+mod analysed;
 mod commands;
 mod input;
 mod progress;
@@ -41,6 +42,10 @@ enum Command {
     Spectrum(commands::spectrum::Args),
     /// Intrinsic self-symmetry map of a mesh (.ply fields, partner list, ε).
     Symmetry(commands::symmetry::Args),
+    /// Vertex map X → Y with no prior map (map.txt, C_XY, distortion, evaluation).
+    Correspond(commands::correspond::Args),
+    /// Geodesic error of a map X → Y against ground truth.
+    Evaluate(commands::correspond::EvaluateArgs),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +83,8 @@ fn main() -> ExitCode {
         Command::Distances(a) => commands::distances::run(a, &ctx),
         Command::Spectrum(a) => commands::spectrum::run(a, &ctx),
         Command::Symmetry(a) => commands::symmetry::run(a, &ctx),
+        Command::Correspond(a) => commands::correspond::run(a, &ctx),
+        Command::Evaluate(a) => commands::correspond::run_evaluate(a, &ctx),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
 //! The subcommands, one module each.
 
 pub mod convert;
+pub mod correspond;
 pub mod decimate;
 pub mod distances;
 pub mod info;

@@ -1,12 +1,11 @@
 //! `isoscope symmetry`: the intrinsic self-symmetry map of a mesh from the spectrum of its
 //! geodesic distance matrix, as a PLY with per-vertex fields, a partner list and a JSON report.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
 use isoscope_analysis::{SymmetryOptions, map_error, symmetry_map};
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
 use isoscope_spectral::{DistanceOperator, Kernel, top_k};
@@ -59,43 +58,6 @@ struct Report {
     seconds: f64,
 }
 
-fn read_ids(path: &Path, n: usize) -> Result<Vec<u32>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    let mut ids = Vec::with_capacity(n);
-    for (i, line) in text.lines().enumerate() {
-        let t = line.trim();
-        if t.is_empty() {
-            continue;
-        }
-        let v: usize = t.parse().map_err(|_| {
-            UsageError(format!(
-                "{}:{}: expected a vertex id, found {t:?}",
-                path.display(),
-                i + 1
-            ))
-        })?;
-        if v >= n {
-            return Err(UsageError(format!(
-                "{}:{}: vertex id {v} out of range (the mesh has {n} vertices)",
-                path.display(),
-                i + 1
-            ))
-            .into());
-        }
-        ids.push(v as u32);
-    }
-    if ids.len() != n {
-        return Err(UsageError(format!(
-            "{}: {} ids for a mesh of {n} vertices",
-            path.display(),
-            ids.len()
-        ))
-        .into());
-    }
-    Ok(ids)
-}
-
 /// Runs `isoscope symmetry`.
 pub fn run(args: Args, ctx: &Context) -> Result<()> {
     if args
@@ -108,7 +70,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let start = Instant::now();
     let m = input::load(&args.mesh, &args.repair.options())?;
     let n = m.mesh.vertex_count();
-    let truth = args.truth.as_deref().map(|p| read_ids(p, n)).transpose()?;
+    let truth = args
+        .truth
+        .as_deref()
+        .map(|p| crate::analysed::read_ids(p, n, Some(n), false))
+        .transpose()?;
     if args.k == 0 || args.k > n || args.k0 == 0 || args.k0 > args.k {
         return Err(UsageError(format!(
             "-k {} --k0 {}: need 1 ≤ k0 ≤ k ≤ {n}",
@@ -116,32 +82,8 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         ))
         .into());
     }
-    let matrix = match &args.distances {
-        Some(path) => {
-            let d = DistanceMatrix::read_npy(path)?;
-            if d.rows() != n || d.cols() != n {
-                return Err(UsageError(format!(
-                    "{}: a {}×{} matrix for a mesh of {n} vertices",
-                    path.display(),
-                    d.rows(),
-                    d.cols()
-                ))
-                .into());
-            }
-            d
-        }
-        None => {
-            check_fits(n, n, 0)?;
-            let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
-            let all: Vec<u32> = (0..n as u32).collect();
-            let pb = crate::progress::rows_bar(n as u64, ctx.quiet || args.json);
-            let mut d = DistanceMatrix::zeros(n, n)?;
-            solver.solve_rows_into(&all, d.as_mut_slice(), &|k| pb.inc(k as u64));
-            pb.finish_and_clear();
-            d.symmetrize();
-            d
-        }
-    };
+    let matrix =
+        crate::analysed::distance_matrix(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
     let d = matrix.as_slice();
     let op = DistanceOperator::new(d, n, Kernel::Raw)
         .map_err(|e| UsageError(format!("{}: {e}", args.mesh.display())))?;

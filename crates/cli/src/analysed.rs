@@ -1,0 +1,132 @@
+//! Loading a shape for the analyses: the mesh, its geodesic distance matrix (computed with the
+//! CPU FIM and symmetrised, with a progress bar, or read from a cached `D.npy`) and its spectrum.
+
+use std::path::Path;
+
+use anyhow::{Context as _, Result};
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
+use isoscope_mesh::{LoadedMesh, RepairOptions};
+use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+
+use crate::commands::UsageError;
+use crate::input;
+
+/// A mesh with its distances and spectrum.
+pub struct Analysed {
+    /// The mesh as loaded.
+    pub mesh: LoadedMesh,
+    /// Its symmetric all-pairs geodesic distance matrix.
+    pub distances: DistanceMatrix,
+    /// Top-k eigenpairs of the raw D_g.
+    pub spectrum: Spectrum,
+}
+
+/// The distance matrix of `m`: read from `cached` (checked square and of m's size) or computed.
+pub fn distance_matrix(
+    m: &LoadedMesh,
+    cached: Option<&Path>,
+    quiet: bool,
+) -> Result<DistanceMatrix> {
+    let n = m.mesh.vertex_count();
+    if let Some(path) = cached {
+        let d = DistanceMatrix::read_npy(path)?;
+        if d.rows() != n || d.cols() != n {
+            return Err(UsageError(format!(
+                "{}: a {}×{} matrix for a mesh of {n} vertices",
+                path.display(),
+                d.rows(),
+                d.cols()
+            ))
+            .into());
+        }
+        return Ok(d);
+    }
+    check_fits(n, n, 0)?;
+    let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
+    let all: Vec<u32> = (0..n as u32).collect();
+    let pb = crate::progress::rows_bar(n as u64, quiet);
+    let mut d = DistanceMatrix::zeros(n, n)?;
+    solver.solve_rows_into(&all, d.as_mut_slice(), &|k| pb.inc(k as u64));
+    pb.finish_and_clear();
+    d.symmetrize();
+    Ok(d)
+}
+
+/// Loads `arg`, its distances and `k` eigenpairs.
+pub fn analyse(
+    arg: &Path,
+    cached: Option<&Path>,
+    k: usize,
+    repair: &RepairOptions,
+    quiet: bool,
+) -> Result<Analysed> {
+    let mesh = input::load(arg, repair)?;
+    let n = mesh.mesh.vertex_count();
+    if k == 0 || k > n {
+        return Err(UsageError(format!("-k {k}: between 1 and {n} for {}", arg.display())).into());
+    }
+    let distances = distance_matrix(&mesh, cached, quiet)?;
+    let op = DistanceOperator::new(distances.as_slice(), n, Kernel::Raw)
+        .map_err(|e| UsageError(format!("{}: {e}", arg.display())))?;
+    let spectrum =
+        top_k(&op, k, 1e-10).with_context(|| format!("eigensolver on {}", arg.display()))?;
+    Ok(Analysed {
+        mesh,
+        distances,
+        spectrum,
+    })
+}
+
+/// Reads 0-based vertex ids, one per line, each below `n`; `count` ids when given.
+pub fn read_ids(path: &Path, n: usize, count: Option<usize>, one_based: bool) -> Result<Vec<u32>> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("{}: cannot read ({e})", path.display())))?;
+    let mut ids = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.split_whitespace().next().unwrap_or("");
+        if t.is_empty() {
+            continue;
+        }
+        let v: usize = t.parse().map_err(|_| {
+            UsageError(format!(
+                "{}:{}: expected a vertex id, found {t:?}",
+                path.display(),
+                i + 1
+            ))
+        })?;
+        let v = if one_based {
+            v.checked_sub(1).ok_or_else(|| {
+                UsageError(format!(
+                    "{}:{}: id 0 in a 1-based list",
+                    path.display(),
+                    i + 1
+                ))
+            })?
+        } else {
+            v
+        };
+        if v >= n {
+            return Err(UsageError(format!(
+                "{}:{}: vertex id {t} out of range (the mesh has {n} vertices)",
+                path.display(),
+                i + 1
+            ))
+            .into());
+        }
+        ids.push(v as u32);
+    }
+    if let Some(c) = count
+        && ids.len() != c
+    {
+        return Err(UsageError(format!(
+            "{}: {} ids, expected {c}",
+            path.display(),
+            ids.len()
+        ))
+        .into());
+    }
+    if ids.is_empty() {
+        return Err(UsageError(format!("{}: no vertex ids", path.display())).into());
+    }
+    Ok(ids)
+}

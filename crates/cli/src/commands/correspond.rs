@@ -1,0 +1,278 @@
+//! `isoscope correspond X Y`: a vertex map X → Y with no prior map, from the two distance
+//! matrices and spectra; `isoscope evaluate X Y --map`: its geodesic error against ground truth.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Result;
+use isoscope_analysis::{CorrespondenceOptions, MapError, correspond, map_error_at};
+use isoscope_mesh::io::PlyOptions;
+use isoscope_mesh::{SaveOptions, VertexField};
+use serde::Serialize;
+
+use super::{Context, RepairArgs, UsageError, write_id_list};
+use crate::analysed::{analyse, distance_matrix, read_ids};
+use crate::input;
+
+/// Ground truth options shared by `correspond` and `evaluate`.
+#[derive(clap::Args, Debug)]
+pub struct TruthArgs {
+    /// Ground truth: `identity` (same vertex numbering) or `A.vts,B.vts` (1-based lists of
+    /// corresponding vertices, line k of one ↔ line k of the other, as in BCICP).
+    #[arg(long)]
+    gt: Option<String>,
+    /// The symmetric ground truth, to forgive (and count) a left/right flip: a `B.sym.vts` list
+    /// (with `--gt A.vts,B.vts`) or a partner list of Y's vertices, 0-based (with `identity`).
+    #[arg(long, requires = "gt")]
+    flip: Option<PathBuf>,
+}
+
+/// Arguments of `isoscope correspond`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The source shape X (mesh or builtin:…).
+    x: PathBuf,
+    /// The target shape Y.
+    y: PathBuf,
+    /// Output map: line p holds the 0-based vertex of Y matched to vertex p of X.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Cached distance matrix of X (`isoscope distances --symmetrize`).
+    #[arg(long)]
+    distances_x: Option<PathBuf>,
+    /// Cached distance matrix of Y.
+    #[arg(long)]
+    distances_y: Option<PathBuf>,
+    /// Also write X with fields `stability` (|Φ̄_X(p) − Φ̄_Y(π(p))|) and `image` (π(p)) as PLY.
+    #[arg(long)]
+    fields: Option<PathBuf>,
+    /// Eigenpairs per shape (the refinement grows the basis up to this).
+    #[arg(short, default_value_t = 20)]
+    k: usize,
+    /// Eigenvectors of the sign search.
+    #[arg(long, default_value_t = 10)]
+    k0: usize,
+    #[command(flatten)]
+    truth: TruthArgs,
+    /// Print a JSON report.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    repair: RepairArgs,
+}
+
+/// Arguments of `isoscope evaluate`.
+#[derive(clap::Args, Debug)]
+pub struct EvaluateArgs {
+    /// The source shape X.
+    x: PathBuf,
+    /// The target shape Y.
+    y: PathBuf,
+    /// The map to evaluate (one 0-based Y vertex per vertex of X).
+    #[arg(long)]
+    map: PathBuf,
+    /// Cached distance matrix of Y.
+    #[arg(long)]
+    distances_y: Option<PathBuf>,
+    #[command(flatten)]
+    truth: TruthArgs,
+    /// Print a JSON report.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    repair: RepairArgs,
+}
+
+#[derive(Serialize)]
+struct Evaluation {
+    mean_error: f64,
+    within_quarter: f64,
+    flipped: bool,
+    points: usize,
+    curve: Vec<(f64, f64)>,
+}
+
+impl From<&MapError> for Evaluation {
+    fn from(e: &MapError) -> Self {
+        Evaluation {
+            mean_error: e.mean,
+            within_quarter: e.within_quarter,
+            flipped: e.flipped,
+            points: e.per_point.len(),
+            curve: e.curve.clone(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Report {
+    x: String,
+    y: String,
+    vertices_x: usize,
+    vertices_y: usize,
+    c_xy: f64,
+    distortion: f64,
+    evaluation: Option<Evaluation>,
+    seconds: f64,
+}
+
+/// Evaluates `map` (X → Y) against the ground truth options.
+fn evaluate_map(
+    truth: &TruthArgs,
+    map: &[u32],
+    nx: usize,
+    y: &isoscope_mesh::LoadedMesh,
+    dy: &[f32],
+) -> Result<Option<MapError>> {
+    let Some(gt) = &truth.gt else {
+        return Ok(None);
+    };
+    let ny = y.mesh.vertex_count();
+    let (points, targets, flipped) = if gt == "identity" {
+        if nx != ny {
+            return Err(
+                UsageError(format!("--gt identity: X has {nx} vertices and Y {ny}")).into(),
+            );
+        }
+        let points: Vec<u32> = (0..nx as u32).collect();
+        let flipped = truth
+            .flip
+            .as_deref()
+            .map(|p| read_ids(p, ny, Some(ny), false))
+            .transpose()?;
+        (points.clone(), points, flipped)
+    } else {
+        let (a, b) = gt
+            .split_once(',')
+            .ok_or_else(|| UsageError(format!("--gt {gt}: `identity` or `A.vts,B.vts`")))?;
+        let points = read_ids(Path::new(a), nx, None, true)?;
+        let targets = read_ids(Path::new(b), ny, Some(points.len()), true)?;
+        let flipped = truth
+            .flip
+            .as_deref()
+            .map(|p| read_ids(p, ny, Some(points.len()), true))
+            .transpose()?;
+        (points, targets, flipped)
+    };
+    Ok(Some(map_error_at(
+        dy,
+        ny,
+        y.mesh.total_area(),
+        map,
+        &points,
+        &targets,
+        flipped.as_deref(),
+    )))
+}
+
+fn print_evaluation(e: &MapError) {
+    println!(
+        "vs truth      mean error {:.4} (÷ √area Y), {:.1} % within 0.25, {} points{}",
+        e.mean,
+        100.0 * e.within_quarter,
+        e.per_point.len(),
+        if e.flipped {
+            ", symmetric flip forgiven"
+        } else {
+            ""
+        }
+    );
+}
+
+/// Runs `isoscope correspond`.
+pub fn run(args: Args, ctx: &Context) -> Result<()> {
+    let start = Instant::now();
+    let quiet = ctx.quiet || args.json;
+    if args.k0 == 0 || args.k0 > args.k {
+        return Err(UsageError(format!("--k0 {}: between 1 and -k {}", args.k0, args.k)).into());
+    }
+    let repair = args.repair.options();
+    let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
+    let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
+    let options = CorrespondenceOptions {
+        k0: args.k0,
+        ..Default::default()
+    };
+    let c = correspond(
+        x.distances.as_slice(),
+        &x.spectrum,
+        x.mesh.mesh.total_area(),
+        y.distances.as_slice(),
+        &y.spectrum,
+        y.mesh.mesh.total_area(),
+        options,
+    );
+    let nx = x.mesh.mesh.vertex_count();
+    let evaluation = evaluate_map(&args.truth, &c.map, nx, &y.mesh, y.distances.as_slice())?;
+    write_id_list(&args.output, &c.map)?;
+    if let Some(path) = &args.fields {
+        let opts = SaveOptions {
+            fields: vec![
+                VertexField {
+                    name: "stability".into(),
+                    values: c.stability.iter().map(|&s| s as f32).collect(),
+                },
+                VertexField {
+                    name: "image".into(),
+                    values: c.map.iter().map(|&q| q as f32).collect(),
+                },
+            ],
+            ply: PlyOptions {
+                ascii: false,
+                double: false,
+            },
+            ..Default::default()
+        };
+        isoscope_mesh::save(path, &x.mesh.mesh, &opts)?;
+    }
+    let report = Report {
+        x: x.mesh.path.display().to_string(),
+        y: y.mesh.path.display().to_string(),
+        vertices_x: nx,
+        vertices_y: y.mesh.mesh.vertex_count(),
+        c_xy: c.c_xy,
+        distortion: c.distortion,
+        evaluation: evaluation.as_ref().map(Evaluation::from),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "vertices      {} → {}",
+            report.vertices_x, report.vertices_y
+        );
+        println!("C_XY          {:.4}", c.c_xy);
+        println!(
+            "distortion    {:.4}  (mean |D_X(p,q) − D_Y(π(p),π(q))| / mean D_X)",
+            c.distortion
+        );
+        if let Some(e) = &evaluation {
+            print_evaluation(e);
+        }
+        if !ctx.quiet {
+            eprintln!("wrote {} ({:.2} s)", args.output.display(), report.seconds);
+        }
+    }
+    Ok(())
+}
+
+/// Runs `isoscope evaluate`.
+pub fn run_evaluate(args: EvaluateArgs, ctx: &Context) -> Result<()> {
+    if args.truth.gt.is_none() {
+        return Err(UsageError("evaluate needs --gt identity|A.vts,B.vts".into()).into());
+    }
+    let repair = args.repair.options();
+    let x = input::load(&args.x, &repair)?;
+    let y = input::load(&args.y, &repair)?;
+    let nx = x.mesh.vertex_count();
+    let map = read_ids(&args.map, y.mesh.vertex_count(), Some(nx), false)?;
+    let dy = distance_matrix(&y, args.distances_y.as_deref(), ctx.quiet || args.json)?;
+    let e = evaluate_map(&args.truth, &map, nx, &y, dy.as_slice())?.expect("--gt given");
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&Evaluation::from(&e))?);
+    } else {
+        print_evaluation(&e);
+    }
+    Ok(())
+}
