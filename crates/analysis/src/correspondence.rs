@@ -5,10 +5,14 @@
 //!    independent of the sampling density (φ ~ 1/√n, λ ~ n·mean distance) and of scale, so the
 //!    two clouds are comparable up to the sign of each eigenvector (and rotations within nearly
 //!    repeated eigenvalues, left to step 4).
-//! 2. Signs: both spectra follow the third-moment convention (isoscope_spectral::eigen), which
-//!    fixes the sign of every eigenvector with a skewed value distribution the same way on both
-//!    shapes. The `free` eigenvectors least skewed on either shape take both signs: 2^free
-//!    hypotheses (the Perron vector is never flipped).
+//! 2. Matching: eigenvalues of two poses can swap order where they are close, so each of X's
+//!    first k0 eigenvectors is paired with one of Y's by their value distributions (the
+//!    1-Wasserstein distance between the quantiles of √n·φ, with the better sign), among Y's
+//!    eigenvalues of the same sign within 30 % after normalising by n·√area — greedily, cheapest
+//!    pair first; the Perron vectors pair with each other.
+//!    Signs: both spectra follow the third-moment convention (isoscope_spectral::eigen), and the
+//!    pairing keeps the better sign, which is reliable wherever the distribution is skewed. The
+//!    `free` pairs least skewed on either shape take both signs: 2^free hypotheses.
 //! 3. Score: each hypothesis maps a sample of X's vertices to their nearest neighbours in Y's
 //!    embedding and is scored by the geodesic distortion mean |D_X(p,q) − D_Y(π(p),π(q))| /
 //!    mean D_X on sampled pairs — where D_g itself decides between hypotheses.
@@ -67,6 +71,85 @@ pub struct Correspondence {
     pub stability: Vec<f64>,
 }
 
+/// Quantiles of √n·φ at `m` evenly spaced levels: a value distribution comparable across
+/// vertex counts.
+fn quantiles(v: &[f64], m: usize) -> Vec<f64> {
+    let mut s: Vec<f64> = v.iter().map(|x| x * (v.len() as f64).sqrt()).collect();
+    s.sort_by(f64::total_cmp);
+    (0..m)
+        .map(|i| s[((i as f64 + 0.5) / m as f64 * s.len() as f64) as usize])
+        .collect()
+}
+
+/// Y's spectrum reordered and re-signed so that its eigenvector j matches X's eigenvector j for
+/// j < k0 (step 2 of the module doc); the unmatched ones follow in their own order.
+fn match_eigenvectors(x: &Spectrum, y: &Spectrum, k0: usize) -> Spectrum {
+    const M: usize = 256;
+    let norm = |s: &Spectrum, j: usize| s.values[j] / s.n as f64;
+    let qx: Vec<Vec<f64>> = (0..k0).map(|i| quantiles(x.vector(i), M)).collect();
+    let qy: Vec<Vec<f64>> = (0..y.k()).map(|j| quantiles(y.vector(j), M)).collect();
+    let w1 = |a: &[f64], b: &[f64], sign: f64| -> f64 {
+        // The quantiles of −φ are the reversed, negated quantiles of φ.
+        (0..M)
+            .map(|i| {
+                let bv = if sign > 0.0 { b[i] } else { -b[M - 1 - i] };
+                (a[i] - bv).abs()
+            })
+            .sum::<f64>()
+            / M as f64
+    };
+    // The eigenvalue scale of each shape: its Perron value.
+    let (px, py) = (norm(x, 0).abs(), norm(y, 0).abs());
+    let mut costs: Vec<(f64, usize, usize, f64)> = Vec::new();
+    for i in 1..k0 {
+        let li = norm(x, i) / px;
+        for j in 1..y.k() {
+            let lj = norm(y, j) / py;
+            if li.signum() != lj.signum() || (li - lj).abs() > 0.3 * li.abs() {
+                continue;
+            }
+            let (plus, minus) = (w1(&qx[i], &qy[j], 1.0), w1(&qx[i], &qy[j], -1.0));
+            let sign = if plus <= minus { 1.0 } else { -1.0 };
+            costs.push((plus.min(minus), i, j, sign));
+        }
+    }
+    costs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut pick: Vec<Option<(usize, f64)>> = vec![None; k0];
+    pick[0] = Some((0, 1.0));
+    let mut used = vec![false; y.k()];
+    used[0] = true;
+    for &(_, i, j, sign) in &costs {
+        if pick[i].is_none() && !used[j] {
+            pick[i] = Some((j, sign));
+            used[j] = true;
+        }
+    }
+    // X's eigenvectors without a partner within the window take the nearest unused index.
+    for i in 0..k0 {
+        if pick[i].is_none() {
+            let j = (0..y.k())
+                .filter(|&j| !used[j])
+                .min_by_key(|&j| j.abs_diff(i))
+                .expect("Y has at least k0 eigenvectors");
+            pick[i] = Some((j, 1.0));
+            used[j] = true;
+        }
+    }
+    let mut order: Vec<(usize, f64)> = pick.into_iter().map(|p| p.expect("picked")).collect();
+    order.extend((0..y.k()).filter(|&j| !used[j]).map(|j| (j, 1.0)));
+    let n = y.n;
+    let mut vectors = Vec::with_capacity(n * order.len());
+    for &(j, sign) in &order {
+        vectors.extend(y.vector(j).iter().map(|v| sign * v));
+    }
+    tracing::debug!(?order, "eigenvector matching");
+    Spectrum {
+        values: order.iter().map(|&(j, _)| y.values[j]).collect(),
+        vectors,
+        n,
+    }
+}
+
 /// The correspondence from X to Y; `dx`, `dy` are their distance matrices (row-major, square),
 /// `x`, `y` the spectra of their raw kernels (|λ| descending), `area_x`, `area_y` their areas.
 pub fn correspond(
@@ -90,6 +173,8 @@ pub fn correspond(
         "Y's distance matrix and spectrum disagree"
     );
     let k0 = options.k0.min(x.k()).min(y.k()).max(1);
+    let matched = match_eigenvectors(x, y, k0);
+    let y = &matched;
     let scale = |e: Embedding, area: f64| {
         let s = area.powf(-0.25);
         Embedding {
