@@ -46,6 +46,8 @@ enum Command {
     Correspond(commands::correspond::Args),
     /// Geodesic error of a map X → Y against ground truth.
     Evaluate(commands::correspond::EvaluateArgs),
+    /// The whole chain on two poses of the built-in creature, with a summary.
+    Demo(commands::demo::Args),
 }
 
 fn main() -> ExitCode {
@@ -85,6 +87,7 @@ fn main() -> ExitCode {
         Command::Symmetry(a) => commands::symmetry::run(a, &ctx),
         Command::Correspond(a) => commands::correspond::run(a, &ctx),
         Command::Evaluate(a) => commands::correspond::run_evaluate(a, &ctx),
+        Command::Demo(a) => commands::demo::run(a, &ctx),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -746,3 +746,38 @@ fn symmetry_of_the_creature_matches_its_mirror() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("2 ids"));
     assert!(!d.join("x.ply").exists());
 }
+
+#[test]
+fn demo_runs_the_whole_chain_and_meets_the_creature_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let o = isoscope(&[
+        "demo",
+        "--vertices",
+        "1200",
+        "--json",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        json["symmetry_mean_error"].as_f64().unwrap() <= 0.02,
+        "{json}"
+    );
+    assert!(
+        json["correspondence_mean_error"].as_f64().unwrap() <= 0.02,
+        "{json}"
+    );
+    for f in ["rest.ply", "bent.ply", "map.txt", "report.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report, json);
+}

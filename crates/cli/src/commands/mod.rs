@@ -3,6 +3,7 @@
 pub mod convert;
 pub mod correspond;
 pub mod decimate;
+pub mod demo;
 pub mod distances;
 pub mod info;
 pub mod shapes;
