@@ -1,6 +1,7 @@
 //! What isoscope does with the spectrum of D_g: spectral embeddings ([`embedding`]), nearest
-//! neighbours in them ([`nearest`]), the intrinsic self-symmetry map ([`symmetry`]) and the
-//! evaluation of maps against ground truth ([`evaluate`]).
+//! neighbours in them ([`nearest`]), the intrinsic self-symmetry map ([`symmetry`]), correspondence between shapes
+//! ([`correspondence`], refined by [`refine`]), stable regions ([`stable`]) and the evaluation of
+//! maps against ground truth ([`evaluate`]).
 
 // Embedding loops index several parallel arrays by coordinate.
 #![allow(clippy::needless_range_loop)]
@@ -11,9 +12,11 @@ pub mod embedding;
 pub mod evaluate;
 pub mod nearest;
 pub mod refine;
+pub mod stable;
 pub mod symmetry;
 
 pub use correspondence::{Correspondence, CorrespondenceOptions, correspond};
 pub use embedding::Embedding;
 pub use evaluate::{MapError, map_error, map_error_at};
+pub use stable::{StableRegions, stability_under_map, stable_regions};
 pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};

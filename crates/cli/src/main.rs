@@ -46,6 +46,8 @@ enum Command {
     Correspond(commands::correspond::Args),
     /// Geodesic error of a map X → Y against ground truth.
     Evaluate(commands::correspond::EvaluateArgs),
+    /// Stable regions of two poses (S_XY, S̄_XY) and a local distortion field.
+    Stable(commands::stable::Args),
     /// The whole chain on two poses of the built-in creature, with a summary.
     Demo(commands::demo::Args),
 }
@@ -88,6 +90,7 @@ fn main() -> ExitCode {
         Command::Correspond(a) => commands::correspond::run(a, &ctx),
         Command::Evaluate(a) => commands::correspond::run_evaluate(a, &ctx),
         Command::Demo(a) => commands::demo::run(a, &ctx),
+        Command::Stable(a) => commands::stable::run(a, &ctx),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

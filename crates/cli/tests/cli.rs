@@ -781,3 +781,105 @@ fn demo_runs_the_whole_chain_and_meets_the_creature_targets() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report, json);
 }
+
+#[test]
+fn correspond_evaluate_and_stable_on_two_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let run = |args: &[&str]| {
+        let o = isoscope(args);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        o
+    };
+    run(&[
+        "shapes",
+        "creature",
+        "--vertices",
+        "1000",
+        "-o",
+        &p("x.off"),
+        "--symmetry",
+        &p("sym.txt"),
+    ]);
+    run(&[
+        "shapes",
+        "creature",
+        "--vertices",
+        "1000",
+        "--pose",
+        "1",
+        "-o",
+        &p("y.off"),
+    ]);
+    let o = run(&[
+        "correspond",
+        &p("x.off"),
+        &p("y.off"),
+        "-o",
+        &p("map.txt"),
+        "--fields",
+        &p("xf.ply"),
+        "--gt",
+        "identity",
+        "--flip",
+        &p("sym.txt"),
+        "--json",
+    ]);
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let e = &json["evaluation"];
+    assert!(e["mean_error"].as_f64().unwrap() <= 0.02, "{json}");
+    // evaluate reproduces the number from the written map.
+    let o = run(&[
+        "evaluate",
+        &p("x.off"),
+        &p("y.off"),
+        "--map",
+        &p("map.txt"),
+        "--gt",
+        "identity",
+        "--flip",
+        &p("sym.txt"),
+        "--json",
+    ]);
+    let ev: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(ev["mean_error"], e["mean_error"]);
+    // Stable regions under the identity (the truth): half the vertices by default.
+    let n = std::fs::read_to_string(p("map.txt"))
+        .unwrap()
+        .lines()
+        .count();
+    let ids: String = (0..n).map(|i| format!("{i}\n")).collect();
+    std::fs::write(p("id.txt"), ids).unwrap();
+    let o = run(&[
+        "stable",
+        &p("x.off"),
+        &p("y.off"),
+        "--map",
+        &p("id.txt"),
+        "-o",
+        &p("st.ply"),
+        "--json",
+    ]);
+    let st: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let share = st["stable_share"].as_f64().unwrap();
+    assert!((0.45..=0.55).contains(&share), "{st}");
+    assert!(st["mean_local_distortion"].as_f64().unwrap() < 0.1, "{st}");
+    // A map of the wrong length is refused.
+    std::fs::write(p("short.txt"), "0\n").unwrap();
+    let bad = isoscope(&[
+        "evaluate",
+        &p("x.off"),
+        &p("y.off"),
+        "--map",
+        &p("short.txt"),
+        "--gt",
+        "identity",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -8,6 +8,7 @@ pub mod distances;
 pub mod info;
 pub mod shapes;
 pub mod spectrum;
+pub mod stable;
 pub mod symmetry;
 
 use isoscope_mesh::MeshError;

@@ -1,0 +1,144 @@
+//! `isoscope stable X Y`: the stable regions of two poses (the paper's eq. stable) under the map
+//! found by `correspond` or a given one, and a local distortion field, as PLY fields on X.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use isoscope_analysis::{CorrespondenceOptions, correspond, stability_under_map, stable_regions};
+use isoscope_mesh::io::PlyOptions;
+use isoscope_mesh::{SaveOptions, VertexField};
+use serde::Serialize;
+
+use super::{Context, RepairArgs, UsageError};
+use crate::analysed::{analyse, read_ids};
+
+/// Arguments of `isoscope stable`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The first pose X (mesh or builtin:…).
+    x: PathBuf,
+    /// The second pose Y.
+    y: PathBuf,
+    /// Output PLY of X with fields `stability`, `stable` (1 in S_XY) and `local_distortion`.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// A map X → Y to use (one 0-based Y vertex per line) instead of computing one.
+    #[arg(long)]
+    map: Option<PathBuf>,
+    /// ε of S_XY (default: the median stability, so S_XY is the better-matching half).
+    #[arg(long)]
+    epsilon: Option<f64>,
+    /// Neighbourhood radius of the local distortion, as a fraction of √area(X).
+    #[arg(long, default_value_t = 0.05)]
+    radius: f64,
+    /// Cached distance matrix of X.
+    #[arg(long)]
+    distances_x: Option<PathBuf>,
+    /// Cached distance matrix of Y.
+    #[arg(long)]
+    distances_y: Option<PathBuf>,
+    /// Eigenpairs per shape.
+    #[arg(short, default_value_t = 20)]
+    k: usize,
+    /// Print a JSON report.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    repair: RepairArgs,
+}
+
+#[derive(Serialize)]
+struct Report {
+    epsilon: f64,
+    stable_share: f64,
+    stable_sum: f64,
+    mean_local_distortion: f64,
+}
+
+/// Runs `isoscope stable`.
+pub fn run(args: Args, ctx: &Context) -> Result<()> {
+    if args.radius.is_nan() || args.radius <= 0.0 {
+        return Err(UsageError("--radius: a positive fraction of √area".into()).into());
+    }
+    let quiet = ctx.quiet || args.json;
+    let repair = args.repair.options();
+    let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
+    let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
+    let (nx, ny) = (x.mesh.mesh.vertex_count(), y.mesh.mesh.vertex_count());
+    let (map, stability) = match &args.map {
+        Some(path) => {
+            let map = read_ids(path, ny, Some(nx), false)?;
+            let s = stability_under_map(&x.spectrum, &y.spectrum, &map, 10);
+            (map, s)
+        }
+        None => {
+            let c = correspond(
+                x.distances.as_slice(),
+                &x.spectrum,
+                x.mesh.mesh.total_area(),
+                y.distances.as_slice(),
+                &y.spectrum,
+                y.mesh.mesh.total_area(),
+                CorrespondenceOptions::default(),
+            );
+            (c.map, c.stability)
+        }
+    };
+    let radius = args.radius * x.mesh.mesh.total_area().sqrt();
+    let s = stable_regions(
+        x.distances.as_slice(),
+        nx,
+        y.distances.as_slice(),
+        ny,
+        &map,
+        &stability,
+        args.epsilon,
+        radius,
+    );
+    let opts = SaveOptions {
+        fields: vec![
+            VertexField {
+                name: "stability".into(),
+                values: stability.iter().map(|&v| v as f32).collect(),
+            },
+            VertexField {
+                name: "stable".into(),
+                values: s.mask.iter().map(|&m| if m { 1.0 } else { 0.0 }).collect(),
+            },
+            VertexField {
+                name: "local_distortion".into(),
+                values: s.local_distortion.iter().map(|&v| v as f32).collect(),
+            },
+        ],
+        ply: PlyOptions {
+            ascii: false,
+            double: false,
+        },
+        ..Default::default()
+    };
+    isoscope_mesh::save(&args.output, &x.mesh.mesh, &opts)?;
+    let report = Report {
+        epsilon: s.epsilon,
+        stable_share: s.share,
+        stable_sum: s.sum,
+        mean_local_distortion: s.local_distortion.iter().sum::<f64>() / nx as f64,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("epsilon            {:.4}", report.epsilon);
+        println!(
+            "S_XY               {:.1} % of X's vertices",
+            100.0 * report.stable_share
+        );
+        println!("S̄_XY               {:.4}", report.stable_sum);
+        println!(
+            "local distortion   {:.4} (mean over X)",
+            report.mean_local_distortion
+        );
+        if !ctx.quiet {
+            eprintln!("wrote {}", args.output.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,58 @@
+//! Eigensolver benchmark: top-20 eigenpairs of real geodesic distance matrices (generated
+//! creatures, all-pairs distances in fast-marching order, symmetrised) with 1 and 2 threads,
+//! beside one dense symmetric decomposition of the smallest matrix in the same run.
+//!
+//! `cargo bench -p isoscope-spectral --bench eigen [-- SIZES]` (default 2000,5000,20000; a 20k
+//! matrix takes 1.6 GB and about 35 s to compute on 2 cores).
+
+use std::time::Instant;
+
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
+use isoscope_mesh::{Topology, shapes};
+use isoscope_spectral::{DistanceOperator, Kernel, top_k};
+
+fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
+    let sizes: Vec<usize> = args
+        .first()
+        .map(|s| s.split(',').map(|x| x.parse().expect("sizes")).collect())
+        .unwrap_or_else(|| vec![2000, 5000, 20000]);
+    println!("| mesh | n | threads | top-20 (s) | dense eigendecomposition (s) |");
+    println!("|---|---|---|---|---|");
+    for (i, target) in sizes.iter().enumerate() {
+        let shape = shapes::creature_with_vertices(*target, 0.5);
+        let topo = Topology::build(&shape.mesh);
+        let n = shape.mesh.vertex_count();
+        let solver = FimSolver::new(&shape.mesh, &topo, FimOptions::default());
+        let all: Vec<u32> = (0..n as u32).collect();
+        let mut d = DistanceMatrix::zeros(n, n).expect("memory for the matrix");
+        solver.marching_rows_into(&all, d.as_mut_slice(), &|_| {});
+        d.symmetrize();
+        let op = DistanceOperator::new(d.as_slice(), n, Kernel::Raw).unwrap();
+        let dense = if i == 0 {
+            let t = Instant::now();
+            let m = faer::Mat::<f64>::from_fn(n, n, |a, b| d.get(a, b) as f64);
+            let _ = m.self_adjoint_eigen(faer::Side::Lower).unwrap();
+            format!("{:.2}", t.elapsed().as_secs_f64())
+        } else {
+            "–".into()
+        };
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let t = Instant::now();
+            let sp = pool.install(|| top_k(&op, 20, 1e-10).unwrap());
+            let s = t.elapsed().as_secs_f64();
+            std::hint::black_box(sp);
+            println!(
+                "| creature | {n} | {threads} | {s:.2} | {} |",
+                if threads == 1 { dense.as_str() } else { "" }
+            );
+        }
+    }
+}
