@@ -41,7 +41,7 @@ impl Spectrum {
 }
 
 /// Flips `v` to the sign convention of the module.
-fn orient(v: &mut [f64]) {
+pub(crate) fn orient(v: &mut [f64]) {
     let m3: f64 = v.iter().map(|x| x * x * x).sum();
     let a3: f64 = v.iter().map(|x| (x * x * x).abs()).sum();
     let flip = if m3.abs() > 1e-9 * a3 {

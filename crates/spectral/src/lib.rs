@@ -1,13 +1,15 @@
 //! The spectrum of a geodesic distance matrix: the top-k eigenpairs of D_g (or D∘D, or the
 //! classical-MDS kernel) by largest |eigenvalue| ([`eigen`]), computed with faer's Krylov–Schur
-//! solver on an operator that reads the f32 matrix in place ([`operator`]), and written as `.npz`
-//! ([`npz`]).
+//! solver on an operator that reads the f32 matrix in place ([`operator`]), or approximated from
+//! landmark rows ([`nystrom`]); written as `.npz` ([`npz`]).
 
 pub mod eigen;
 pub mod error;
 pub mod npz;
+pub mod nystrom;
 pub mod operator;
 
 pub use eigen::{Spectrum, top_k};
 pub use error::{Result, SpectralError};
+pub use nystrom::{nystrom, subspace_cosines};
 pub use operator::{DistanceOperator, Kernel};

@@ -141,3 +141,42 @@ fn bad_requests_are_errors() {
     assert!(top_k(&op, 3, 1e-12).is_err());
     assert!(top_k(&op, 0, 1e-12).is_err());
 }
+
+#[test]
+fn nystrom_from_landmark_rows_approximates_the_exact_top_eigenpairs() {
+    let shape = shapes::creature_with_vertices(1500, 0.5);
+    let n = shape.mesh.vertex_count();
+    let d = geodesic_matrix(&shape.mesh);
+    let exact = top_k(
+        &DistanceOperator::new(&d, n, Kernel::Raw).unwrap(),
+        10,
+        1e-12,
+    )
+    .unwrap();
+    let topo = Topology::build(&shape.mesh);
+    let fim = FimSolver::new(&shape.mesh, &topo, FimOptions::default());
+    let mut report = Vec::new();
+    for m in [50usize, 200] {
+        let landmarks = isoscope_geodesic::geodesic_fps(&fim, m, 0);
+        let rows: Vec<f32> = landmarks
+            .iter()
+            .flat_map(|&l| d[l as usize * n..(l as usize + 1) * n].to_vec())
+            .collect();
+        let approx = isoscope_spectral::nystrom(&rows, &landmarks, n, Kernel::Raw, 10).unwrap();
+        let rel: Vec<f64> = (0..10)
+            .map(|j| (approx.values[j] - exact.values[j]).abs() / exact.values[j].abs())
+            .collect();
+        let cos = isoscope_spectral::subspace_cosines(&exact, &approx, 5);
+        eprintln!("Nyström m = {m}: eigenvalue rel. errors {rel:?}, subspace cosines {cos:.4?}");
+        report.push((rel, cos));
+    }
+    let (rel, cos) = &report[1];
+    // m = 200: the Perron pair within 0.1 %, the first five within 1 %, the subspace close.
+    assert!(rel[0] < 1e-3, "{rel:?}");
+    assert!(rel[..5].iter().all(|&r| r < 0.01), "{rel:?}");
+    // No spurious eigenvalue among the first ten (an ill-conditioned W⁺ creates them).
+    assert!(rel.iter().all(|&r| r < 0.05), "{rel:?}");
+    assert!(cos[4] > 0.999, "{cos:?}");
+    // More landmarks, no worse.
+    assert!(report[1].1[4] >= report[0].1[4] - 1e-9);
+}

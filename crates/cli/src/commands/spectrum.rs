@@ -44,6 +44,10 @@ pub struct Args {
     /// Which kernel of the distances.
     #[arg(long, value_enum, default_value_t = KernelArg::Raw)]
     kernel: KernelArg,
+    /// Approximate from this many landmark rows (geodesic farthest-point samples, Nyström)
+    /// instead of the full matrix: for meshes whose n² does not fit (mesh input only).
+    #[arg(long)]
+    landmarks: Option<usize>,
     /// Output `.npz`: `values` (k,) and `vectors` (n, k), float64.
     #[arg(short, long)]
     output: PathBuf,
@@ -76,6 +80,9 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         return Err(UsageError("the spectrum is written as .npz".into()).into());
     }
     let start = Instant::now();
+    if let Some(m) = args.landmarks {
+        return run_landmarks(&args, m, ctx, start);
+    }
     let is_npy = args
         .input
         .extension()
@@ -140,6 +147,55 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
                 summary.output,
                 spectrum.k()
             );
+        }
+    }
+    Ok(())
+}
+
+/// `spectrum --landmarks M`: Nyström eigenpairs from M farthest-point landmark rows.
+fn run_landmarks(args: &Args, m: usize, ctx: &Context, start: Instant) -> Result<()> {
+    let kernel: Kernel = args.kernel.into();
+    let mesh = input::load(&args.input, &args.repair.options())?;
+    let n = mesh.mesh.vertex_count();
+    if m == 0 || m > n || args.k == 0 || args.k > m {
+        return Err(UsageError(format!(
+            "--landmarks {m} -k {}: need 1 ≤ k ≤ landmarks ≤ {n}",
+            args.k
+        ))
+        .into());
+    }
+    check_fits(m, n, 0)?;
+    let solver = FimSolver::new(&mesh.mesh, &mesh.topology, FimOptions::default());
+    let landmarks = isoscope_geodesic::geodesic_fps(&solver, m, 0);
+    let pb = crate::progress::rows_bar(m as u64, ctx.quiet || args.json);
+    let mut rows = vec![0.0f32; m * n];
+    solver.solve_rows_into(&landmarks, &mut rows, &|k| pb.inc(k as u64));
+    pb.finish_and_clear();
+    let distance_seconds = start.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let spectrum = isoscope_spectral::nystrom(&rows, &landmarks, n, kernel, args.k)
+        .map_err(|e| UsageError(format!("{}: {e}", args.input.display())))?;
+    let eigen_seconds = t.elapsed().as_secs_f64();
+    isoscope_spectral::npz::write_spectrum(&args.output, &spectrum)?;
+    let summary = Summary {
+        input: args.input.display().to_string(),
+        output: args.output.display().to_string(),
+        kernel: kernel.name(),
+        n,
+        k: spectrum.k(),
+        values: spectrum.values.clone(),
+        distance_seconds,
+        eigen_seconds,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "  k  eigenvalue ({} kernel, n = {n}, Nyström from {m} landmarks)",
+            kernel.name()
+        );
+        for (j, v) in spectrum.values.iter().enumerate() {
+            println!("{:>3}  {v:>16.6}", j + 1);
         }
     }
     Ok(())
