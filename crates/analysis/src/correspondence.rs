@@ -16,7 +16,7 @@
 //! 3. Score: each hypothesis maps a sample of X's vertices to their nearest neighbours in Y's
 //!    embedding and is scored by the geodesic distortion mean |D_X(p,q) − D_Y(π(p),π(q))| /
 //!    mean D_X on sampled pairs — where D_g itself decides between hypotheses.
-//! 4. Refine the best few (functional maps, growing k: [`crate::refine::refine_map`]) and keep
+//! 4. Refine the best eight (functional maps, growing k: [`crate::refine::refine_map`]) and keep
 //!    the least distorted. A shape's intrinsic symmetry makes two maps equally good: which one
 //!    comes out is not defined (evaluation forgives the flip and counts it).
 
@@ -46,10 +46,10 @@ impl Default for CorrespondenceOptions {
     fn default() -> Self {
         CorrespondenceOptions {
             k0: 10,
-            free: 6,
+            free: 8,
             sample_pairs: 400,
             rounds: 2,
-            candidates: 4,
+            candidates: 8,
         }
     }
 }

@@ -42,10 +42,10 @@ impl Default for SymmetryOptions {
     fn default() -> Self {
         SymmetryOptions {
             k0: 10,
-            free: 6,
+            free: 8,
             sample_pairs: 400,
             rounds: 2,
-            candidates: 4,
+            candidates: 8,
         }
     }
 }

@@ -52,6 +52,12 @@ pub struct Args {
     /// Eigenvectors of the sign search.
     #[arg(long, default_value_t = 10)]
     k0: usize,
+    /// Eigenvectors taking both signs in the search (2^free hypotheses).
+    #[arg(long, default_value_t = 8)]
+    free: usize,
+    /// Hypotheses refined to the end.
+    #[arg(long, default_value_t = 8)]
+    candidates: usize,
     #[command(flatten)]
     truth: TruthArgs,
     /// Print a JSON report.
@@ -189,8 +195,17 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let repair = args.repair.options();
     let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
     let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
+    if args.free > 12 {
+        return Err(UsageError(format!(
+            "--free {}: at most 12 (4096 hypotheses)",
+            args.free
+        ))
+        .into());
+    }
     let options = CorrespondenceOptions {
         k0: args.k0,
+        free: args.free,
+        candidates: args.candidates,
         ..Default::default()
     };
     let c = correspond(

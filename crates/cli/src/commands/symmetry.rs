@@ -35,6 +35,12 @@ pub struct Args {
     /// Eigenvectors of the initial sign search (k0 ≤ 20 in the paper).
     #[arg(long, default_value_t = 10)]
     k0: usize,
+    /// Eigenvectors taking both signs in the search (2^free patterns).
+    #[arg(long, default_value_t = 8)]
+    free: usize,
+    /// Patterns refined to the end.
+    #[arg(long, default_value_t = 8)]
+    candidates: usize,
     /// Ground truth to evaluate against: a file of partner ids, one per line (as `isoscope
     /// shapes --symmetry` writes).
     #[arg(long)]
@@ -88,8 +94,13 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let op = DistanceOperator::new(d, n, Kernel::Raw)
         .map_err(|e| UsageError(format!("{}: {e}", args.mesh.display())))?;
     let spectrum = top_k(&op, args.k, 1e-10).context("eigensolver")?;
+    if args.free > 12 {
+        return Err(UsageError(format!("--free {}: at most 12 (4096 patterns)", args.free)).into());
+    }
     let options = SymmetryOptions {
         k0: args.k0,
+        free: args.free,
+        candidates: args.candidates,
         ..Default::default()
     };
     let sym = symmetry_map(d, &spectrum, options);
