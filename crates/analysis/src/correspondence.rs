@@ -16,7 +16,7 @@
 //! 3. Score: each hypothesis maps a sample of X's vertices to their nearest neighbours in Y's
 //!    embedding and is scored by the geodesic distortion mean |D_X(p,q) − D_Y(π(p),π(q))| /
 //!    mean D_X on sampled pairs — where D_g itself decides between hypotheses.
-//! 4. Refine the best eight (functional maps, growing k: [`crate::refine::refine_map`]) and keep
+//! 4. Look at the best eight with one refinement round, refine the best two of those to the end (functional maps, growing k: [`crate::refine::refine_map`]) and keep
 //!    the least distorted. A shape's intrinsic symmetry makes two maps equally good: which one
 //!    comes out is not defined (evaluation forgives the flip and counts it).
 
@@ -25,7 +25,10 @@ use isoscope_spectral::Spectrum;
 use crate::distortion::{asymmetry, distortion, sample_pairs};
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::refine_map;
+use crate::refine::{refine_map, refine_map_to};
+
+/// Candidates refined to the end after a cheap first look.
+pub const FINALISTS: usize = 2;
 
 /// Settings of [`correspond`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -214,9 +217,21 @@ pub fn correspond(
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // The candidates get one refinement round in the k0 basis (cheap), the two best of those the
+    // whole refinement.
+    let mut looked: Vec<(f64, Vec<f64>, Vec<u32>)> = scored
+        .into_iter()
+        .take(options.candidates.max(1))
+        .map(|(_, signs)| {
+            let map = refine_map_to(x, y, nearest(&ex.flipped(&signs), &ey), k0, k0, 1);
+            let score = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
+            (score, signs, map)
+        })
+        .collect();
+    looked.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
-    for (_, signs) in scored.into_iter().take(options.candidates.max(1)) {
-        let map = refine_map(x, y, nearest(&ex.flipped(&signs), &ey), k0, options.rounds);
+    for (_, signs, map) in looked.into_iter().take(FINALISTS) {
+        let map = refine_map(x, y, map, k0, options.rounds);
         let score = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
         if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
             best = Some((score, signs, map));

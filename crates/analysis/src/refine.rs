@@ -22,14 +22,20 @@ fn basis(spectrum: &Spectrum, k: usize) -> Embedding {
 /// columns), then s(p) = the vertex of Y nearest Φ_X(p) C; `rounds` times for each k from `k0`
 /// up to the smaller spectrum's size, in steps of 2. C may rotate within nearly repeated
 /// eigenvalues' subspaces, which sign patterns alone cannot.
-pub fn refine_map(
+pub fn refine_map(x: &Spectrum, y: &Spectrum, map: Vec<u32>, k0: usize, rounds: usize) -> Vec<u32> {
+    refine_map_to(x, y, map, k0, usize::MAX, rounds)
+}
+
+/// [`refine_map`] with the basis growing only up to `k_end` (a cheap look at a hypothesis).
+pub fn refine_map_to(
     x: &Spectrum,
     y: &Spectrum,
     mut map: Vec<u32>,
     k0: usize,
+    k_end: usize,
     rounds: usize,
 ) -> Vec<u32> {
-    let kmax = x.k().min(y.k());
+    let kmax = x.k().min(y.k()).min(k_end);
     let mut k = k0.min(kmax).max(1);
     loop {
         let bx = basis(x, k);

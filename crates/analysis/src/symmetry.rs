@@ -20,7 +20,7 @@
 use crate::distortion::{asymmetry, distortion, sample_pairs};
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::refine_map;
+use crate::refine::{refine_map, refine_map_to};
 use isoscope_spectral::Spectrum;
 
 /// Settings of [`symmetry_map`].
@@ -125,15 +125,22 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
         scored.push((f64::INFINITY, vec![1.0; k0]));
     }
     // The best few patterns are refined; the lowest distortion after refinement wins.
+    // The candidates get one refinement round in the k0 basis (cheap), the two best of those the
+    // whole refinement.
+    let mut looked: Vec<(f64, Vec<f64>, Vec<u32>)> = scored
+        .into_iter()
+        .take(options.candidates.max(1))
+        .map(|(_, signs)| {
+            let first = nearest(&emb.flipped(&signs), &emb);
+            let map = refine_map_to(spectrum, spectrum, first, k0, k0, 1);
+            let score = distortion(d, n, d, n, &pairs, |p| map[p] as usize);
+            (score, signs, map)
+        })
+        .collect();
+    looked.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
-    for (_, signs) in scored.into_iter().take(options.candidates.max(1)) {
-        let map = refine_map(
-            spectrum,
-            spectrum,
-            nearest(&emb.flipped(&signs), &emb),
-            k0,
-            options.rounds,
-        );
+    for (_, signs, map) in looked.into_iter().take(crate::correspondence::FINALISTS) {
+        let map = refine_map(spectrum, spectrum, map, k0, options.rounds);
         let score = distortion(d, n, d, n, &pairs, |p| map[p] as usize);
         if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
             best = Some((score, signs, map));
