@@ -29,6 +29,26 @@ impl Kernel {
     }
 }
 
+/// Σ_i f(row[i]) · x[i] in f64 with eight independent partial sums (so the compiler can keep
+/// them in vector registers: the product streams the matrix once per Krylov vector).
+#[inline(always)]
+fn dot(row: &[f32], x: &[f64], f: impl Fn(f64) -> f64) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let chunks = row.len() / 8;
+    for c in 0..chunks {
+        let r = &row[c * 8..c * 8 + 8];
+        let v = &x[c * 8..c * 8 + 8];
+        for l in 0..8 {
+            acc[l] += f(r[l] as f64) * v[l];
+        }
+    }
+    let mut tail = 0.0;
+    for i in chunks * 8..row.len() {
+        tail += f(row[i] as f64) * x[i];
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
 /// A square distance matrix (f32, row-major, borrowed) seen through a [`Kernel`].
 #[derive(Debug, Clone, Copy)]
 pub struct DistanceOperator<'a> {
@@ -63,16 +83,6 @@ impl<'a> DistanceOperator<'a> {
         self.n
     }
 
-    /// The kernel applied to one entry.
-    #[inline(always)]
-    fn entry(&self, d: f32) -> f64 {
-        let d = d as f64;
-        match self.kernel {
-            Kernel::Raw => d,
-            Kernel::Squared | Kernel::Mds => d * d,
-        }
-    }
-
     /// `out = K · rhs` for an n×c block, columns at a time, rows in parallel.
     fn apply_block(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
         let n = self.n;
@@ -94,7 +104,10 @@ impl<'a> DistanceOperator<'a> {
             .for_each(|(i, acc)| {
                 let row = &self.data[i * n..(i + 1) * n];
                 for (j, col) in cols.iter().enumerate() {
-                    acc[j] = row.iter().zip(col).map(|(&d, &x)| self.entry(d) * x).sum();
+                    acc[j] = match self.kernel {
+                        Kernel::Raw => dot(row, col, |d| d),
+                        Kernel::Squared | Kernel::Mds => dot(row, col, |d| d * d),
+                    };
                 }
             });
         for j in 0..c {
