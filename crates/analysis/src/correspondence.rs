@@ -22,40 +22,15 @@
 
 use isoscope_spectral::Spectrum;
 
-use crate::distortion::{asymmetry, distortion, sample_pairs};
+use crate::distortion::{
+    asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
+};
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::{refine_map, refine_map_to};
-
-/// Candidates refined to the end after a cheap first look.
-pub const FINALISTS: usize = 2;
+use crate::refine::{SearchOptions, refine_candidates};
 
 /// Settings of [`correspond`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CorrespondenceOptions {
-    /// Eigenvectors of the sign search (the paper's k0 ≤ 20).
-    pub k0: usize,
-    /// How many of them take both signs.
-    pub free: usize,
-    /// Vertex pairs of X sampled to score a hypothesis.
-    pub sample_pairs: usize,
-    /// Refinement rounds per basis size.
-    pub rounds: usize,
-    /// Hypotheses refined to the end.
-    pub candidates: usize,
-}
-
-impl Default for CorrespondenceOptions {
-    fn default() -> Self {
-        CorrespondenceOptions {
-            k0: 10,
-            free: 8,
-            sample_pairs: 400,
-            rounds: 2,
-            candidates: 8,
-        }
-    }
-}
+pub type CorrespondenceOptions = SearchOptions;
 
 /// A map X → Y and its measures.
 #[derive(Debug, Clone, PartialEq)]
@@ -190,54 +165,32 @@ pub fn correspond(
     let skew: Vec<f64> = (0..k0)
         .map(|j| asymmetry(x.vector(j)).min(asymmetry(y.vector(j))))
         .collect();
-    let mut order: Vec<usize> = (1..k0).collect();
-    order.sort_by(|&a, &b| skew[a].total_cmp(&skew[b]).then(a.cmp(&b)));
-    let free: Vec<usize> = order.into_iter().take(options.free.min(k0 - 1)).collect();
+    let free = free_eigenvectors(&skew, options.free);
     let pairs = sample_pairs(nx, options.sample_pairs.max(1));
-    let mut sampled: Vec<usize> = pairs.iter().flat_map(|&(p, q)| [p, q]).collect();
-    sampled.sort_unstable();
-    sampled.dedup();
-    let sub = Embedding {
-        n: sampled.len(),
-        k: k0,
-        coords: sampled.iter().flat_map(|&p| ex.point(p).to_vec()).collect(),
-    };
+    let sampled = sampled_vertices(&pairs);
+    let sub = ex.subset(&sampled);
     let index_of = |p: usize| sampled.binary_search(&p).expect("sampled vertex");
     let mut scored: Vec<(f64, Vec<f64>)> = (0u32..(1u32 << free.len()))
         .map(|pattern| {
-            let mut signs = vec![1.0; k0];
-            for (b, &j) in free.iter().enumerate() {
-                if pattern & (1 << b) != 0 {
-                    signs[j] = -1.0;
-                }
-            }
+            let signs = sign_pattern(k0, &free, pattern);
             let image = nearest(&sub.flipped(&signs), &ey);
             let score = distortion(dx, nx, dy, ny, &pairs, |p| image[index_of(p)] as usize);
             (score, signs)
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // The candidates get one refinement round in the k0 basis (cheap), the two best of those the
-    // whole refinement.
-    let mut looked: Vec<(f64, Vec<f64>, Vec<u32>)> = scored
-        .into_iter()
-        .take(options.candidates.max(1))
-        .map(|(_, signs)| {
-            let map = refine_map_to(x, y, nearest(&ex.flipped(&signs), &ey), k0, k0, 1);
-            let score = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
-            (score, signs, map)
-        })
-        .collect();
-    looked.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
-    for (_, signs, map) in looked.into_iter().take(FINALISTS) {
-        let map = refine_map(x, y, map, k0, options.rounds);
-        let score = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
-        if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
-            best = Some((score, signs, map));
-        }
-    }
-    let (dist, signs, map) = best.expect("at least one hypothesis");
+    let (dist, signs, map) = refine_candidates(
+        x,
+        y,
+        scored
+            .into_iter()
+            .take(options.candidates.max(1))
+            .map(|(_, signs)| signs),
+        |signs| nearest(&ex.flipped(signs), &ey),
+        k0,
+        options.rounds,
+        |map| distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize),
+    );
     // C_XY and the stability field with Φ̄ = √n φ.
     let (sx, sy) = ((nx as f64).sqrt(), (ny as f64).sqrt());
     let mut c_xy = 0.0;

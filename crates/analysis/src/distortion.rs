@@ -22,6 +22,35 @@ pub fn sample_pairs(n: usize, count: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// The distinct vertices of `pairs`, ascending (the points a sign pattern is scored on).
+pub fn sampled_vertices(pairs: &[(usize, usize)]) -> Vec<usize> {
+    let mut v: Vec<usize> = pairs.iter().flat_map(|&(p, q)| [p, q]).collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// The `free` eigenvectors allowed to flip: indices 1..k0 by ascending `asym` (ties by index);
+/// never the Perron vector, index 0.
+pub fn free_eigenvectors(asym: &[f64], free: usize) -> Vec<usize> {
+    let k0 = asym.len();
+    let mut order: Vec<usize> = (1..k0).collect();
+    order.sort_by(|&a, &b| asym[a].total_cmp(&asym[b]).then(a.cmp(&b)));
+    order.truncate(free.min(k0.saturating_sub(1)));
+    order
+}
+
+/// Signs of `k0` eigenvectors: −1 at `free[b]` where bit b of `pattern` is set, +1 elsewhere.
+pub fn sign_pattern(k0: usize, free: &[usize], pattern: u32) -> Vec<f64> {
+    let mut signs = vec![1.0; k0];
+    for (b, &j) in free.iter().enumerate() {
+        if pattern & (1 << b) != 0 {
+            signs[j] = -1.0;
+        }
+    }
+    signs
+}
+
 /// Asymmetry of a value distribution: W1(φ, −φ) / mean|φ|.
 pub fn asymmetry(v: &[f64]) -> f64 {
     let mut s = v.to_vec();

@@ -34,6 +34,15 @@ impl Embedding {
         &self.coords[p * self.k..(p + 1) * self.k]
     }
 
+    /// The points `ids`, in that order.
+    pub fn subset(&self, ids: &[usize]) -> Embedding {
+        Embedding {
+            n: ids.len(),
+            k: self.k,
+            coords: ids.iter().flat_map(|&p| self.point(p).to_vec()).collect(),
+        }
+    }
+
     /// The embedding with coordinate j multiplied by `signs[j]`.
     pub fn flipped(&self, signs: &[f64]) -> Embedding {
         let mut e = self.clone();

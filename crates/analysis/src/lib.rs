@@ -18,5 +18,6 @@ pub mod symmetry;
 pub use correspondence::{Correspondence, CorrespondenceOptions, correspond};
 pub use embedding::Embedding;
 pub use evaluate::{MapError, map_error, map_error_at};
+pub use refine::SearchOptions;
 pub use stable::{StableRegions, stability_under_map, stable_regions};
 pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};

@@ -59,3 +59,66 @@ pub fn refine_map_to(
         k = (k + 2).min(kmax);
     }
 }
+
+/// Settings of the sign-pattern searches (symmetry and correspondence).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchOptions {
+    /// Eigenvectors of the sign search (the paper's k0 ≤ 20).
+    pub k0: usize,
+    /// How many of them take both signs (2^free patterns are scored).
+    pub free: usize,
+    /// Vertex pairs sampled to score a pattern.
+    pub sample_pairs: usize,
+    /// Refinement rounds per basis size.
+    pub rounds: usize,
+    /// Patterns (best first by their initial distortion) given a first refinement round; the
+    /// [`FINALISTS`] best of those are refined to the end.
+    pub candidates: usize,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        SearchOptions {
+            k0: 10,
+            free: 8,
+            sample_pairs: 400,
+            rounds: 2,
+            candidates: 8,
+        }
+    }
+}
+
+/// Candidates refined to the end after a cheap first look (see [`refine_candidates`]).
+pub const FINALISTS: usize = 2;
+
+/// The last stage of the symmetry and correspondence searches: each sign pattern's
+/// nearest-neighbour map (`first(signs)`) gets one refinement round in the k0 basis, the
+/// [`FINALISTS`] least distorted of those (by `score`) the whole [`refine_map`]; returns
+/// (distortion, signs, map) of the least distorted. `patterns` must not be empty.
+pub fn refine_candidates(
+    x: &Spectrum,
+    y: &Spectrum,
+    patterns: impl IntoIterator<Item = Vec<f64>>,
+    first: impl Fn(&[f64]) -> Vec<u32>,
+    k0: usize,
+    rounds: usize,
+    score: impl Fn(&[u32]) -> f64,
+) -> (f64, Vec<f64>, Vec<u32>) {
+    let mut looked: Vec<(f64, Vec<f64>, Vec<u32>)> = patterns
+        .into_iter()
+        .map(|signs| {
+            let map = refine_map_to(x, y, first(&signs), k0, k0, 1);
+            (score(&map), signs, map)
+        })
+        .collect();
+    looked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
+    for (_, signs, map) in looked.into_iter().take(FINALISTS) {
+        let map = refine_map(x, y, map, k0, rounds);
+        let s = score(&map);
+        if best.as_ref().is_none_or(|(b, _, _)| s < *b) {
+            best = Some((s, signs, map));
+        }
+    }
+    best.expect("at least one sign pattern")
+}

@@ -18,38 +18,16 @@
 //!    eigenvalues' subspaces correctly), then s(p) = nearest Φ_k(p) C, for k growing to the
 //!    spectrum's size.
 
-use crate::distortion::{asymmetry, distortion, sample_pairs};
+use crate::distortion::{
+    asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
+};
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::{refine_map, refine_map_to};
+use crate::refine::{SearchOptions, refine_candidates};
 use isoscope_spectral::Spectrum;
 
 /// Settings of [`symmetry_map`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SymmetryOptions {
-    /// Eigenvectors of the initial sign search (the paper's k0 ≤ 20).
-    pub k0: usize,
-    /// How many of them take both signs (2^free patterns are scored).
-    pub free: usize,
-    /// Vertex pairs sampled to score a pattern.
-    pub sample_pairs: usize,
-    /// Refinement rounds per basis size.
-    pub rounds: usize,
-    /// Sign patterns (best first by their initial distortion) refined to the end.
-    pub candidates: usize,
-}
-
-impl Default for SymmetryOptions {
-    fn default() -> Self {
-        SymmetryOptions {
-            k0: 10,
-            free: 8,
-            sample_pairs: 400,
-            rounds: 2,
-            candidates: 8,
-        }
-    }
-}
+pub type SymmetryOptions = SearchOptions;
 
 /// A found symmetry.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,34 +55,18 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
     let k0 = options.k0.min(spectrum.k()).max(1);
     let asym: Vec<f64> = (0..k0).map(|j| asymmetry(spectrum.vector(j))).collect();
     // The eigenvectors free to flip: smallest asymmetry first, never the Perron vector.
-    let mut order: Vec<usize> = (1..k0).collect();
-    order.sort_by(|&a, &b| asym[a].total_cmp(&asym[b]).then(a.cmp(&b)));
-    let free: Vec<usize> = order.into_iter().take(options.free.min(k0 - 1)).collect();
+    let free = free_eigenvectors(&asym, options.free);
     let emb = Embedding::from_spectrum(spectrum, k0);
     let pairs = sample_pairs(n, options.sample_pairs.max(1));
     // The sampled vertices, as a small embedding to map.
-    let mut sampled: Vec<usize> = pairs.iter().flat_map(|&(p, q)| [p, q]).collect();
-    sampled.sort_unstable();
-    sampled.dedup();
-    let sub = Embedding {
-        n: sampled.len(),
-        k: k0,
-        coords: sampled
-            .iter()
-            .flat_map(|&p| emb.point(p).to_vec())
-            .collect(),
-    };
+    let sampled = sampled_vertices(&pairs);
+    let sub = emb.subset(&sampled);
     let index_of = |p: usize| sampled.binary_search(&p).expect("sampled vertex");
     let mean_distance =
         pairs.iter().map(|&(p, q)| d[p * n + q] as f64).sum::<f64>() / pairs.len() as f64;
     let mut scored: Vec<(f64, Vec<f64>)> = Vec::new();
     for pattern in 1u32..(1u32 << free.len()) {
-        let mut signs = vec![1.0; k0];
-        for (b, &j) in free.iter().enumerate() {
-            if pattern & (1 << b) != 0 {
-                signs[j] = -1.0;
-            }
-        }
+        let signs = sign_pattern(k0, &free, pattern);
         let image = nearest(&sub.flipped(&signs), &emb);
         // A symmetry worth the name moves points: the identity and maps near it (each point to
         // a neighbour) have tiny distortion too, so require a mean displacement of at least a
@@ -125,30 +87,18 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
     if scored.is_empty() {
         scored.push((f64::INFINITY, vec![1.0; k0]));
     }
-    // The best few patterns are refined; the lowest distortion after refinement wins.
-    // The candidates get one refinement round in the k0 basis (cheap), the two best of those the
-    // whole refinement.
-    let mut looked: Vec<(f64, Vec<f64>, Vec<u32>)> = scored
-        .into_iter()
-        .take(options.candidates.max(1))
-        .map(|(_, signs)| {
-            let first = nearest(&emb.flipped(&signs), &emb);
-            let map = refine_map_to(spectrum, spectrum, first, k0, k0, 1);
-            let score = distortion(d, n, d, n, &pairs, |p| map[p] as usize);
-            (score, signs, map)
-        })
-        .collect();
-    looked.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
-    for (_, signs, map) in looked.into_iter().take(crate::correspondence::FINALISTS) {
-        let map = refine_map(spectrum, spectrum, map, k0, options.rounds);
-        let score = distortion(d, n, d, n, &pairs, |p| map[p] as usize);
-        if best.as_ref().is_none_or(|(b, _, _)| score < *b) {
-            best = Some((score, signs, map));
-        }
-    }
-    let (_, signs, map) = best.expect("at least one candidate");
-    let final_distortion = distortion(d, n, d, n, &pairs, |p| map[p] as usize);
+    let (final_distortion, signs, map) = refine_candidates(
+        spectrum,
+        spectrum,
+        scored
+            .into_iter()
+            .take(options.candidates.max(1))
+            .map(|(_, signs)| signs),
+        |signs| nearest(&emb.flipped(signs), &emb),
+        k0,
+        options.rounds,
+        |map| distortion(d, n, d, n, &pairs, |p| map[p] as usize),
+    );
     let sums: Vec<f64> = (0..n)
         .map(|p| (0..k0).map(|j| spectrum.vector(j)[p].abs()).sum())
         .collect();
