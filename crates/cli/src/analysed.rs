@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{Context as _, Result};
 use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
-use isoscope_mesh::{LoadedMesh, RepairOptions};
+use isoscope_mesh::{LoadedMesh, RepairOptions, Topology, TriMesh};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 
 use crate::commands::UsageError;
@@ -41,8 +41,19 @@ pub fn distance_matrix(
         }
         return Ok(d);
     }
+    compute_distance_matrix(&m.mesh, &m.topology, quiet)
+}
+
+/// The symmetrised all-pairs CPU-FIM matrix of a mesh, checked against memory first, with a
+/// progress bar unless `quiet`.
+pub fn compute_distance_matrix(
+    mesh: &TriMesh,
+    topology: &Topology,
+    quiet: bool,
+) -> Result<DistanceMatrix> {
+    let n = mesh.vertex_count();
     check_fits(n, n, 0)?;
-    let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
+    let solver = FimSolver::new(mesh, topology, FimOptions::default());
     let all: Vec<u32> = (0..n as u32).collect();
     let pb = crate::progress::rows_bar(n as u64, quiet);
     let mut d = DistanceMatrix::zeros(n, n)?;

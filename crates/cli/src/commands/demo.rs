@@ -10,13 +10,14 @@ use anyhow::{Context as _, Result};
 use isoscope_analysis::{
     CorrespondenceOptions, SymmetryOptions, correspond, map_error, symmetry_map,
 };
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
+use isoscope_geodesic::DistanceMatrix;
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, Topology, TriMesh, VertexField, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, top_k};
 use serde::Serialize;
 
 use super::{Context, UsageError, write_id_list};
+use crate::analysed::compute_distance_matrix;
 
 /// Arguments of `isoscope demo`.
 #[derive(clap::Args, Debug)]
@@ -52,17 +53,7 @@ struct Report {
 }
 
 fn distances(mesh: &TriMesh, quiet: bool) -> Result<DistanceMatrix> {
-    let n = mesh.vertex_count();
-    check_fits(n, n, 0)?;
-    let topo = Topology::build(mesh);
-    let solver = FimSolver::new(mesh, &topo, FimOptions::default());
-    let all: Vec<u32> = (0..n as u32).collect();
-    let pb = crate::progress::rows_bar(n as u64, quiet);
-    let mut d = DistanceMatrix::zeros(n, n)?;
-    solver.solve_rows_into(&all, d.as_mut_slice(), &|k| pb.inc(k as u64));
-    pb.finish_and_clear();
-    d.symmetrize();
-    Ok(d)
+    compute_distance_matrix(mesh, &Topology::build(mesh), quiet)
 }
 
 fn ply(fields: Vec<(&str, Vec<f32>)>) -> SaveOptions {

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result};
 use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
-use isoscope_spectral::{DistanceOperator, Kernel, top_k};
+use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, UsageError};
@@ -101,16 +101,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         m
     } else {
         let m = input::load(&args.input, &args.repair.options())?;
-        let n = m.mesh.vertex_count();
-        check_fits(n, n, 0)?;
-        let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
-        let all: Vec<u32> = (0..n as u32).collect();
-        let pb = crate::progress::rows_bar(n as u64, ctx.quiet || args.json);
-        let mut d = DistanceMatrix::zeros(n, n)?;
-        solver.solve_rows_into(&all, d.as_mut_slice(), &|k| pb.inc(k as u64));
-        pb.finish_and_clear();
-        d.symmetrize();
-        d
+        crate::analysed::distance_matrix(&m, None, ctx.quiet || args.json)?
     };
     let distance_seconds = start.elapsed().as_secs_f64();
     let n = matrix.rows();
@@ -123,7 +114,29 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let t = Instant::now();
     let spectrum = top_k(&op, args.k, 1e-10).context("eigensolver")?;
     let eigen_seconds = t.elapsed().as_secs_f64();
-    isoscope_spectral::npz::write_spectrum(&args.output, &spectrum)?;
+    finish(
+        &args,
+        ctx,
+        &spectrum,
+        kernel,
+        String::new(),
+        distance_seconds,
+        eigen_seconds,
+    )
+}
+
+/// Writes the `.npz` and reports it (JSON or a table); `how` follows "n = …" in the table head.
+fn finish(
+    args: &Args,
+    ctx: &Context,
+    spectrum: &Spectrum,
+    kernel: Kernel,
+    how: String,
+    distance_seconds: f64,
+    eigen_seconds: f64,
+) -> Result<()> {
+    isoscope_spectral::npz::write_spectrum(&args.output, spectrum)?;
+    let n = spectrum.n;
     let summary = Summary {
         input: args.input.display().to_string(),
         output: args.output.display().to_string(),
@@ -137,7 +150,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
-        println!("  k  eigenvalue ({} kernel, n = {n})", kernel.name());
+        println!("  k  eigenvalue ({} kernel, n = {n}{how})", kernel.name());
         for (j, v) in spectrum.values.iter().enumerate() {
             println!("{:>3}  {v:>16.6}", j + 1);
         }
@@ -176,27 +189,13 @@ fn run_landmarks(args: &Args, m: usize, ctx: &Context, start: Instant) -> Result
     let spectrum = isoscope_spectral::nystrom(&rows, &landmarks, n, kernel, args.k)
         .map_err(|e| UsageError(format!("{}: {e}", args.input.display())))?;
     let eigen_seconds = t.elapsed().as_secs_f64();
-    isoscope_spectral::npz::write_spectrum(&args.output, &spectrum)?;
-    let summary = Summary {
-        input: args.input.display().to_string(),
-        output: args.output.display().to_string(),
-        kernel: kernel.name(),
-        n,
-        k: spectrum.k(),
-        values: spectrum.values.clone(),
+    finish(
+        args,
+        ctx,
+        &spectrum,
+        kernel,
+        format!(", Nyström from {m} landmarks"),
         distance_seconds,
         eigen_seconds,
-    };
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        println!(
-            "  k  eigenvalue ({} kernel, n = {n}, Nyström from {m} landmarks)",
-            kernel.name()
-        );
-        for (j, v) in spectrum.values.iter().enumerate() {
-            println!("{:>3}  {v:>16.6}", j + 1);
-        }
-    }
-    Ok(())
+    )
 }
