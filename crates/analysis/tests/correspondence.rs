@@ -2,19 +2,14 @@
 //! renumbered at random, so vertex order cannot help; the truth is the renumbering.
 
 use isoscope_analysis::{CorrespondenceOptions, correspond, map_error};
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
+use isoscope_geodesic::{FimOptions, FimSolver};
 use isoscope_mesh::{Topology, TriMesh, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 
 fn distances(mesh: &TriMesh) -> Vec<f32> {
     let topo = Topology::build(mesh);
-    let n = mesh.vertex_count();
     let fim = FimSolver::new(mesh, &topo, FimOptions::default());
-    let all: Vec<u32> = (0..n as u32).collect();
-    let (rows, _) = fim.solve_rows(&all);
-    let mut dm = DistanceMatrix::from_rows(n, n, rows);
-    dm.symmetrize();
-    dm.as_slice().to_vec()
+    fim.all_pairs(&|_| {}).unwrap().as_slice().to_vec()
 }
 
 fn spectrum(d: &[f32], n: usize) -> Spectrum {

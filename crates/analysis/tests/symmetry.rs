@@ -1,7 +1,7 @@
 //! The symmetry map on the procedural creature, whose exact mirror map is known.
 
 use isoscope_analysis::{SymmetryOptions, map_error, symmetry_map};
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
+use isoscope_geodesic::{FimOptions, FimSolver};
 use isoscope_mesh::{Topology, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, top_k};
 
@@ -15,10 +15,7 @@ fn finds_the_creatures_mirror_symmetry_in_rest_and_half_bent_poses() {
         let topo = Topology::build(&shape.mesh);
         let n = shape.mesh.vertex_count();
         let fim = FimSolver::new(&shape.mesh, &topo, FimOptions::default());
-        let all: Vec<u32> = (0..n as u32).collect();
-        let (rows, _) = fim.solve_rows(&all);
-        let mut dm = DistanceMatrix::from_rows(n, n, rows);
-        dm.symmetrize();
+        let dm = fim.all_pairs(&|_| {}).unwrap();
         let d = dm.as_slice();
         let spectrum = top_k(
             &DistanceOperator::new(d, n, Kernel::Raw).unwrap(),

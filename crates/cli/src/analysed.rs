@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::{Context as _, Result};
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
 use isoscope_mesh::{LoadedMesh, RepairOptions, Topology, TriMesh};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 
@@ -51,15 +51,10 @@ pub fn compute_distance_matrix(
     topology: &Topology,
     quiet: bool,
 ) -> Result<DistanceMatrix> {
-    let n = mesh.vertex_count();
-    check_fits(n, n, 0)?;
     let solver = FimSolver::new(mesh, topology, FimOptions::default());
-    let all: Vec<u32> = (0..n as u32).collect();
-    let pb = crate::progress::rows_bar(n as u64, quiet);
-    let mut d = DistanceMatrix::zeros(n, n)?;
-    solver.solve_rows_into(&all, d.as_mut_slice(), &|k| pb.inc(k as u64));
+    let pb = crate::progress::rows_bar(mesh.vertex_count() as u64, quiet);
+    let d = solver.all_pairs(&|k| pb.inc(k as u64))?;
     pb.finish_and_clear();
-    d.symmetrize();
     Ok(d)
 }
 

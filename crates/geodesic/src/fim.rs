@@ -24,10 +24,12 @@
 use isoscope_mesh::{Topology, TriMesh};
 use rayon::prelude::*;
 
+use crate::error::Result;
 use crate::local_solver::{
     CornerFrame8, CornerGeometry, UNREACHED, update_lanes, update_virtual_source_edge_lanes,
     update_virtual_source_edge_soa, update_virtual_source_lanes,
 };
+use crate::matrix::DistanceMatrix;
 use crate::trial_heap::TrialHeap;
 use crate::unfold::unfold_obtuse;
 
@@ -596,6 +598,17 @@ impl FimSolver {
                 self.solve_marching(s, row);
                 progress(1);
             });
+    }
+
+    /// The symmetrised all-pairs matrix (D + Dᵀ)/2, refused up front when it does not fit in
+    /// memory; `progress` is called with the number of rows finished.
+    pub fn all_pairs(&self, progress: &(dyn Fn(usize) + Sync)) -> Result<DistanceMatrix> {
+        let n = self.n;
+        let mut d = DistanceMatrix::zeros(n, n)?;
+        let all: Vec<u32> = (0..n as u32).collect();
+        self.solve_rows_into(&all, d.as_mut_slice(), progress);
+        d.symmetrize();
+        Ok(d)
     }
 
     /// [`FimSolver::solve_batch`] on the baseline (non-AVX2) path, for testing that both agree.

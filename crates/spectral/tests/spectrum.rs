@@ -1,7 +1,7 @@
 //! Top-k eigenpairs against analytic and dense references, and the sign convention's
 //! independence of vertex order.
 
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
+use isoscope_geodesic::{FimOptions, FimSolver};
 use isoscope_mesh::{Topology, TriMesh, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, top_k};
 
@@ -22,13 +22,8 @@ fn euclidean(points: &[[f64; 3]]) -> Vec<f32> {
 /// The symmetrised all-pairs FIM matrix of a mesh.
 fn geodesic_matrix(mesh: &TriMesh) -> Vec<f32> {
     let topo = Topology::build(mesh);
-    let n = mesh.vertex_count();
     let fim = FimSolver::new(mesh, &topo, FimOptions::default());
-    let all: Vec<u32> = (0..n as u32).collect();
-    let (rows, _) = fim.solve_rows(&all);
-    let mut dm = DistanceMatrix::from_rows(n, n, rows);
-    dm.symmetrize();
-    dm.as_slice().to_vec()
+    fim.all_pairs(&|_| {}).unwrap().as_slice().to_vec()
 }
 
 #[test]
