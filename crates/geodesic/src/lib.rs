@@ -1,6 +1,6 @@
 //! Geodesic distances on triangle meshes: the Fast Iterative Method for many sources at once
 //! ([`fim`], with its triangle [`local_solver`] and obtuse-corner [`unfold`]ing), Dijkstra on the
-//! edge graph ([`dijkstra`]), and distance matrices ([`matrix`], [`npy`]).
+//! edge graph ([`dijkstra`]), and distance matrices ([`matrix`], [`npy`], memory-mapped [`mapped`]).
 //!
 //! Not here: the GPU engine (`isoscope-gpu`), spectra, analysis.
 
@@ -12,6 +12,7 @@ pub mod dijkstra;
 pub mod error;
 pub mod fim;
 pub mod local_solver;
+pub mod mapped;
 pub mod matrix;
 pub mod npy;
 pub mod sampling;
@@ -22,5 +23,6 @@ pub use accuracy::{ErrorStats, Reference, read_reference, relative_errors};
 pub use dijkstra::dijkstra_rows;
 pub use error::{GeodesicError, Result};
 pub use fim::{FimOptions, FimSolver, FimStats, LANES, LocalSolver, StencilTables};
+pub use mapped::MappedMatrix;
 pub use matrix::{Asymmetry, DistanceMatrix, check_fits, matrix_bytes};
 pub use sampling::geodesic_fps;

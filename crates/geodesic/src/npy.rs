@@ -34,7 +34,7 @@ pub fn header(shape: &[usize]) -> Vec<u8> {
     h
 }
 
-fn io<'a>(
+pub(crate) fn io<'a>(
     path: &'a Path,
     message: &'static str,
 ) -> impl FnOnce(std::io::Error) -> GeodesicError + 'a {
@@ -45,7 +45,7 @@ fn io<'a>(
     }
 }
 
-fn bad(path: &Path, message: impl Into<String>) -> GeodesicError {
+pub(crate) fn bad(path: &Path, message: impl Into<String>) -> GeodesicError {
     GeodesicError::Npy {
         path: path.to_path_buf(),
         message: message.into(),

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, check_fits};
+use isoscope_geodesic::{FimOptions, FimSolver, MappedMatrix, check_fits};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 use serde::Serialize;
 
@@ -87,26 +87,29 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .input
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
-    let matrix = if is_npy {
-        let m = DistanceMatrix::read_npy(&args.input)?;
-        if m.rows() != m.cols() {
+    // A cached matrix is memory-mapped, not read: the eigensolver streams it from the page cache.
+    let mapped;
+    let computed;
+    let (data, n) = if is_npy {
+        mapped = MappedMatrix::open(&args.input)?;
+        if mapped.rows() != mapped.cols() {
             return Err(UsageError(format!(
                 "{}: a {}×{} matrix is not square (the spectrum needs all pairs)",
                 args.input.display(),
-                m.rows(),
-                m.cols()
+                mapped.rows(),
+                mapped.cols()
             ))
             .into());
         }
-        m
+        (mapped.as_slice(), mapped.rows())
     } else {
         let m = input::load(&args.input, &args.repair.options())?;
-        crate::analysed::distance_matrix(&m, None, ctx.quiet || args.json)?
+        computed = crate::analysed::distance_matrix(&m, None, ctx.quiet || args.json)?;
+        (computed.as_slice(), computed.rows())
     };
     let distance_seconds = start.elapsed().as_secs_f64();
-    let n = matrix.rows();
     let kernel: Kernel = args.kernel.into();
-    let op = DistanceOperator::new(matrix.as_slice(), n, kernel)
+    let op = DistanceOperator::new(data, n, kernel)
         .map_err(|e| UsageError(format!("{}: {e}", args.input.display())))?;
     if args.k == 0 || args.k > n {
         return Err(UsageError(format!("-k {}: between 1 and {n}", args.k)).into());
