@@ -17,6 +17,14 @@ pub enum SpectralError {
         /// Pairs asked for.
         wanted: usize,
     },
+    /// A file is unreadable or malformed.
+    #[error("{}: {message}", path.display())]
+    File {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// Writing the result failed.
     #[error(transparent)]
     Io(#[from] std::io::Error),

@@ -1,10 +1,12 @@
-//! `.npz` output (a zip of `.npy` arrays, stored uncompressed, as `numpy.savez` writes): the
-//! eigenvalues as `values` (k,) and the eigenvectors as `vectors` (n, k), float64.
+//! `.npz` files (a zip of `.npy` arrays). Output stored uncompressed, as `numpy.savez` writes:
+//! the eigenvalues as `values` (k,) and the eigenvectors as `vectors` (n, k), float64. Input:
+//! any numeric array of `numpy.savez` or `savez_compressed` ([`read_arrays`]), as float64.
 
 use std::io::Write;
 use std::path::Path;
 
 use crate::eigen::Spectrum;
+use crate::error::{Result, SpectralError};
 
 /// One `.npy` file: a float64 array of `shape` (Fortran order when `fortran`).
 fn npy_f64(shape: &[usize], fortran: bool, data: &[f64]) -> Vec<u8> {
@@ -111,6 +113,133 @@ pub fn write_spectrum(path: &Path, spectrum: &Spectrum) -> isoscope_mesh::Result
     })
 }
 
+/// One array read from an `.npz`: its name (without `.npy`), shape and values in C order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NpzArray {
+    /// The array's name in the archive.
+    pub name: String,
+    /// Its shape (empty for a scalar).
+    pub shape: Vec<usize>,
+    /// Its values, row-major (C order), converted to f64.
+    pub data: Vec<f64>,
+}
+
+impl NpzArray {
+    /// Column `j` of a 2-D array (or the whole of a 1-D one when `j == 0`).
+    pub fn column(&self, j: usize) -> Option<Vec<f64>> {
+        match self.shape[..] {
+            [n] if j == 0 => Some(self.data[..n].to_vec()),
+            [n, k] if j < k => Some((0..n).map(|i| self.data[i * k + j]).collect()),
+            _ => None,
+        }
+    }
+}
+
+fn file_error(path: &Path, message: impl Into<String>) -> SpectralError {
+    SpectralError::File {
+        path: path.to_path_buf(),
+        message: message.into(),
+    }
+}
+
+/// Parses one `.npy` member; `what` names it in errors.
+fn parse_npy(bytes: &[u8], path: &Path, what: &str) -> Result<(Vec<usize>, Vec<f64>)> {
+    let bad = |m: String| file_error(path, format!("{what}: {m}"));
+    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
+        return Err(bad("not a .npy array".into()));
+    }
+    let (hlen, start) = match bytes[6] {
+        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
+        2 | 3 if bytes.len() >= 12 => (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        ),
+        v => return Err(bad(format!("unsupported .npy version {v}"))),
+    };
+    let header = bytes
+        .get(start..start + hlen)
+        .ok_or_else(|| bad("truncated header".into()))?;
+    let header = String::from_utf8_lossy(header);
+    let field = |key: &str| header.split(key).nth(1).map(str::trim_start);
+    let descr = field("'descr':")
+        .and_then(|r| r.split('\'').nth(1))
+        .ok_or_else(|| bad("no dtype in header".into()))?;
+    let fortran = field("'fortran_order':").is_some_and(|r| r.starts_with("True"));
+    let shape_s = field("'shape':")
+        .and_then(|r| r.split('(').nth(1))
+        .and_then(|r| r.split(')').next())
+        .ok_or_else(|| bad("no shape in header".into()))?;
+    let shape = shape_s
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| bad(format!("bad shape ({shape_s})")))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let count = shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
+    let count = count.ok_or_else(|| bad(format!("shape ({shape_s}) overflows")))?;
+    let body = &bytes[start + hlen..];
+    type Conv = fn(&[u8]) -> f64;
+    let (size, conv): (usize, Conv) = match descr {
+        "<f8" => (8, |b| f64::from_le_bytes(b.try_into().unwrap())),
+        "<f4" => (4, |b| f32::from_le_bytes(b.try_into().unwrap()) as f64),
+        "<i8" => (8, |b| i64::from_le_bytes(b.try_into().unwrap()) as f64),
+        "<i4" => (4, |b| i32::from_le_bytes(b.try_into().unwrap()) as f64),
+        "<u8" => (8, |b| u64::from_le_bytes(b.try_into().unwrap()) as f64),
+        "<u4" => (4, |b| u32::from_le_bytes(b.try_into().unwrap()) as f64),
+        "<i2" => (2, |b| i16::from_le_bytes(b.try_into().unwrap()) as f64),
+        "<u2" => (2, |b| u16::from_le_bytes(b.try_into().unwrap()) as f64),
+        "|u1" | "|b1" => (1, |b| b[0] as f64),
+        "|i1" => (1, |b| b[0] as i8 as f64),
+        d => return Err(bad(format!("dtype {d:?} is not a little-endian number"))),
+    };
+    if body.len() != count * size {
+        return Err(bad(format!(
+            "shape ({shape_s}) of {descr} needs {} bytes, the member has {}",
+            count * size,
+            body.len()
+        )));
+    }
+    let mut data: Vec<f64> = body.chunks_exact(size).map(conv).collect();
+    if fortran && shape.len() == 2 {
+        let (r, c) = (shape[0], shape[1]);
+        data = (0..r * c).map(|i| data[(i % c) * r + i / c]).collect();
+    } else if fortran && shape.len() > 2 {
+        return Err(bad("Fortran-order arrays of more than 2 dimensions".into()));
+    }
+    Ok((shape, data))
+}
+
+/// Reads every array of an `.npz` file (stored or deflate-compressed members).
+pub fn read_arrays(path: &Path) -> Result<Vec<NpzArray>> {
+    let file =
+        std::fs::File::open(path).map_err(|e| file_error(path, format!("cannot open: {e}")))?;
+    let mut zip = zip::ZipArchive::new(std::io::BufReader::new(file))
+        .map_err(|e| file_error(path, format!("not an .npz (zip) archive: {e}")))?;
+    let mut out = Vec::with_capacity(zip.len());
+    for i in 0..zip.len() {
+        let mut member = zip
+            .by_index(i)
+            .map_err(|e| file_error(path, format!("member {i}: {e}")))?;
+        let name = member
+            .name()
+            .map_err(|e| file_error(path, format!("member {i}: {e}")))?
+            .to_string();
+        let mut bytes = Vec::with_capacity(member.size().min(1 << 30) as usize);
+        std::io::Read::read_to_end(&mut member, &mut bytes)
+            .map_err(|e| file_error(path, format!("{name}: {e}")))?;
+        let (shape, data) = parse_npy(&bytes, path, &name)?;
+        out.push(NpzArray {
+            name: name.strip_suffix(".npy").unwrap_or(&name).to_string(),
+            shape,
+            data,
+        });
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -126,5 +255,26 @@ mod tests {
         let hlen = u16::from_le_bytes([b[8], b[9]]) as usize;
         assert_eq!((10 + hlen) % 64, 0);
         assert_eq!(b.len(), 10 + hlen + 48);
+    }
+
+    #[test]
+    fn reads_back_what_it_writes() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.npz");
+        let spectrum = Spectrum {
+            n: 3,
+            values: vec![5.0, -2.0],
+            vectors: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        };
+        write_spectrum(&p, &spectrum).unwrap();
+        let a = read_arrays(&p).unwrap();
+        assert_eq!(a[0].name, "values");
+        assert_eq!(a[0].data, vec![5.0, -2.0]);
+        assert_eq!(a[1].shape, vec![3, 2]);
+        assert_eq!(a[1].column(1).unwrap(), vec![4.0, 5.0, 6.0]);
+        let e = read_arrays(&dir.path().join("missing.npz")).unwrap_err();
+        assert!(e.to_string().contains("missing.npz"), "{e}");
+        std::fs::write(&p, b"not a zip").unwrap();
+        assert!(read_arrays(&p).unwrap_err().to_string().contains("zip"));
     }
 }

@@ -298,6 +298,17 @@ impl<'a> Body<'a> {
 
 /// Parses a PLY file.
 pub fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
+    read_with_fields(bytes, path).map(|(raw, _)| raw)
+}
+
+/// Vertex properties that are geometry or colour, not scalar fields.
+const NOT_FIELDS: [&[u8]; 10] = [
+    b"x", b"y", b"z", b"nx", b"ny", b"nz", b"red", b"green", b"blue", b"alpha",
+];
+
+/// Parses a PLY file and also returns every other scalar vertex property (not position, normal
+/// or colour) as a named per-vertex field, in file vertex order.
+pub fn read_with_fields(bytes: &[u8], path: &Path) -> Result<(RawMesh, Vec<VertexField>)> {
     let header = parse_header(bytes, path)?;
     let header_lines = bytes[..header.body].iter().filter(|&&b| b == b'\n').count();
     let body_len = (bytes.len() - header.body) as u128;
@@ -354,6 +365,24 @@ pub fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
     }
     let xyz: Vec<usize> = xyz.into_iter().flatten().collect();
     let nv = header.elements[vertex_el].count;
+    let field_props: Vec<(usize, String)> = header.elements[vertex_el]
+        .props
+        .iter()
+        .enumerate()
+        .filter_map(|(i, p)| match p {
+            Property::Scalar { name, .. } if !NOT_FIELDS.contains(&name.as_slice()) => {
+                Some((i, String::from_utf8_lossy(name).into_owned()))
+            }
+            _ => None,
+        })
+        .collect();
+    let mut fields: Vec<VertexField> = field_props
+        .iter()
+        .map(|(_, name)| VertexField {
+            name: name.clone(),
+            values: Vec::with_capacity(nv.min(body_len as usize)),
+        })
+        .collect();
 
     let mut body = Body {
         data: &bytes[header.body..],
@@ -486,6 +515,9 @@ pub fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
                     ));
                 }
                 positions.push(p);
+                for ((i, _), f) in field_props.iter().zip(&mut fields) {
+                    f.values.push(values[*i] as f32);
+                }
             }
         }
     }
@@ -496,12 +528,15 @@ pub fn read(bytes: &[u8], path: &Path) -> Result<RawMesh> {
             "no \"face\" element: a point cloud, not a mesh",
         ));
     }
-    Ok(RawMesh {
-        positions,
-        triangles,
-        source_faces: faces_seen,
-        polygons_triangulated: polygons,
-    })
+    Ok((
+        RawMesh {
+            positions,
+            triangles,
+            source_faces: faces_seen,
+            polygons_triangulated: polygons,
+        },
+        fields,
+    ))
 }
 
 /// A named per-vertex scalar written as a PLY `float` property (e.g. `dist`, `phi_2`, `sym_err`).
@@ -660,9 +695,10 @@ mod tests {
                 double: false,
             };
             write(&m, &fields, Some(&[[255, 0, 0]; 3]), opts, &mut buf).unwrap();
-            let r = read(&buf, Path::new("t.ply")).unwrap();
+            let (r, back) = read_with_fields(&buf, Path::new("t.ply")).unwrap();
             assert_eq!(r.positions, m.positions);
             assert_eq!(r.triangles, m.triangles);
+            assert_eq!(back, fields, "scalars come back, colours are not fields");
         }
     }
 
