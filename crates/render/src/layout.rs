@@ -1,0 +1,54 @@
+//! Placing several meshes in one view: each centred, then laid side by side along x.
+
+use glam::{Mat4, Vec3};
+use isoscope_mesh::TriMesh;
+
+/// Bounding box of a mesh, f32.
+pub fn bounds(mesh: &TriMesh) -> (Vec3, Vec3) {
+    let b = mesh.bbox();
+    (
+        crate::gpu_mesh::to_vec3(b.min),
+        crate::gpu_mesh::to_vec3(b.max),
+    )
+}
+
+/// Model matrices that put the boxes side by side (left to right, `gap` × the widest box apart)
+/// and the bounding box of the result.
+pub fn side_by_side(boxes: &[(Vec3, Vec3)], gap: f32) -> (Vec<Mat4>, (Vec3, Vec3)) {
+    let width: f32 = boxes.iter().map(|(lo, hi)| hi.x - lo.x).sum::<f32>()
+        + gap
+            * boxes.iter().map(|(lo, hi)| hi.x - lo.x).fold(0.0, f32::max)
+            * (boxes.len().max(1) - 1) as f32;
+    let widest = boxes.iter().map(|(lo, hi)| hi.x - lo.x).fold(0.0, f32::max);
+    let mut x = -width * 0.5;
+    let mut lo_all = Vec3::splat(f32::INFINITY);
+    let mut hi_all = Vec3::splat(f32::NEG_INFINITY);
+    let models = boxes
+        .iter()
+        .map(|(lo, hi)| {
+            let centre = (*lo + *hi) * 0.5;
+            let half = (*hi - *lo) * 0.5;
+            let offset = Vec3::new(x + half.x, 0.0, 0.0) - centre;
+            x += 2.0 * half.x + gap * widest;
+            lo_all = lo_all.min(*lo + offset);
+            hi_all = hi_all.max(*hi + offset);
+            Mat4::from_translation(offset)
+        })
+        .collect();
+    (models, (lo_all, hi_all))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_unit_boxes_do_not_overlap() {
+        let b = (Vec3::ZERO, Vec3::ONE);
+        let (m, (lo, hi)) = side_by_side(&[b, b], 0.5);
+        let a = m[0].transform_point3(Vec3::ONE).x;
+        let c = m[1].transform_point3(Vec3::ZERO).x;
+        assert!((c - a - 0.5).abs() < 1e-6);
+        assert!((lo.x + 1.25).abs() < 1e-6 && (hi.x - 1.25).abs() < 1e-6);
+    }
+}
