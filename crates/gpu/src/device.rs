@@ -96,8 +96,25 @@ impl GpuContext {
             adapter: info.name.clone(),
             message: e.to_string(),
         })?;
+        Ok(Self::wrap(info, limits, device, queue, true))
+    }
+
+    /// Wraps a device opened elsewhere (the viewer's, shared with its renderer) so the engine can
+    /// run on it; the device's error handlers are left to their owner.
+    pub fn from_device(adapter: &wgpu::Adapter, device: wgpu::Device, queue: wgpu::Queue) -> Self {
+        let limits = device.limits();
+        Self::wrap(adapter.get_info(), limits, device, queue, false)
+    }
+
+    fn wrap(
+        info: wgpu::AdapterInfo,
+        limits: wgpu::Limits,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        handlers: bool,
+    ) -> Self {
         let failure: Arc<Mutex<Option<GpuError>>> = Arc::new(Mutex::new(None));
-        {
+        if handlers {
             let f = failure.clone();
             device.set_device_lost_callback(move |reason, msg| {
                 let mut slot = f.lock().unwrap_or_else(|p| p.into_inner());
@@ -133,14 +150,14 @@ impl GpuContext {
             budget_mib = memory_budget >> 20,
             "GPU device opened"
         );
-        Ok(GpuContext {
+        GpuContext {
             device,
             queue,
             info,
             limits,
             memory_budget,
             failure,
-        })
+        }
     }
 
     /// Whether this is a software adapter (lavapipe).

@@ -32,6 +32,7 @@
 // Index loops over xyz components and parallel arrays read better than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
 
+pub mod argument;
 pub mod csr;
 pub mod decimate;
 pub mod error;
@@ -44,6 +45,7 @@ pub mod shapes;
 pub mod topology;
 pub mod trimesh;
 
+pub use argument::load_argument;
 pub use csr::Csr;
 pub use decimate::{Decimation, decimate, decimate_shared};
 pub use error::{Location, MeshError, Result};

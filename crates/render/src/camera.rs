@@ -25,8 +25,8 @@ impl Default for OrbitCamera {
         OrbitCamera {
             target: Vec3::ZERO,
             distance: 3.0,
-            yaw: 0.0,
-            pitch: 0.15,
+            yaw: 0.6,
+            pitch: 0.3,
             fov_y: 40f32.to_radians(),
             scene_radius: 1.0,
         }
@@ -34,7 +34,7 @@ impl Default for OrbitCamera {
 }
 
 impl OrbitCamera {
-    /// A camera that frames the box `[min, max]` from the front (+z), slightly above.
+    /// A camera that frames the box `[min, max]`, seen from front-right and above.
     pub fn fit(min: Vec3, max: Vec3) -> Self {
         let mut c = OrbitCamera::default();
         c.fit_to(min, max);
@@ -82,11 +82,26 @@ impl OrbitCamera {
         glam::camera::rh::view::look_at_mat4(self.eye(), self.target, Vec3::Y)
     }
 
+    /// Vertical field of view for a viewport of `aspect` (width / height): `fov_y`, widened on a
+    /// portrait viewport so that `fov_y` is the narrower of the two angles and a fit stays in view.
+    pub fn vertical_fov(&self, aspect: f32) -> f32 {
+        if aspect >= 1.0 {
+            self.fov_y
+        } else {
+            2.0 * ((self.fov_y * 0.5).tan() / aspect.max(1e-3)).atan()
+        }
+    }
+
     /// View → clip matrix (depth in [0, 1], as wgpu expects).
     pub fn projection(&self, aspect: f32) -> Mat4 {
         let near = (self.distance - self.scene_radius * 2.0).max(self.scene_radius * 0.01);
         let far = self.distance + self.scene_radius * 4.0;
-        glam::camera::rh::proj::directx::perspective(self.fov_y, aspect.max(1e-3), near, far)
+        glam::camera::rh::proj::directx::perspective(
+            self.vertical_fov(aspect),
+            aspect.max(1e-3),
+            near,
+            far,
+        )
     }
 
     /// World → clip matrix.
@@ -100,12 +115,13 @@ impl OrbitCamera {
         self.pitch = (self.pitch + delta.y * 0.005).clamp(-1.55, 1.55);
     }
 
-    /// Moves the target in the view plane by a drag of `delta` pixels in a view `height` tall.
-    pub fn pan(&mut self, delta: Vec2, height: f32) {
+    /// Moves the target in the view plane by a drag of `delta` pixels in a `size` view.
+    pub fn pan(&mut self, delta: Vec2, size: Vec2) {
         let view = self.view();
         let right = view.row(0).truncate();
         let up = view.row(1).truncate();
-        let per_pixel = 2.0 * self.distance * (self.fov_y * 0.5).tan() / height.max(1.0);
+        let fov = self.vertical_fov(size.x / size.y.max(1.0));
+        let per_pixel = 2.0 * self.distance * (fov * 0.5).tan() / size.y.max(1.0);
         self.target += (-right * delta.x + up * delta.y) * per_pixel;
     }
 
@@ -149,7 +165,7 @@ mod tests {
     fn the_ray_through_a_projected_point_passes_through_it() {
         let mut c = OrbitCamera::fit(Vec3::splat(-1.0), Vec3::splat(1.0));
         c.orbit(Vec2::new(120.0, -40.0));
-        c.pan(Vec2::new(10.0, 5.0), 400.0);
+        c.pan(Vec2::new(10.0, 5.0), Vec2::new(640.0, 400.0));
         let size = Vec2::new(640.0, 400.0);
         let p = Vec3::new(0.3, -0.2, 0.5);
         let px = c.project(p, size).unwrap();
@@ -161,7 +177,7 @@ mod tests {
     #[test]
     fn fit_sees_the_whole_box() {
         let c = OrbitCamera::fit(Vec3::new(-2.0, 0.0, -1.0), Vec3::new(2.0, 1.0, 1.0));
-        let size = Vec2::new(500.0, 500.0);
+        let size = Vec2::new(300.0, 500.0);
         for corner in [
             Vec3::new(-2.0, 0.0, -1.0),
             Vec3::new(2.0, 1.0, 1.0),
@@ -169,7 +185,7 @@ mod tests {
         ] {
             let px = c.project(corner, size).unwrap();
             assert!(
-                px.x >= 0.0 && px.x <= 500.0 && px.y >= 0.0 && px.y <= 500.0,
+                px.x >= 0.0 && px.x <= 300.0 && px.y >= 0.0 && px.y <= 500.0,
                 "{px}"
             );
         }

@@ -1,4 +1,4 @@
-//! Placing several meshes in one view: each centred, then laid side by side along x.
+//! Placing several meshes in one view: each centred, then laid side by side along an axis.
 
 use glam::{Mat4, Vec3};
 use isoscope_mesh::TriMesh;
@@ -12,14 +12,25 @@ pub fn bounds(mesh: &TriMesh) -> (Vec3, Vec3) {
     )
 }
 
-/// Model matrices that put the boxes side by side (left to right, `gap` × the widest box apart)
-/// and the bounding box of the result.
+/// Model matrices that put the boxes side by side along +x (`gap` × the widest box apart) and
+/// the bounding box of the result.
 pub fn side_by_side(boxes: &[(Vec3, Vec3)], gap: f32) -> (Vec<Mat4>, (Vec3, Vec3)) {
-    let width: f32 = boxes.iter().map(|(lo, hi)| hi.x - lo.x).sum::<f32>()
-        + gap
-            * boxes.iter().map(|(lo, hi)| hi.x - lo.x).fold(0.0, f32::max)
-            * (boxes.len().max(1) - 1) as f32;
-    let widest = boxes.iter().map(|(lo, hi)| hi.x - lo.x).fold(0.0, f32::max);
+    side_by_side_along(boxes, gap, Vec3::X)
+}
+
+/// [`side_by_side`] along the axis-aligned unit vector `dir` (±x or ±z): the first box at the
+/// negative end.
+pub fn side_by_side_along(
+    boxes: &[(Vec3, Vec3)],
+    gap: f32,
+    dir: Vec3,
+) -> (Vec<Mat4>, (Vec3, Vec3)) {
+    let axis = if dir.x.abs() > dir.z.abs() { 0 } else { 2 };
+    let sign = if dir[axis] < 0.0 { -1.0 } else { 1.0 };
+    let extent = |(lo, hi): &(Vec3, Vec3)| hi[axis] - lo[axis];
+    let widest = boxes.iter().map(extent).fold(0.0, f32::max);
+    let width: f32 =
+        boxes.iter().map(extent).sum::<f32>() + gap * widest * (boxes.len().max(1) - 1) as f32;
     let mut x = -width * 0.5;
     let mut lo_all = Vec3::splat(f32::INFINITY);
     let mut hi_all = Vec3::splat(f32::NEG_INFINITY);
@@ -28,8 +39,10 @@ pub fn side_by_side(boxes: &[(Vec3, Vec3)], gap: f32) -> (Vec<Mat4>, (Vec3, Vec3
         .map(|(lo, hi)| {
             let centre = (*lo + *hi) * 0.5;
             let half = (*hi - *lo) * 0.5;
-            let offset = Vec3::new(x + half.x, 0.0, 0.0) - centre;
-            x += 2.0 * half.x + gap * widest;
+            let mut along = Vec3::ZERO;
+            along[axis] = sign * (x + half[axis]);
+            let offset = along - centre;
+            x += 2.0 * half[axis] + gap * widest;
             lo_all = lo_all.min(*lo + offset);
             hi_all = hi_all.max(*hi + offset);
             Mat4::from_translation(offset)
@@ -50,5 +63,7 @@ mod tests {
         let c = m[1].transform_point3(Vec3::ZERO).x;
         assert!((c - a - 0.5).abs() < 1e-6);
         assert!((lo.x + 1.25).abs() < 1e-6 && (hi.x - 1.25).abs() < 1e-6);
+        let (m, _) = side_by_side_along(&[b, b], 0.5, -Vec3::Z);
+        assert!(m[0].transform_point3(Vec3::ZERO).z > m[1].transform_point3(Vec3::ZERO).z);
     }
 }
