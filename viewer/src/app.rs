@@ -15,12 +15,12 @@ use isoscope_render::OrbitCamera;
 
 use crate::args::Args;
 use crate::compute::{self, Outcome, ShapeInput};
-use crate::field::{Field, FieldKind};
 use crate::file_dialog::FileDialog;
 use crate::geodesics::LiveEngine;
 use crate::jobs::Job;
 use crate::shape::Shape;
 use crate::view3d::{DisplayOptions, Marker, ViewRenderer};
+use isoscope_render::{Field, FieldKind};
 
 /// The side panel's tabs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -367,27 +367,19 @@ impl ViewerApp {
             .iter()
             .map(|s| isoscope_render::layout::bounds(&s.mesh))
             .collect();
-        // Look at the broad side of the first shape (y up): from +z when it is thinner in z than
-        // in x, from +x otherwise, a little from the right and above; lay the shapes out along
-        // the screen's horizontal.
-        let (yaw, right) = match boxes.first() {
-            Some((lo, hi)) if (hi.z - lo.z) > (hi.x - lo.x) => {
-                (std::f32::consts::FRAC_PI_2, -glam::Vec3::Z)
-            }
-            _ => (0.0, glam::Vec3::X),
+        // Look at the broad side of the first shape, the shapes laid out along the horizontal.
+        let Some(&first) = boxes.first() else {
+            self.models.clear();
+            return;
         };
+        let right = isoscope_render::layout::broadside(first).1;
         let (models, _) = isoscope_render::layout::side_by_side_along(&boxes, 0.15, right);
         let points = self.shapes.iter().zip(&models).flat_map(|(s, m)| {
             let m = *m;
             s.positions.iter().map(move |p| m.transform_point3(*p))
         });
-        if !self.shapes.is_empty() {
-            let mut camera = OrbitCamera::fit_points(points);
-            camera.yaw = yaw + 0.3;
-            camera.pitch = 0.25;
-            self.camera = camera;
-            self.home = self.camera;
-        }
+        self.camera = isoscope_render::layout::framing(first, points);
+        self.home = self.camera;
         self.models = models;
         self.active = self.active.min(self.shapes.len().saturating_sub(1));
     }

@@ -7,7 +7,6 @@ pub mod app;
 pub mod args;
 pub mod colorbar;
 pub mod compute;
-pub mod field;
 pub mod file_dialog;
 pub mod geodesics;
 pub mod jobs;

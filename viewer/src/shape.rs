@@ -12,7 +12,7 @@ use isoscope_mesh::{RepairOptions, Topology, TriMesh};
 use isoscope_render::{Colormap, GpuMesh};
 use isoscope_spectral::Spectrum;
 
-use crate::field::Field;
+use isoscope_render::Field;
 
 /// How the surface of a shape is coloured now.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,7 +105,7 @@ impl Shape {
             Shape::from_mesh(name, Some(path.to_path_buf()), loaded.mesh, loaded.topology);
         if loaded.format == isoscope_mesh::io::Format::Ply && path.is_file() {
             // Fields of a PLY only match when repair kept every vertex in place.
-            if let Ok(fields) = crate::field::read_fields(path, shape.mesh.vertex_count()) {
+            if let Ok(fields) = isoscope_render::read_fields(path, shape.mesh.vertex_count()) {
                 for f in fields {
                     shape.set_field(f);
                 }
@@ -122,7 +122,7 @@ impl Shape {
 
     /// Adds the fields of `path` (`.npz` or `.ply`), returning how many.
     pub fn add_fields_from(&mut self, path: &Path) -> Result<usize> {
-        let fields = crate::field::read_fields(path, self.vertex_count())?;
+        let fields = isoscope_render::read_fields(path, self.vertex_count())?;
         let k = fields.len();
         for f in fields {
             self.set_field(f);

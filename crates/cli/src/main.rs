@@ -50,6 +50,10 @@ enum Command {
     Stable(commands::stable::Args),
     /// The whole chain on two poses of the built-in creature, with a summary.
     Demo(commands::demo::Args),
+    /// A mesh with a per-vertex field rendered offscreen to a PNG.
+    Render(commands::render::Args),
+    /// Start the desktop viewer (isoscope-viewer) with these arguments.
+    View(commands::view::Args),
 }
 
 fn main() -> ExitCode {
@@ -91,6 +95,8 @@ fn main() -> ExitCode {
         Command::Evaluate(a) => commands::correspond::run_evaluate(a, &ctx),
         Command::Demo(a) => commands::demo::run(a, &ctx),
         Command::Stable(a) => commands::stable::run(a, &ctx),
+        Command::Render(a) => commands::render::run(a, &ctx),
+        Command::View(a) => commands::view::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

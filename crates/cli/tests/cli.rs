@@ -883,3 +883,56 @@ fn correspond_evaluate_and_stable_on_two_poses() {
     ]);
     assert_eq!(bad.status.code(), Some(2));
 }
+
+#[test]
+fn render_writes_a_png_of_a_field_and_refuses_bad_fields() {
+    let required = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "0");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.png");
+    let o = isoscope(&[
+        "render",
+        "builtin:creature:32",
+        "--from",
+        "5",
+        "--isolines",
+        "8",
+        "--size",
+        "320x240",
+        "--json",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    if !o.status.success() && !required && String::from_utf8_lossy(&o.stderr).contains("adapter") {
+        eprintln!("SKIPPED: no GPU adapter for render");
+        return;
+    }
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["width"], 320);
+    assert!(report["non_blank"].as_f64().unwrap() > 0.1, "{report}");
+    let png = std::fs::read(&out).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    // A field that is not there: exit 2, a message naming it, no file.
+    let bad = dir.path().join("bad.png");
+    let o = isoscope(&[
+        "render",
+        "builtin:creature:32",
+        "--field",
+        "phi",
+        "-o",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--field phi"));
+    assert!(!bad.exists());
+    let o = isoscope(&[
+        "render",
+        "builtin:creature:32",
+        "--from",
+        "99999",
+        "-o",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!bad.exists());
+}

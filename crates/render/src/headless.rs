@@ -89,8 +89,10 @@ impl Headless {
         if let Some(s) = scalars {
             gpu.set_scalars(&self.queue, s)?;
         }
-        let camera =
-            OrbitCamera::fit_points(mesh.positions.iter().map(|p| crate::gpu_mesh::to_vec3(*p)));
+        let camera = crate::layout::framing(
+            crate::layout::bounds(mesh),
+            mesh.positions.iter().map(|p| crate::gpu_mesh::to_vec3(*p)),
+        );
         let rgba = self.render_rgba(
             &camera,
             &[Instance {

@@ -12,6 +12,29 @@ pub fn bounds(mesh: &TriMesh) -> (Vec3, Vec3) {
     )
 }
 
+/// The view of a shape's broad side (y up): the camera yaw and the screen's horizontal axis to
+/// lay several shapes along. From +z when the box is thinner in z than in x, from +x otherwise.
+pub fn broadside(b: (Vec3, Vec3)) -> (f32, Vec3) {
+    let (lo, hi) = b;
+    if (hi.z - lo.z) > (hi.x - lo.x) {
+        (std::f32::consts::FRAC_PI_2, -Vec3::Z)
+    } else {
+        (0.0, Vec3::X)
+    }
+}
+
+/// A camera on the broad side of the placed shapes (a little from the right and above),
+/// framing all their points.
+pub fn framing(
+    first: (Vec3, Vec3),
+    points: impl Iterator<Item = Vec3> + Clone,
+) -> crate::OrbitCamera {
+    let mut camera = crate::OrbitCamera::fit_points(points);
+    camera.yaw = broadside(first).0 + 0.3;
+    camera.pitch = 0.25;
+    camera
+}
+
 /// Model matrices that put the boxes side by side along +x (`gap` × the widest box apart) and
 /// the bounding box of the result.
 pub fn side_by_side(boxes: &[(Vec3, Vec3)], gap: f32) -> (Vec<Mat4>, (Vec3, Vec3)) {

@@ -1,9 +1,11 @@
 //! Mesh rendering shared by the viewer and `isoscope render`: an [`OrbitCamera`], colormaps,
 //! meshes on the GPU with per-vertex scalars and colours, the WGSL render pipelines
-//! (`shaders/mesh.wgsl`), an offscreen [`RenderTarget`] with depth and MSAA, ray picking, PNG.
+//! (`shaders/mesh.wgsl`), an offscreen [`RenderTarget`] with depth and MSAA, ray picking, PNG,
+//! and per-vertex [`Field`]s (kinds, default colormaps and ranges, reading from `.npz`/PLY).
 
 pub mod camera;
 pub mod colormap;
+pub mod field;
 pub mod gpu_mesh;
 pub mod headless;
 pub mod image;
@@ -14,6 +16,7 @@ pub mod target;
 
 pub use camera::OrbitCamera;
 pub use colormap::Colormap;
+pub use field::{Field, FieldKind, read_fields};
 pub use gpu_mesh::GpuMesh;
 pub use headless::Headless;
 pub use pick::{Hit, pick};
@@ -37,6 +40,9 @@ pub enum RenderError {
     /// Reading the image back failed.
     #[error("reading the rendered image back: {0}")]
     Readback(String),
+    /// A field file is unreadable or does not fit the mesh.
+    #[error("{0}")]
+    Field(String),
     /// Writing the image failed.
     #[error("writing the image: {0}")]
     Image(String),

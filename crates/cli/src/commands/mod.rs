@@ -6,10 +6,12 @@ pub mod decimate;
 pub mod demo;
 pub mod distances;
 pub mod info;
+pub mod render;
 pub mod shapes;
 pub mod spectrum;
 pub mod stable;
 pub mod symmetry;
+pub mod view;
 
 use isoscope_mesh::MeshError;
 
@@ -26,6 +28,9 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             return if m.is_bad_input() { 2 } else { 1 };
         }
         if cause.downcast_ref::<UsageError>().is_some() {
+            return 2;
+        }
+        if let Some(isoscope_render::RenderError::Field(_)) = cause.downcast_ref() {
             return 2;
         }
         if let Some(g) = cause.downcast_ref::<isoscope_geodesic::GeodesicError>() {

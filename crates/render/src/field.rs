@@ -3,8 +3,14 @@
 
 use std::path::Path;
 
-use anyhow::{Context as _, Result, bail};
-use isoscope_render::Colormap;
+use crate::RenderError;
+use crate::colormap::Colormap;
+
+type Result<T> = std::result::Result<T, RenderError>;
+
+fn bad(message: String) -> RenderError {
+    RenderError::Field(message)
+}
 
 /// How a field is read, which picks its default colormap and range.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -119,7 +125,8 @@ pub fn read_fields(path: &Path, n: usize) -> Result<Vec<Field>> {
         .unwrap_or_default();
     let fields = match ext.as_str() {
         "npz" => {
-            let arrays = isoscope_spectral::npz::read_arrays(path)?;
+            let arrays =
+                isoscope_spectral::npz::read_arrays(path).map_err(|e| bad(e.to_string()))?;
             let mut out = Vec::new();
             for a in &arrays {
                 match a.shape[..] {
@@ -147,31 +154,34 @@ pub fn read_fields(path: &Path, n: usize) -> Result<Vec<Field>> {
             out
         }
         "ply" => {
-            let bytes =
-                std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-            let (raw, fields) = isoscope_mesh::io::ply::read_with_fields(&bytes, path)?;
+            let bytes = std::fs::read(path)
+                .map_err(|e| bad(format!("{}: cannot read ({e})", path.display())))?;
+            let (raw, fields) = isoscope_mesh::io::ply::read_with_fields(&bytes, path)
+                .map_err(|e| bad(e.to_string()))?;
             if raw.positions.len() != n {
-                bail!(
+                return Err(bad(format!(
                     "{}: {} vertices, the mesh has {n}: its fields do not belong to this mesh",
                     path.display(),
                     raw.positions.len()
-                );
+                )));
             }
             fields
                 .into_iter()
                 .map(|f| Field::new(f.name, f.values))
                 .collect()
         }
-        _ => bail!(
-            "{}: fields are read from .npz or .ply files",
-            path.display()
-        ),
+        _ => {
+            return Err(bad(format!(
+                "{}: fields are read from .npz or .ply files",
+                path.display()
+            )));
+        }
     };
     if fields.is_empty() {
-        bail!(
+        return Err(bad(format!(
             "{}: no per-vertex field for a mesh of {n} vertices",
             path.display()
-        );
+        )));
     }
     Ok(fields)
 }
