@@ -152,6 +152,7 @@ pub struct ViewerApp {
     last_frame: Option<Instant>,
     auto_screenshot: Option<(PathBuf, (u32, u32), u32)>,
     pending: Vec<Outcome>,
+    measure: Option<(u32, u32, Option<Instant>)>,
 }
 
 impl ViewerApp {
@@ -203,6 +204,7 @@ impl ViewerApp {
             last_frame: None,
             auto_screenshot: None,
             pending: Vec::new(),
+            measure: args.measure_frames.map(|n| (n.max(1), 0, None)),
         };
         for m in &args.meshes {
             app.open_mesh(m);
@@ -854,6 +856,25 @@ impl ViewerApp {
         crate::panels::windows(self, &ctx);
         if self.job.is_some() || self.geodesic_job.is_some() {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
+        }
+        if let Some((total, done, start)) = self.measure.take() {
+            // The first frames load fonts and upload meshes: the clock starts at frame 3.
+            let start = if done == 3 {
+                Some(Instant::now())
+            } else {
+                start
+            };
+            if done >= total + 3 {
+                let ms = start.map_or(0.0, |s| s.elapsed().as_secs_f64() * 1e3 / total as f64);
+                println!(
+                    "frames: {total}, mean frame time {ms:.1} ms ({:.1} fps)",
+                    1e3 / ms.max(1e-9)
+                );
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            } else {
+                self.measure = Some((total, done + 1, start));
+                ctx.request_repaint();
+            }
         }
         if let Some((path, size, frames)) = self.auto_screenshot.take() {
             if frames > 0 || self.job.is_some() {

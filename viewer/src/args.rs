@@ -29,6 +29,10 @@ pub struct Args {
     /// Size of `--screenshot` (and of the window), WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x800")]
     pub size: String,
+    /// Draw this many frames as fast as possible, print the mean frame time and exit (a
+    /// benchmark of the whole window: 3D pass, UI and presentation).
+    #[arg(long)]
+    pub measure_frames: Option<u32>,
     /// Open this panel first: geodesics, spectrum, symmetry, correspondence, stable.
     #[arg(long)]
     pub panel: Option<String>,

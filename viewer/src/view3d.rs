@@ -33,6 +33,7 @@ pub struct Marker {
 /// The GPU side of the view: pipelines, the target texture and its id in egui.
 pub struct ViewRenderer {
     renderer: MeshRenderer,
+    capture_renderer: Option<MeshRenderer>,
     target: Option<RenderTarget>,
     texture: Option<egui::TextureId>,
 }
@@ -45,11 +46,18 @@ pub struct ViewEvents {
 }
 
 impl ViewRenderer {
-    /// Pipelines for the UI's device.
+    /// Pipelines for the UI's device. On a software adapter the interactive view skips MSAA
+    /// (it costs lavapipe a third of the frame); screenshots always get it where supported.
     pub fn new(rs: &egui_wgpu::RenderState) -> Self {
-        let samples = isoscope_render::supported_samples(&rs.adapter);
+        let software = rs.adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+        let samples = if software {
+            1
+        } else {
+            isoscope_render::supported_samples(&rs.adapter)
+        };
         ViewRenderer {
             renderer: MeshRenderer::new(&rs.device, &rs.queue, samples),
+            capture_renderer: None,
             target: None,
             texture: None,
         }
@@ -112,10 +120,14 @@ impl ViewRenderer {
         size: (u32, u32),
     ) -> anyhow::Result<Vec<u8>> {
         sync_gpu(&rs.device, &rs.queue, shapes);
-        let target = RenderTarget::new(&rs.device, size, self.renderer.samples());
+        let renderer = self.capture_renderer.get_or_insert_with(|| {
+            let samples = isoscope_render::supported_samples(&rs.adapter);
+            MeshRenderer::new(&rs.device, &rs.queue, samples)
+        });
+        let target = RenderTarget::new(&rs.device, size, renderer.samples());
         let instances = instances(shapes, models, options);
         let mut encoder = rs.device.create_command_encoder(&Default::default());
-        self.renderer.render(
+        renderer.render(
             &rs.device,
             &rs.queue,
             &mut encoder,

@@ -92,8 +92,12 @@ pub struct MeshRenderer {
     samples: u32,
 }
 
-/// The MSAA sample count to use on `adapter` (4 where the colour and depth formats allow it).
+/// The MSAA sample count to use on `adapter`: 4 where the colour and depth formats allow it,
+/// 1 when `ISOSCOPE_NO_MSAA` is set.
 pub fn supported_samples(adapter: &wgpu::Adapter) -> u32 {
+    if std::env::var_os("ISOSCOPE_NO_MSAA").is_some() {
+        return 1;
+    }
     let ok = |f: wgpu::TextureFormat| {
         adapter
             .get_texture_format_features(f)
