@@ -135,6 +135,8 @@ pub struct ViewerApp {
     pub last_geodesic_ms: Option<f64>,
     /// Mean frame time over the last frames, ms.
     pub frame_ms: f64,
+    /// The meshes' up axis is z (TOSCA) instead of y.
+    pub z_up: bool,
     /// Show frame and click timings in the status bar (off in snapshot tests: they vary).
     pub show_timings: bool,
     pub(crate) job: Option<Job>,
@@ -189,6 +191,7 @@ impl ViewerApp {
             last_geodesic_ms: None,
             frame_ms: 0.0,
             show_timings: true,
+            z_up: args.up == "z",
             job: None,
             geodesic_job: None,
             queued_click: None,
@@ -364,10 +367,15 @@ impl ViewerApp {
 
     /// Places the shapes side by side and fits the camera to them.
     pub fn relayout(&mut self) {
+        let up = if self.z_up {
+            isoscope_render::layout::z_up_to_y_up()
+        } else {
+            Mat4::IDENTITY
+        };
         let boxes: Vec<_> = self
             .shapes
             .iter()
-            .map(|s| isoscope_render::layout::bounds(&s.mesh))
+            .map(|s| isoscope_render::layout::transformed_bounds(up, s.positions.iter().copied()))
             .collect();
         // Look at the broad side of the first shape, the shapes laid out along the horizontal.
         let Some(&first) = boxes.first() else {
@@ -376,6 +384,7 @@ impl ViewerApp {
         };
         let right = isoscope_render::layout::broadside(first).1;
         let (models, _) = isoscope_render::layout::side_by_side_along(&boxes, 0.15, right);
+        let models: Vec<Mat4> = models.into_iter().map(|m| m * up).collect();
         let points = self.shapes.iter().zip(&models).flat_map(|(s, m)| {
             let m = *m;
             s.positions.iter().map(move |p| m.transform_point3(*p))

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 /// Arguments of the viewer.
-#[derive(Debug, Clone, Default, clap::Parser)]
+#[derive(Debug, Clone, clap::Parser)]
 #[command(
     name = "isoscope-viewer",
     version,
@@ -33,9 +33,28 @@ pub struct Args {
     /// benchmark of the whole window: 3D pass, UI and presentation).
     #[arg(long)]
     pub measure_frames: Option<u32>,
+    /// The meshes' up axis: y (FAUST, most tools) or z (TOSCA).
+    #[arg(long, default_value = "y", value_parser = ["y", "z"])]
+    pub up: String,
     /// Open this panel first: geodesics, spectrum, symmetry, correspondence, stable.
     #[arg(long)]
     pub panel: Option<String>,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Args {
+            meshes: Vec::new(),
+            fields: Vec::new(),
+            distances: Vec::new(),
+            gt: None,
+            screenshot: None,
+            size: "1280x800".into(),
+            measure_frames: None,
+            up: "y".into(),
+            panel: None,
+        }
+    }
 }
 
 impl Args {

@@ -34,6 +34,9 @@ pub fn menu_bar(app: &mut ViewerApp, ui: &mut egui::Ui) {
                 ui.checkbox(&mut app.display.wireframe, "Wireframe");
                 ui.checkbox(&mut app.display.flat, "Flat shading");
                 ui.add(egui::Slider::new(&mut app.display.isolines, 0..=64).text("isolines"));
+                if ui.checkbox(&mut app.z_up, "Z is up (TOSCA)").changed() {
+                    app.relayout();
+                }
                 if ui.button("Reset view").clicked() {
                     app.camera = app.home;
                 }

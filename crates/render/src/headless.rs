@@ -76,10 +76,12 @@ impl Headless {
         target.read_rgba(&self.device, &self.queue)
     }
 
-    /// Draws one mesh with `scalars` (or none) in `style`, framed by a fitted camera, to `path`.
+    /// Draws one mesh (placed by `model`, e.g. [`crate::layout::z_up_to_y_up`]) with `scalars`
+    /// (or none) in `style`, framed by a fitted camera, to `path`.
     pub fn render_png(
         &mut self,
         mesh: &isoscope_mesh::TriMesh,
+        model: glam::Mat4,
         scalars: Option<&[f32]>,
         style: Style,
         size: (u32, u32),
@@ -89,15 +91,19 @@ impl Headless {
         if let Some(s) = scalars {
             gpu.set_scalars(&self.queue, s)?;
         }
+        let points = mesh
+            .positions
+            .iter()
+            .map(|p| model.transform_point3(crate::gpu_mesh::to_vec3(*p)));
         let camera = crate::layout::framing(
-            crate::layout::bounds(mesh),
-            mesh.positions.iter().map(|p| crate::gpu_mesh::to_vec3(*p)),
+            crate::layout::transformed_bounds(glam::Mat4::IDENTITY, points.clone()),
+            points,
         );
         let rgba = self.render_rgba(
             &camera,
             &[Instance {
                 mesh: &gpu,
-                model: glam::Mat4::IDENTITY,
+                model,
                 style,
             }],
             size,

@@ -12,6 +12,22 @@ pub fn bounds(mesh: &TriMesh) -> (Vec3, Vec3) {
     )
 }
 
+/// The rotation that brings a model whose up axis is z (as TOSCA's) to the y-up view.
+pub fn z_up_to_y_up() -> Mat4 {
+    Mat4::from_rotation_x(-std::f32::consts::FRAC_PI_2)
+}
+
+/// Bounding box of the points `p` of a mesh seen through `model`.
+pub fn transformed_bounds(model: Mat4, points: impl Iterator<Item = Vec3>) -> (Vec3, Vec3) {
+    points.fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| {
+            let q = model.transform_point3(p);
+            (lo.min(q), hi.max(q))
+        },
+    )
+}
+
 /// The view of a shape's broad side (y up): the camera yaw and the screen's horizontal axis to
 /// lay several shapes along. From +z when the box is thinner in z than in x, from +x otherwise.
 pub fn broadside(b: (Vec3, Vec3)) -> (f32, Vec3) {

@@ -65,7 +65,14 @@ fn a_sphere_coloured_by_height() {
     };
     let (w, hgt) = (160, 120);
     let rgba = h
-        .render_png(&sphere, Some(&heights), style, (w, hgt), &path)
+        .render_png(
+            &sphere,
+            Mat4::IDENTITY,
+            Some(&heights),
+            style,
+            (w, hgt),
+            &path,
+        )
         .unwrap();
     assert!(std::fs::metadata(&path).unwrap().len() > 1000);
     assert!(

@@ -42,6 +42,9 @@ pub struct Args {
     /// Flat shading.
     #[arg(long)]
     flat: bool,
+    /// The mesh's up axis: y (FAUST, most tools) or z (TOSCA).
+    #[arg(long, default_value = "y", value_parser = ["y", "z"])]
+    up: String,
     /// Image size WIDTHxHEIGHT.
     #[arg(long, default_value = "1200x900")]
     size: String,
@@ -166,8 +169,14 @@ pub fn run(args: Args, _ctx: &Context) -> Result<()> {
         style.mode = ColorMode::Plain;
     }
     let mut h = Headless::new().context("render needs a GPU adapter (lavapipe will do)")?;
+    let model = if args.up == "z" {
+        isoscope_render::layout::z_up_to_y_up()
+    } else {
+        glam::Mat4::IDENTITY
+    };
     let rgba = h.render_png(
         &m.mesh,
+        model,
         field.as_ref().map(|f| &f.values[..]),
         style,
         size,
