@@ -4,6 +4,7 @@
 //! failure. Errors print one line; `-v` adds the cause chain.
 
 mod analysed;
+mod benchmark;
 mod commands;
 mod input;
 mod progress;
@@ -50,6 +51,8 @@ enum Command {
     Stable(commands::stable::Args),
     /// The whole chain on two poses of the built-in creature, with a summary.
     Demo(commands::demo::Args),
+    /// Correspondence over a list of pairs with the standard protocol: CSV, JSON, plots, report.
+    Benchmark(commands::benchmark::Args),
     /// A mesh with a per-vertex field rendered offscreen to a PNG.
     Render(commands::render::Args),
     /// Start the desktop viewer (isoscope-viewer) with these arguments.
@@ -96,6 +99,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => commands::demo::run(a, &ctx),
         Command::Stable(a) => commands::stable::run(a, &ctx),
         Command::Render(a) => commands::render::run(a, &ctx),
+        Command::Benchmark(a) => commands::benchmark::run(a, &ctx),
         Command::View(a) => commands::view::run(a),
     };
     match result {

@@ -936,3 +936,80 @@ fn render_writes_a_png_of_a_field_and_refuses_bad_fields() {
     assert_eq!(o.status.code(), Some(2));
     assert!(!bad.exists());
 }
+
+#[test]
+fn benchmark_runs_resumes_and_writes_its_outputs() {
+    // Three poses of the creature (shared topology), BCICP-style files: meshes, corres/*.vts
+    // (every 7th vertex, 1-based) and corres/*.sym.vts (their mirror images).
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(data.join("corres")).unwrap();
+    for (i, pose) in [0.0, 0.5, 1.0].into_iter().enumerate() {
+        let s = isoscope_mesh::shapes::build("creature", 24, pose).unwrap();
+        let name = format!("crit{i}");
+        isoscope_mesh::save(
+            &data.join(format!("{name}.off")),
+            &s.mesh,
+            &Default::default(),
+        )
+        .unwrap();
+        let pts: Vec<usize> = (0..s.mesh.vertex_count()).step_by(7).collect();
+        let vts: String = pts.iter().map(|p| format!("{}\n", p + 1)).collect();
+        let sym: String = pts
+            .iter()
+            .map(|&p| format!("{}\n", s.symmetry[p] + 1))
+            .collect();
+        std::fs::write(data.join(format!("corres/{name}.vts")), vts).unwrap();
+        std::fs::write(data.join(format!("corres/{name}.sym.vts")), sym).unwrap();
+    }
+    let pairs = data.join("pairs.txt");
+    std::fs::write(&pairs, "crit0\tcrit1\ncrit0\tcrit2\n").unwrap();
+    let out = dir.path().join("out");
+    let report = dir.path().join("report.html");
+    let args = [
+        "benchmark",
+        pairs.to_str().unwrap(),
+        "--symmetry",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--json",
+    ];
+    let o = isoscope(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s["computed_now"], 2);
+    assert_eq!(s["all"]["maps"], 2);
+    assert!(s["all"]["mean_forgiven"].as_f64().unwrap() < 0.05, "{s}");
+    assert_eq!(s["symmetry"]["maps"], 3);
+    for f in [
+        "pairs.csv",
+        "symmetry.csv",
+        "summary.json",
+        "curves.svg",
+        "curves.png",
+        "classes.svg",
+        "classes.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let html = std::fs::read_to_string(&report).unwrap();
+    assert!(html.contains("<svg") && html.contains("crit0"));
+    // A rerun computes nothing and reports the same numbers.
+    let o2 = isoscope(&args);
+    let s2: serde_json::Value = serde_json::from_slice(&o2.stdout).unwrap();
+    assert_eq!(s2["computed_now"], 0);
+    assert_eq!(s2["all"], s["all"]);
+    // A missing ground-truth file is refused up front, naming it.
+    std::fs::remove_file(data.join("corres/crit2.vts")).unwrap();
+    let o3 = isoscope(&[
+        "benchmark",
+        pairs.to_str().unwrap(),
+        "-o",
+        dir.path().join("o3").to_str().unwrap(),
+    ]);
+    assert_eq!(o3.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o3.stderr).contains("crit2.vts"));
+}

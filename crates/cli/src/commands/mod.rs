@@ -1,5 +1,6 @@
 //! The subcommands, one module each.
 
+pub mod benchmark;
 pub mod convert;
 pub mod correspond;
 pub mod decimate;

@@ -1,0 +1,280 @@
+//! Per-pair results, appended to a CSV as each pair finishes (a rerun reads it back and skips the
+//! pairs already done), and the summary over all of them and per class.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::{Context as _, Result};
+use serde::Serialize;
+
+/// Thresholds of the cumulative curves: 0, 0.01, …, 0.25.
+pub const CURVE_POINTS: usize = 26;
+
+/// One evaluated map: a correspondence pair (`b` the target) or a symmetry map (`b` empty).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    /// Source shape.
+    pub a: String,
+    /// Target shape (empty for a symmetry map).
+    pub b: String,
+    /// Class of the source.
+    pub class: String,
+    /// Ground-truth points evaluated.
+    pub points: usize,
+    /// Mean geodesic error ÷ √area, flips counted as errors.
+    pub mean_counted: f64,
+    /// Share within 0.25, flips counted.
+    pub within_counted: f64,
+    /// Mean error with a symmetric flip forgiven.
+    pub mean_forgiven: f64,
+    /// Share within 0.25, flips forgiven.
+    pub within_forgiven: f64,
+    /// The map was the flip of the truth (and forgiven).
+    pub flipped: bool,
+    /// The paper's C_XY (correspondence only; 0 for symmetry).
+    pub c_xy: f64,
+    /// Geodesic distortion of the map on its sample.
+    pub distortion: f64,
+    /// Wall time of this map (not counting distance matrices), s.
+    pub seconds: f64,
+    /// Cumulative curve, flips counted.
+    pub curve_counted: Vec<f64>,
+    /// Cumulative curve, flips forgiven.
+    pub curve_forgiven: Vec<f64>,
+}
+
+fn header() -> String {
+    let mut h = vec![
+        "a",
+        "b",
+        "class",
+        "points",
+        "mean_counted",
+        "within_counted",
+        "mean_forgiven",
+        "within_forgiven",
+        "flipped",
+        "c_xy",
+        "distortion",
+        "seconds",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect::<Vec<_>>();
+    h.extend((0..CURVE_POINTS).map(|i| format!("counted_{i:02}")));
+    h.extend((0..CURVE_POINTS).map(|i| format!("forgiven_{i:02}")));
+    h.join(",")
+}
+
+impl Row {
+    fn to_csv(&self) -> String {
+        let mut f = vec![
+            self.a.clone(),
+            self.b.clone(),
+            self.class.clone(),
+            self.points.to_string(),
+            self.mean_counted.to_string(),
+            self.within_counted.to_string(),
+            self.mean_forgiven.to_string(),
+            self.within_forgiven.to_string(),
+            (self.flipped as u8).to_string(),
+            self.c_xy.to_string(),
+            self.distortion.to_string(),
+            self.seconds.to_string(),
+        ];
+        f.extend(self.curve_counted.iter().map(|v| v.to_string()));
+        f.extend(self.curve_forgiven.iter().map(|v| v.to_string()));
+        f.join(",")
+    }
+
+    fn from_csv(line: &str) -> Option<Row> {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 12 + 2 * CURVE_POINTS {
+            return None;
+        }
+        let num = |i: usize| f[i].parse::<f64>().ok();
+        let curve = |from: usize| {
+            (from..from + CURVE_POINTS)
+                .map(num)
+                .collect::<Option<Vec<f64>>>()
+        };
+        Some(Row {
+            a: f[0].to_string(),
+            b: f[1].to_string(),
+            class: f[2].to_string(),
+            points: f[3].parse().ok()?,
+            mean_counted: num(4)?,
+            within_counted: num(5)?,
+            mean_forgiven: num(6)?,
+            within_forgiven: num(7)?,
+            flipped: f[8] == "1",
+            c_xy: num(9)?,
+            distortion: num(10)?,
+            seconds: num(11)?,
+            curve_counted: curve(12)?,
+            curve_forgiven: curve(12 + CURVE_POINTS)?,
+        })
+    }
+}
+
+/// Rows already in `path` (none when it does not exist); a damaged line (an interrupted write)
+/// is skipped with a warning and its pair computed again.
+pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(Vec::new());
+    };
+    let mut rows = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        match Row::from_csv(line) {
+            Some(r) => rows.push(r),
+            None if line.trim().is_empty() => {}
+            None => tracing::warn!(
+                "{}:{}: damaged row skipped (recomputed)",
+                path.display(),
+                i + 1
+            ),
+        }
+    }
+    Ok(rows)
+}
+
+/// Appends rows to a CSV, writing the header first when the file is new, flushing each row.
+pub struct Appender {
+    file: std::fs::File,
+}
+
+impl Appender {
+    /// Opens `path` for appending; `existing` rows (already validated) are rewritten first, so a
+    /// damaged tail line never stays in the file.
+    pub fn open(path: &Path, existing: &[Row]) -> Result<Self> {
+        let tmp = path.with_extension("csv.tmp");
+        {
+            let mut f = std::fs::File::create(&tmp)
+                .with_context(|| format!("{}: cannot write", tmp.display()))?;
+            writeln!(f, "{}", header())?;
+            for r in existing {
+                writeln!(f, "{}", r.to_csv())?;
+            }
+            f.sync_all()?;
+        }
+        std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))?;
+        let file = std::fs::OpenOptions::new().append(true).open(path)?;
+        Ok(Appender { file })
+    }
+
+    /// Appends one row and flushes it.
+    pub fn push(&mut self, row: &Row) -> Result<()> {
+        writeln!(self.file, "{}", row.to_csv())?;
+        self.file.flush()?;
+        Ok(())
+    }
+}
+
+/// Means over a set of rows.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Aggregate {
+    /// Rows aggregated.
+    pub maps: usize,
+    /// Mean error, flips counted.
+    pub mean_counted: f64,
+    /// Share within 0.25, flips counted.
+    pub within_counted: f64,
+    /// Mean error, flips forgiven.
+    pub mean_forgiven: f64,
+    /// Share within 0.25, flips forgiven.
+    pub within_forgiven: f64,
+    /// Maps that were flips of the truth.
+    pub flips: usize,
+    /// Mean C_XY.
+    pub c_xy: f64,
+    /// Mean curve, flips counted.
+    pub curve_counted: Vec<f64>,
+    /// Mean curve, flips forgiven.
+    pub curve_forgiven: Vec<f64>,
+}
+
+/// The aggregate of `rows` (every map weighs the same, as benchmark tables report).
+pub fn aggregate(rows: &[&Row]) -> Aggregate {
+    let n = rows.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&Row) -> f64| rows.iter().map(|r| f(r)).sum::<f64>() / n;
+    let curve = |f: &dyn Fn(&Row) -> &Vec<f64>| {
+        (0..CURVE_POINTS)
+            .map(|i| rows.iter().map(|r| f(r)[i]).sum::<f64>() / n)
+            .collect()
+    };
+    Aggregate {
+        maps: rows.len(),
+        mean_counted: mean(&|r| r.mean_counted),
+        within_counted: mean(&|r| r.within_counted),
+        mean_forgiven: mean(&|r| r.mean_forgiven),
+        within_forgiven: mean(&|r| r.within_forgiven),
+        flips: rows.iter().filter(|r| r.flipped).count(),
+        c_xy: mean(&|r| r.c_xy),
+        curve_counted: curve(&|r| &r.curve_counted),
+        curve_forgiven: curve(&|r| &r.curve_forgiven),
+    }
+}
+
+/// The aggregate over all rows and per class (sorted by class name).
+pub fn by_class(rows: &[Row]) -> (Aggregate, BTreeMap<String, Aggregate>) {
+    let all: Vec<&Row> = rows.iter().collect();
+    let mut classes: BTreeMap<String, Vec<&Row>> = BTreeMap::new();
+    for r in rows {
+        classes.entry(r.class.clone()).or_default().push(r);
+    }
+    (
+        aggregate(&all),
+        classes
+            .into_iter()
+            .map(|(c, v)| (c, aggregate(&v)))
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(a: &str, m: f64) -> Row {
+        Row {
+            a: a.into(),
+            b: "y".into(),
+            class: super::super::pairs::class_of(a),
+            points: 10,
+            mean_counted: m,
+            within_counted: 0.9,
+            mean_forgiven: m / 2.0,
+            within_forgiven: 1.0,
+            flipped: m > 0.1,
+            c_xy: 1.0,
+            distortion: 0.01,
+            seconds: 0.5,
+            curve_counted: vec![0.5; CURVE_POINTS],
+            curve_forgiven: vec![1.0; CURVE_POINTS],
+        }
+    }
+
+    #[test]
+    fn csv_round_trip_resume_and_aggregate() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("pairs.csv");
+        let mut w = Appender::open(&p, &[]).unwrap();
+        w.push(&row("cat0", 0.2)).unwrap();
+        w.push(&row("wolf0", 0.05)).unwrap();
+        drop(w);
+        // An interrupted write leaves half a line: it is dropped on the next open.
+        let mut text = std::fs::read_to_string(&p).unwrap();
+        text.push_str("cat1,y,cat,10,0.1");
+        std::fs::write(&p, text).unwrap();
+        let rows = read_rows(&p).unwrap();
+        assert_eq!(rows, vec![row("cat0", 0.2), row("wolf0", 0.05)]);
+        Appender::open(&p, &rows).unwrap();
+        assert_eq!(read_rows(&p).unwrap().len(), 2);
+        let (all, classes) = by_class(&rows);
+        assert!((all.mean_counted - 0.125).abs() < 1e-12);
+        assert_eq!(all.flips, 1);
+        assert_eq!(classes.len(), 2);
+        assert_eq!(classes["cat"].maps, 1);
+    }
+}

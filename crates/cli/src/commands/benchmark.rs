@@ -1,0 +1,509 @@
+//! `isoscope benchmark`: the correspondence (and with `--symmetry` the symmetry map) of every
+//! pair in a BCICP-style pair list, evaluated with the standard protocol, in parallel and
+//! resumable; per-pair CSV, summary JSON, plots (SVG and PNG), an optional HTML report.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{Context as _, Result};
+use isoscope_analysis::{
+    CorrespondenceOptions, SymmetryOptions, correspond, map_error_at, symmetry_map,
+};
+use isoscope_geodesic::{FimOptions, FimSolver, MappedMatrix};
+use isoscope_mesh::RepairOptions;
+use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::{Context, UsageError};
+use crate::analysed::read_ids;
+use crate::benchmark::results::{Aggregate, Appender, Row, by_class, read_rows};
+use crate::benchmark::{cache, pairs, plots, report};
+
+/// Arguments of `isoscope benchmark`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Pairs of shape names, two per line (BCICP `test_pairs.txt`).
+    pairs: PathBuf,
+    /// Folder of the meshes (`NAME.off|ply|obj|glb`) and of `corres/NAME.vts` (default: the
+    /// pairs file's folder).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Ground truth: `vts` (`corres/A.vts` ↔ `corres/B.vts`, flips from `corres/B.sym.vts`)
+    /// or `identity` (same vertex numbering).
+    #[arg(long, default_value = "vts", value_parser = ["vts", "identity"])]
+    gt: String,
+    /// Also evaluate each shape's symmetry map against `corres/NAME.sym.vts`.
+    #[arg(long)]
+    symmetry: bool,
+    /// Output folder: pairs.csv, symmetry.csv, summary.json, plots.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Folder of cached distance matrices (default OUTPUT/cache), keyed by mesh content.
+    #[arg(long)]
+    cache: Option<PathBuf>,
+    /// Pairs evaluated at once (default: the number of threads).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Eigenpairs per shape.
+    #[arg(short, default_value_t = 20)]
+    k: usize,
+    /// Also write one self-contained HTML report here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// What the evaluation needs about one shape.
+struct Prepared {
+    n: usize,
+    area: f64,
+    matrix: PathBuf,
+    spectrum: Spectrum,
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    pairs_file: &'a Path,
+    gt: &'a str,
+    all: &'a Aggregate,
+    classes: &'a std::collections::BTreeMap<String, Aggregate>,
+    symmetry: Option<&'a Aggregate>,
+    computed_now: usize,
+    reused: usize,
+    seconds: f64,
+}
+
+fn gt_file(data: &Path, name: &str, ext: &str) -> PathBuf {
+    data.join("corres").join(format!("{name}.{ext}"))
+}
+
+/// Distances (cached) and spectrum of each shape in `names`.
+fn prepare(
+    names: &[String],
+    data: &Path,
+    cache_dir: &Path,
+    k: usize,
+    quiet: bool,
+) -> Result<(HashMap<String, Prepared>, f64, f64)> {
+    let (mut t_dist, mut t_eig) = (0.0, 0.0);
+    let mut out = HashMap::new();
+    let pb = crate::progress::bar(names.len(), "shapes", quiet);
+    for name in names {
+        let path = pairs::mesh_path(data, name)?;
+        let m = isoscope_mesh::load(&path, &RepairOptions::default())?;
+        let n = m.mesh.vertex_count();
+        let matrix = cache::matrix_path(cache_dir, &path)?;
+        if !matrix.is_file() {
+            let t = Instant::now();
+            let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
+            let d = solver
+                .all_pairs(&|_| {})
+                .with_context(|| format!("distances of {}", path.display()))?;
+            d.write_npy(&matrix)?;
+            t_dist += t.elapsed().as_secs_f64();
+        }
+        let t = Instant::now();
+        let mapped = MappedMatrix::open(&matrix)?;
+        if mapped.rows() != n || mapped.cols() != n {
+            return Err(UsageError(format!(
+                "{}: a {}×{} matrix for {} vertices (delete it to recompute)",
+                matrix.display(),
+                mapped.rows(),
+                mapped.cols(),
+                n
+            ))
+            .into());
+        }
+        let op = DistanceOperator::new(mapped.as_slice(), n, Kernel::Raw)
+            .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
+        let spectrum = top_k(&op, k.min(n), 1e-10)
+            .with_context(|| format!("eigensolver on {}", path.display()))?;
+        t_eig += t.elapsed().as_secs_f64();
+        out.insert(
+            name.clone(),
+            Prepared {
+                n,
+                area: m.mesh.total_area(),
+                matrix,
+                spectrum,
+            },
+        );
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    Ok((out, t_dist, t_eig))
+}
+
+/// The correspondence of one pair, evaluated.
+fn run_pair(
+    a: &str,
+    b: &str,
+    shapes: &HashMap<String, Prepared>,
+    data: &Path,
+    gt: &str,
+) -> Result<Row> {
+    let t = Instant::now();
+    let (x, y) = (&shapes[a], &shapes[b]);
+    let dx = MappedMatrix::open(&x.matrix)?;
+    let dy = MappedMatrix::open(&y.matrix)?;
+    let c = correspond(
+        dx.as_slice(),
+        &x.spectrum,
+        x.area,
+        dy.as_slice(),
+        &y.spectrum,
+        y.area,
+        CorrespondenceOptions::default(),
+    );
+    let (points, truth, flip) = if gt == "identity" {
+        if x.n != y.n {
+            return Err(UsageError(format!(
+                "--gt identity: {a} has {} vertices and {b} {}",
+                x.n, y.n
+            ))
+            .into());
+        }
+        let id: Vec<u32> = (0..x.n as u32).collect();
+        (id.clone(), id, None)
+    } else {
+        let points = read_ids(&gt_file(data, a, "vts"), x.n, None, true)?;
+        let truth = read_ids(&gt_file(data, b, "vts"), y.n, Some(points.len()), true)?;
+        let sym = gt_file(data, b, "sym.vts");
+        let flip = sym
+            .is_file()
+            .then(|| read_ids(&sym, y.n, Some(points.len()), true))
+            .transpose()?;
+        (points, truth, flip)
+    };
+    let counted = map_error_at(dy.as_slice(), y.n, y.area, &c.map, &points, &truth, None);
+    let forgiven = map_error_at(
+        dy.as_slice(),
+        y.n,
+        y.area,
+        &c.map,
+        &points,
+        &truth,
+        flip.as_deref(),
+    );
+    Ok(Row {
+        a: a.into(),
+        b: b.into(),
+        class: pairs::class_of(a),
+        points: points.len(),
+        mean_counted: counted.mean,
+        within_counted: counted.within_quarter,
+        mean_forgiven: forgiven.mean,
+        within_forgiven: forgiven.within_quarter,
+        flipped: forgiven.flipped,
+        c_xy: c.c_xy,
+        distortion: c.distortion,
+        seconds: t.elapsed().as_secs_f64(),
+        curve_counted: counted.curve.iter().map(|p| p.1).collect(),
+        curve_forgiven: forgiven.curve.iter().map(|p| p.1).collect(),
+    })
+}
+
+/// The symmetry map of one shape against `corres/NAME.vts` ↔ `corres/NAME.sym.vts`.
+fn run_symmetry(a: &str, shapes: &HashMap<String, Prepared>, data: &Path) -> Result<Row> {
+    let t = Instant::now();
+    let x = &shapes[a];
+    let d = MappedMatrix::open(&x.matrix)?;
+    let s = symmetry_map(d.as_slice(), &x.spectrum, SymmetryOptions::default());
+    let points = read_ids(&gt_file(data, a, "vts"), x.n, None, true)?;
+    let truth = read_ids(&gt_file(data, a, "sym.vts"), x.n, Some(points.len()), true)?;
+    let e = map_error_at(d.as_slice(), x.n, x.area, &s.map, &points, &truth, None);
+    let curve: Vec<f64> = e.curve.iter().map(|p| p.1).collect();
+    Ok(Row {
+        a: a.into(),
+        b: String::new(),
+        class: pairs::class_of(a),
+        points: points.len(),
+        mean_counted: e.mean,
+        within_counted: e.within_quarter,
+        mean_forgiven: e.mean,
+        within_forgiven: e.within_quarter,
+        flipped: false,
+        c_xy: 0.0,
+        distortion: s.distortion,
+        seconds: t.elapsed().as_secs_f64(),
+        curve_counted: curve.clone(),
+        curve_forgiven: curve,
+    })
+}
+
+/// Runs `work` on every item not done yet, in parallel, appending each row as it finishes.
+fn run_all<T: Sync>(
+    items: &[T],
+    jobs: usize,
+    what: &str,
+    quiet: bool,
+    csv: &mut Appender,
+    work: impl Fn(&T) -> Result<Row> + Sync,
+) -> Result<Vec<Row>> {
+    let pb = crate::progress::bar(items.len(), what, quiet);
+    let sink = Mutex::new((csv, Vec::new()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .context("thread pool")?;
+    pool.install(|| {
+        items.par_iter().try_for_each(|item| -> Result<()> {
+            let row = work(item)?;
+            let mut s = sink.lock().unwrap_or_else(|p| p.into_inner());
+            s.0.push(&row)?;
+            s.1.push(row);
+            pb.inc(1);
+            Ok(())
+        })
+    })?;
+    pb.finish_and_clear();
+    Ok(sink.into_inner().unwrap_or_else(|p| p.into_inner()).1)
+}
+
+/// Runs `isoscope benchmark`.
+pub fn run(args: Args, ctx: &Context) -> Result<()> {
+    let start = Instant::now();
+    let quiet = ctx.quiet || args.json;
+    let list = pairs::read_pairs(&args.pairs)?;
+    let data = args
+        .data
+        .clone()
+        .or_else(|| args.pairs.parent().map(Path::to_path_buf))
+        .unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&args.output)
+        .with_context(|| format!("{}: cannot create", args.output.display()))?;
+    let cache_dir = args
+        .cache
+        .clone()
+        .unwrap_or_else(|| args.output.join("cache"));
+    std::fs::create_dir_all(&cache_dir)
+        .with_context(|| format!("{}: cannot create", cache_dir.display()))?;
+    // Check every input up front: a missing mesh or ground-truth file fails before any work.
+    let mut names: Vec<String> = list
+        .iter()
+        .flat_map(|(a, b)| [a.clone(), b.clone()])
+        .collect();
+    names.sort();
+    names.dedup();
+    for n in &names {
+        pairs::mesh_path(&data, n)?;
+        if args.gt == "vts" || args.symmetry {
+            let f = gt_file(&data, n, "vts");
+            if !f.is_file() {
+                return Err(UsageError(format!("{}: ground truth missing", f.display())).into());
+            }
+        }
+        if args.symmetry && !gt_file(&data, n, "sym.vts").is_file() {
+            return Err(UsageError(format!(
+                "{}: symmetric ground truth missing",
+                gt_file(&data, n, "sym.vts").display()
+            ))
+            .into());
+        }
+    }
+    let pairs_csv = args.output.join("pairs.csv");
+    let mut rows = read_rows(&pairs_csv)?;
+    rows.retain(|r| list.iter().any(|(a, b)| *a == r.a && *b == r.b));
+    let todo: Vec<(String, String)> = list
+        .iter()
+        .filter(|(a, b)| !rows.iter().any(|r| r.a == *a && r.b == *b))
+        .cloned()
+        .collect();
+    let sym_csv = args.output.join("symmetry.csv");
+    let mut sym_rows = if args.symmetry {
+        read_rows(&sym_csv)?
+    } else {
+        Vec::new()
+    };
+    let sym_todo: Vec<String> = if args.symmetry {
+        names
+            .iter()
+            .filter(|n| !sym_rows.iter().any(|r| &r.a == *n))
+            .cloned()
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut needed: Vec<String> = todo
+        .iter()
+        .flat_map(|(a, b)| [a.clone(), b.clone()])
+        .chain(sym_todo.iter().cloned())
+        .collect();
+    needed.sort();
+    needed.dedup();
+    let (shapes, t_dist, t_eig) = prepare(&needed, &data, &cache_dir, args.k, quiet)?;
+    let jobs = args.jobs.unwrap_or_else(rayon::current_num_threads);
+    let t = Instant::now();
+    let mut csv = Appender::open(&pairs_csv, &rows)?;
+    let computed = todo.len();
+    rows.extend(run_all(&todo, jobs, "pairs", quiet, &mut csv, |(a, b)| {
+        run_pair(a, b, &shapes, &data, &args.gt).with_context(|| format!("pair {a} → {b}"))
+    })?);
+    if args.symmetry {
+        let mut csv = Appender::open(&sym_csv, &sym_rows)?;
+        sym_rows.extend(run_all(
+            &sym_todo,
+            jobs,
+            "symmetry",
+            quiet,
+            &mut csv,
+            |a| run_symmetry(a, &shapes, &data).with_context(|| format!("symmetry of {a}")),
+        )?);
+    }
+    let t_pairs = t.elapsed().as_secs_f64();
+    // The list's order, whatever order the threads finished in.
+    let order = |a: &str, b: &str| {
+        list.iter()
+            .position(|(x, y)| x == a && y == b)
+            .unwrap_or(usize::MAX)
+    };
+    rows.sort_by_key(|r| order(&r.a, &r.b));
+    sym_rows.sort_by(|x, y| x.a.cmp(&y.a));
+    let (all, classes) = by_class(&rows);
+    let sym_all = (!sym_rows.is_empty()).then(|| by_class(&sym_rows).0);
+    // Plots.
+    let mut curves = vec![
+        plots::Curve {
+            label: "all pairs, flips forgiven".into(),
+            values: all.curve_forgiven.clone(),
+            dashed: false,
+        },
+        plots::Curve {
+            label: "all pairs, flips counted".into(),
+            values: all.curve_counted.clone(),
+            dashed: true,
+        },
+    ];
+    if let Some(s) = &sym_all {
+        curves.push(plots::Curve {
+            label: "symmetry maps".into(),
+            values: s.curve_forgiven.clone(),
+            dashed: false,
+        });
+    }
+    let title = args.pairs.display().to_string();
+    let svg_curves = plots::curves(
+        &args.output.join("curves"),
+        &format!("cumulative geodesic error — {title}"),
+        &curves,
+    )?;
+    let class_curves: Vec<plots::Curve> = classes
+        .iter()
+        .flat_map(|(c, a)| {
+            [
+                plots::Curve {
+                    label: format!("{c}, forgiven"),
+                    values: a.curve_forgiven.clone(),
+                    dashed: false,
+                },
+                plots::Curve {
+                    label: format!("{c}, counted"),
+                    values: a.curve_counted.clone(),
+                    dashed: true,
+                },
+            ]
+        })
+        .collect();
+    let svg_class_curves = plots::curves(
+        &args.output.join("class_curves"),
+        "per class",
+        &class_curves,
+    )?;
+    let bars: Vec<(String, f64, f64)> = classes
+        .iter()
+        .map(|(c, a)| (c.clone(), a.mean_counted, a.mean_forgiven))
+        .collect();
+    let svg_bars = plots::bars(
+        &args.output.join("classes"),
+        "mean geodesic error per class",
+        &bars,
+    )?;
+    let seconds = start.elapsed().as_secs_f64();
+    let summary = Summary {
+        pairs_file: &args.pairs,
+        gt: &args.gt,
+        all: &all,
+        classes: &classes,
+        symmetry: sym_all.as_ref(),
+        computed_now: computed,
+        reused: list.len() - computed,
+        seconds,
+    };
+    let json = serde_json::to_string_pretty(&summary)?;
+    isoscope_mesh::io::atomic_write(&args.output.join("summary.json"), |w| {
+        w.write_all(json.as_bytes())
+    })?;
+    if let Some(path) = &args.report {
+        let r = report::Report {
+            title: title.clone(),
+            settings: vec![
+                ("pairs".into(), title.clone()),
+                ("data".into(), data.display().to_string()),
+                ("ground truth".into(), args.gt.clone()),
+                ("eigenpairs per shape".into(), args.k.to_string()),
+                ("parallel pairs".into(), jobs.to_string()),
+                ("correspondence options".into(), format!("{:?}", CorrespondenceOptions::default())),
+            ],
+            timings: vec![
+                ("distance matrices computed now".into(), t_dist),
+                ("spectra".into(), t_eig),
+                ("maps and evaluation".into(), t_pairs),
+                ("total".into(), seconds),
+            ],
+            rows: &rows,
+            all: &all,
+            classes: &classes,
+            symmetry: sym_all.as_ref().map(|a| (&sym_rows[..], a)),
+            plots: vec![
+                ("Cumulative geodesic error over all pairs (solid: flips forgiven, dashed: counted).".into(), svg_curves),
+                ("Per class.".into(), svg_class_curves),
+                ("Mean geodesic error per class.".into(), svg_bars),
+            ],
+        };
+        let html = report::html(&r);
+        isoscope_mesh::io::atomic_write(path, |w| w.write_all(html.as_bytes()))?;
+    }
+    if args.json {
+        println!("{json}");
+        return Ok(());
+    }
+    println!(
+        "{title}: {} pairs ({computed} computed now, {} from {}), {seconds:.1} s",
+        list.len(),
+        list.len() - computed,
+        pairs_csv.display()
+    );
+    println!(
+        "| | maps | mean error (flips forgiven) | ≤ 0.25 | mean error (flips counted) | ≤ 0.25 | flips | C_XY |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let line = |name: &str, a: &Aggregate| {
+        println!(
+            "| {name} | {} | {:.4} | {:.1} % | {:.4} | {:.1} % | {} | {:.3} |",
+            a.maps,
+            a.mean_forgiven,
+            a.within_forgiven * 100.0,
+            a.mean_counted,
+            a.within_counted * 100.0,
+            a.flips,
+            a.c_xy
+        )
+    };
+    line("all", &all);
+    for (c, a) in &classes {
+        line(c, a);
+    }
+    if let Some(s) = &sym_all {
+        line("symmetry", s);
+    }
+    println!(
+        "wrote {}/pairs.csv, summary.json, curves.svg|png, class_curves.svg|png, classes.svg|png",
+        args.output.display()
+    );
+    Ok(())
+}
