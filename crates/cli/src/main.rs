@@ -53,6 +53,8 @@ enum Command {
     Demo(commands::demo::Args),
     /// Correspondence over a list of pairs with the standard protocol: CSV, JSON, plots, report.
     Benchmark(commands::benchmark::Args),
+    /// The paper's Tables 1–3 on the TOSCA meshes, with its published values beside ours.
+    Reproduce(commands::reproduce::Args),
     /// A mesh with a per-vertex field rendered offscreen to a PNG.
     Render(commands::render::Args),
     /// Start the desktop viewer (isoscope-viewer) with these arguments.
@@ -100,6 +102,7 @@ fn main() -> ExitCode {
         Command::Stable(a) => commands::stable::run(a, &ctx),
         Command::Render(a) => commands::render::run(a, &ctx),
         Command::Benchmark(a) => commands::benchmark::run(a, &ctx),
+        Command::Reproduce(a) => commands::reproduce::run(a, &ctx),
         Command::View(a) => commands::view::run(a),
     };
     match result {

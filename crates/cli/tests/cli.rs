@@ -1013,3 +1013,58 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     assert_eq!(o3.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o3.stderr).contains("crit2.vts"));
 }
+
+#[test]
+fn reproduce_prints_the_tables_and_reruns_from_the_cache() {
+    let dir = tempfile::tempdir().unwrap();
+    let tosca = dir.path().join("tosca");
+    std::fs::create_dir_all(&tosca).unwrap();
+    for (i, pose) in [0.0, 0.6].into_iter().enumerate() {
+        let s = isoscope_mesh::shapes::build("creature", 32, pose).unwrap();
+        isoscope_mesh::save(
+            &tosca.join(format!("cat{i}.off")),
+            &s.mesh,
+            &Default::default(),
+        )
+        .unwrap();
+    }
+    let out = dir.path().join("out");
+    let args = [
+        "reproduce",
+        "tosca",
+        tosca.to_str().unwrap(),
+        "--vertices",
+        "400",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    let o = isoscope(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for needle in [
+        "Table 1",
+        "Table 2",
+        "Table 3",
+        "| cat |",
+        "0.282",
+        "Blended Intrinsic Maps",
+    ] {
+        assert!(text.contains(needle), "{needle} missing from\n{text}");
+    }
+    assert!(String::from_utf8_lossy(&o.stderr).contains("class horse not in"));
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    let cat = &r["classes"][0];
+    assert_eq!(cat["class"], "cat");
+    assert_eq!(cat["pairs"].as_array().unwrap().len(), 1);
+    let err = cat["mean_forgiven"].as_f64().unwrap();
+    assert!(err < 0.1, "pose-to-pose error {err}");
+    let o = isoscope(&args);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("2 from the cache"));
+    let o = isoscope(&[
+        "reproduce",
+        "tosca",
+        dir.path().join("nothing").to_str().unwrap(),
+    ]);
+    assert_ne!(o.status.code(), Some(0));
+}

@@ -208,7 +208,9 @@ pub fn decimate(mesh: &TriMesh, target_vertices: usize) -> Result<Decimation> {
 
 /// Decimates the first mesh and gives every other the same kept vertices and triangles, so that
 /// vertex `i` of every output is the same point (identity ground truth survives). The meshes must
-/// have the same vertex count and identical triangles; `names` label them in errors.
+/// have the same vertex count and the same triangles (as vertex sets: a triangle wound the other
+/// way in one pose, as in TOSCA's centaur3, is the same connectivity; the outputs take the first
+/// mesh's winding); `names` label them in errors.
 pub fn decimate_shared(
     meshes: &[&TriMesh],
     names: &[String],
@@ -237,7 +239,14 @@ pub fn decimate_shared(
                 first.triangles.len()
             )));
         }
-        if let Some(t) = (0..m.triangles.len()).find(|&t| m.triangles[t] != first.triangles[t]) {
+        let same = |a: [u32; 3], b: [u32; 3]| {
+            let (mut a, mut b) = (a, b);
+            a.sort_unstable();
+            b.sort_unstable();
+            a == b
+        };
+        if let Some(t) = (0..m.triangles.len()).find(|&t| !same(m.triangles[t], first.triangles[t]))
+        {
             return Err(MeshError::invalid(format!(
                 "{} triangle {t} is {:?} but {} has {:?}: shared-topology decimation needs identical connectivity",
                 name(i),
@@ -292,8 +301,14 @@ mod tests {
         let d = decimate_shared(&[&a, &b], &names, 200).unwrap();
         assert_eq!(d[0].mesh.triangles, d[1].mesh.triangles);
         assert_eq!(d[1].mesh.positions[3][0], 2.0 * d[0].mesh.positions[3][0]);
+        // The same triangle wound the other way is the same connectivity (TOSCA's centaur3)…
         let mut c = a.clone();
         c.triangles[5].swap(0, 1);
+        let d = decimate_shared(&[&a, &c], &names, 200).unwrap();
+        assert_eq!(d[0].mesh.triangles, d[1].mesh.triangles);
+        // … a triangle on other vertices is not.
+        let mut c = a.clone();
+        c.triangles[5] = c.triangles[6];
         let e = decimate_shared(&[&a, &c], &names, 200)
             .unwrap_err()
             .to_string();

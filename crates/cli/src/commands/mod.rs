@@ -8,6 +8,7 @@ pub mod demo;
 pub mod distances;
 pub mod info;
 pub mod render;
+pub mod reproduce;
 pub mod shapes;
 pub mod spectrum;
 pub mod stable;

@@ -1,0 +1,396 @@
+//! `isoscope reproduce tosca DIR`: the paper's experiments on the TOSCA high-resolution meshes —
+//! each class decimated with shared topology to the paper's coarseness (> 87 % reduction), D_g,
+//! spectra, the symmetry map of every pose, the correspondence and stable regions of every pose
+//! against pose 0 — printed as the analogues of the paper's Tables 1–3 with its published values
+//! beside ours. Distance matrices and each class's results are cached by mesh content, so a
+//! rerun only loads and decimates.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context as _, Result};
+use isoscope_analysis::{
+    CorrespondenceOptions, SymmetryOptions, correspond, map_error_at, stable_regions, symmetry_map,
+};
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, MappedMatrix};
+use isoscope_mesh::{RepairOptions, Topology, TriMesh};
+use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+use serde::{Deserialize, Serialize};
+
+use super::{Context, UsageError};
+use crate::benchmark::cache::fnv1a;
+
+/// Arguments of `isoscope reproduce`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The dataset (only `tosca`).
+    #[arg(value_parser = ["tosca"])]
+    dataset: String,
+    /// Folder of the TOSCA high-resolution OFF files (`cat0.off`, `cat1.off`, …).
+    dir: PathBuf,
+    /// Vertices per decimated mesh (default: 12 % of each class's, the paper's > 87 % reduction).
+    #[arg(long)]
+    vertices: Option<usize>,
+    /// Folder of cached distance matrices (default: OUTPUT/cache).
+    #[arg(long)]
+    cache: Option<PathBuf>,
+    /// Output folder: results.json and the decimated meshes' kept-vertex lists.
+    #[arg(short, long, default_value = "isoscope-reproduce")]
+    output: PathBuf,
+    /// Eigenpairs per shape (the paper uses 20).
+    #[arg(short, default_value_t = 20)]
+    k: usize,
+    /// Print the results as JSON instead of the tables.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The paper's published values per class: (ε, Table 1; average C_XY, Table 2).
+const PAPER: [(&str, f64, f64); 6] = [
+    ("victoria", 0.528, 0.069),
+    ("dog", 0.462, 0.0624),
+    ("cat", 0.282, 0.06),
+    ("michael", 0.566, 0.057),
+    ("horse", 0.815, 0.0559),
+    ("centaur", 0.203, 0.052),
+];
+
+/// The TOSCA classes this command knows (the paper's ten categories' file names).
+const CLASSES: [&str; 9] = [
+    "cat", "centaur", "david", "dog", "gorilla", "horse", "michael", "victoria", "wolf",
+];
+
+#[derive(Debug, Serialize, Deserialize)]
+struct PairResult {
+    pose: String,
+    c_xy: f64,
+    mean_counted: f64,
+    within_counted: f64,
+    mean_forgiven: f64,
+    within_forgiven: f64,
+    flipped: bool,
+    stable_share: f64,
+    stable_sum: f64,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct ClassResult {
+    class: String,
+    poses: usize,
+    vertices_before: usize,
+    vertices_after: usize,
+    epsilon: f64,
+    epsilon_per_pose: Vec<f64>,
+    c_xy: f64,
+    mean_counted: f64,
+    within_counted: f64,
+    mean_forgiven: f64,
+    within_forgiven: f64,
+    pairs: Vec<PairResult>,
+    paper_epsilon: Option<f64>,
+    paper_c_xy: Option<f64>,
+}
+
+/// Poses of each class in `dir`, pose 0 first, then by number.
+fn discover(dir: &Path) -> Result<BTreeMap<String, Vec<(u32, PathBuf)>>> {
+    let mut classes: BTreeMap<String, Vec<(u32, PathBuf)>> = BTreeMap::new();
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("{}: cannot list", dir.display()))?;
+    for e in entries.flatten() {
+        let p = e.path();
+        let Some(stem) = p.file_stem().and_then(|s| s.to_str()) else {
+            continue;
+        };
+        if p.extension().is_none_or(|x| !x.eq_ignore_ascii_case("off")) {
+            continue;
+        }
+        let class = stem.trim_end_matches(|c: char| c.is_ascii_digit());
+        let Ok(pose) = stem[class.len()..].parse::<u32>() else {
+            continue;
+        };
+        if CLASSES.contains(&class) {
+            classes
+                .entry(class.to_string())
+                .or_default()
+                .push((pose, p));
+        }
+    }
+    for v in classes.values_mut() {
+        v.sort();
+    }
+    classes.retain(|_, v| v.first().is_some_and(|(p, _)| *p == 0) && v.len() > 1);
+    Ok(classes)
+}
+
+/// A decimated pose with its distances (cached by content) and spectrum.
+struct Pose {
+    name: String,
+    mesh: TriMesh,
+    matrix: PathBuf,
+    spectrum: Spectrum,
+}
+
+fn mesh_hash(m: &TriMesh) -> u64 {
+    let mut bytes = Vec::with_capacity(m.positions.len() * 24 + m.triangles.len() * 12);
+    for p in &m.positions {
+        for c in p {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for t in &m.triangles {
+        for i in t {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    fnv1a(&bytes)
+}
+
+fn prepare(name: String, mesh: TriMesh, cache: &Path, k: usize) -> Result<(Pose, bool)> {
+    let matrix = cache.join(format!("{name}-{:016x}.npy", mesh_hash(&mesh)));
+    let computed = !matrix.is_file();
+    if computed {
+        let topo = Topology::build(&mesh);
+        let d: DistanceMatrix =
+            FimSolver::new(&mesh, &topo, FimOptions::default()).all_pairs(&|_| {})?;
+        d.write_npy(&matrix)?;
+    }
+    let n = mesh.vertex_count();
+    let mapped = MappedMatrix::open(&matrix)?;
+    let op = DistanceOperator::new(mapped.as_slice(), n, Kernel::Raw)
+        .map_err(|e| UsageError(format!("{name}: {e} (the decimated mesh is not connected)")))?;
+    let spectrum = top_k(&op, k.min(n), 1e-10).with_context(|| format!("eigensolver on {name}"))?;
+    Ok((
+        Pose {
+            name,
+            mesh,
+            matrix,
+            spectrum,
+        },
+        computed,
+    ))
+}
+
+/// Runs `isoscope reproduce`.
+pub fn run(args: Args, ctx: &Context) -> Result<()> {
+    let start = Instant::now();
+    let quiet = ctx.quiet || args.json;
+    let classes = discover(&args.dir)?;
+    if classes.is_empty() {
+        return Err(UsageError(format!(
+            "{}: no TOSCA class with pose 0 and another pose (cat0.off, cat1.off, …)",
+            args.dir.display()
+        ))
+        .into());
+    }
+    for c in CLASSES {
+        if !classes.contains_key(c) && !quiet {
+            eprintln!("note: class {c} not in {}: skipped", args.dir.display());
+        }
+    }
+    let cache = args
+        .cache
+        .clone()
+        .unwrap_or_else(|| args.output.join("cache"));
+    std::fs::create_dir_all(&cache)
+        .with_context(|| format!("{}: cannot create", cache.display()))?;
+    let total_poses: usize = classes.values().map(Vec::len).sum();
+    let pb = crate::progress::bar(total_poses, "poses", quiet);
+    let (mut matrices, mut analysed, mut reused) = (0usize, 0usize, 0usize);
+    let mut results = Vec::new();
+    for (class, poses) in &classes {
+        let loaded: Vec<TriMesh> = poses
+            .iter()
+            .map(|(_, p)| isoscope_mesh::load(p, &RepairOptions::default()).map(|m| m.mesh))
+            .collect::<Result<_, _>>()?;
+        let before = loaded[0].vertex_count();
+        let target = args.vertices.unwrap_or(before * 12 / 100).max(100);
+        let names: Vec<String> = poses.iter().map(|(p, _)| format!("{class}{p}")).collect();
+        let refs: Vec<&TriMesh> = loaded.iter().collect();
+        let decimated = isoscope_mesh::decimate_shared(&refs, &names, target)
+            .with_context(|| format!("decimating {class}"))?;
+        // A class whose decimated poses (by content), k and method are unchanged is read back.
+        let key = {
+            let mut b = format!("reproduce v1 k={} ", args.k).into_bytes();
+            for d in &decimated {
+                b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
+            }
+            fnv1a(&b)
+        };
+        let class_cache = cache.join(format!("{class}-{key:016x}.json"));
+        if let Some(r) = std::fs::read(&class_cache)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<ClassResult>(&b).ok())
+        {
+            reused += r.poses;
+            pb.inc(r.poses as u64);
+            results.push(r);
+            continue;
+        }
+        let mut prepared = Vec::new();
+        for (name, d) in names.iter().zip(decimated) {
+            let (pose, fresh) = prepare(name.clone(), d.mesh, &cache, args.k)?;
+            matrices += fresh as usize;
+            analysed += 1;
+            prepared.push(pose);
+            pb.inc(1);
+        }
+        let after = prepared[0].mesh.vertex_count();
+        // Table 1: ε of each pose's symmetry map; the symmetry maps also forgive flips below.
+        let mut eps = Vec::new();
+        let mut sym_maps = Vec::new();
+        for p in &prepared {
+            let d = MappedMatrix::open(&p.matrix)?;
+            let s = symmetry_map(d.as_slice(), &p.spectrum, SymmetryOptions::default());
+            eps.push(s.epsilon);
+            sym_maps.push(s.map);
+        }
+        // Tables 2 and 3: every pose against pose 0, identity ground truth (shared topology).
+        let x = &prepared[0];
+        let dx = MappedMatrix::open(&x.matrix)?;
+        let ax = x.mesh.total_area();
+        let mut pairs = Vec::new();
+        for (y, sym) in prepared.iter().zip(&sym_maps).skip(1) {
+            let dy = MappedMatrix::open(&y.matrix)?;
+            let ay = y.mesh.total_area();
+            let c = correspond(
+                dx.as_slice(),
+                &x.spectrum,
+                ax,
+                dy.as_slice(),
+                &y.spectrum,
+                ay,
+                CorrespondenceOptions::default(),
+            );
+            let n = y.mesh.vertex_count();
+            let id: Vec<u32> = (0..n as u32).collect();
+            let counted = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, None);
+            let forgiven = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, Some(sym));
+            let st = stable_regions(
+                dx.as_slice(),
+                n,
+                dy.as_slice(),
+                n,
+                &c.map,
+                &c.stability,
+                None,
+                0.05 * ax.sqrt(),
+            );
+            pairs.push(PairResult {
+                pose: y.name.clone(),
+                c_xy: c.c_xy,
+                mean_counted: counted.mean,
+                within_counted: counted.within_quarter,
+                mean_forgiven: forgiven.mean,
+                within_forgiven: forgiven.within_quarter,
+                flipped: forgiven.flipped,
+                stable_share: st.share,
+                stable_sum: st.sum,
+            });
+        }
+        let mean = |f: &dyn Fn(&PairResult) -> f64| {
+            pairs.iter().map(f).sum::<f64>() / pairs.len().max(1) as f64
+        };
+        let paper = PAPER.iter().find(|p| p.0 == class);
+        let result = ClassResult {
+            class: class.clone(),
+            poses: prepared.len(),
+            vertices_before: before,
+            vertices_after: after,
+            epsilon: eps.iter().sum::<f64>() / eps.len() as f64,
+            epsilon_per_pose: eps,
+            c_xy: mean(&|p| p.c_xy),
+            mean_counted: mean(&|p| p.mean_counted),
+            within_counted: mean(&|p| p.within_counted),
+            mean_forgiven: mean(&|p| p.mean_forgiven),
+            within_forgiven: mean(&|p| p.within_forgiven),
+            pairs,
+            paper_epsilon: paper.map(|p| p.1),
+            paper_c_xy: paper.map(|p| p.2),
+        };
+        let bytes = serde_json::to_vec(&result)?;
+        isoscope_mesh::io::atomic_write(&class_cache, |w| w.write_all(&bytes))?;
+        results.push(result);
+    }
+    pb.finish_and_clear();
+    let seconds = start.elapsed().as_secs_f64();
+    #[derive(Serialize)]
+    struct Out<'a> {
+        classes: &'a [ClassResult],
+        poses_analysed_now: usize,
+        poses_from_cache: usize,
+        distance_matrices_computed: usize,
+        seconds: f64,
+    }
+    let json = serde_json::to_string_pretty(&Out {
+        classes: &results,
+        poses_analysed_now: analysed,
+        distance_matrices_computed: matrices,
+        poses_from_cache: reused,
+        seconds,
+    })?;
+    isoscope_mesh::io::atomic_write(&args.output.join("results.json"), |w| {
+        w.write_all(json.as_bytes())
+    })?;
+    if args.json {
+        println!("{json}");
+        return Ok(());
+    }
+    let paper = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v}"));
+    println!(
+        "TOSCA, {} classes, {total_poses} poses ({analysed} analysed now with {matrices} new distance matrices, {reused} from the cache), {seconds:.1} s",
+        results.len()
+    );
+    println!(
+        "\nTable 1 — self-symmetry bound ε (mean over the class's poses; ours: 95th percentile of the measure)"
+    );
+    println!("| class | vertices (before → after) | ε ours | ε paper |");
+    println!("|---|---|---|---|");
+    for r in &results {
+        println!(
+            "| {} | {} → {} | {:.4} | {} |",
+            r.class,
+            r.vertices_before,
+            r.vertices_after,
+            r.epsilon,
+            paper(r.paper_epsilon)
+        );
+    }
+    println!("\nTable 2 — average correspondence error C_XY (every pose against pose 0)");
+    println!("| class | pairs | C_XY ours | C_XY paper |");
+    println!("|---|---|---|---|");
+    for r in &results {
+        println!(
+            "| {} | {} | {:.4} | {} |",
+            r.class,
+            r.pairs.len(),
+            r.c_xy,
+            paper(r.paper_c_xy)
+        );
+    }
+    let all: Vec<&PairResult> = results.iter().flat_map(|r| &r.pairs).collect();
+    let m = |f: &dyn Fn(&PairResult) -> f64| {
+        all.iter().map(|p| f(p)).sum::<f64>() / all.len().max(1) as f64
+    };
+    println!(
+        "\nTable 3 — mean geodesic error (÷ √area) and % of points within 0.25 ({} pairs)",
+        all.len()
+    );
+    println!("| method | geodesic error | % correspondence |");
+    println!("|---|---|---|");
+    println!(
+        "| isoscope, flips forgiven (by Y's symmetry map) | {:.3} | {:.1} |",
+        m(&|p| p.mean_forgiven),
+        100.0 * m(&|p| p.within_forgiven)
+    );
+    println!(
+        "| isoscope, flips counted as errors | {:.3} | {:.1} |",
+        m(&|p| p.mean_counted),
+        100.0 * m(&|p| p.within_counted)
+    );
+    println!("| paper (proposed scheme) | 0.15 | ~94 |");
+    println!("| Blended Intrinsic Maps (Kim et al. 2011) | 0.11 | ~95 |");
+    println!("| BIM + functional maps | 0.06 | ~95 |");
+    println!("\nwrote {}", args.output.join("results.json").display());
+    Ok(())
+}
