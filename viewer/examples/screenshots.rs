@@ -10,20 +10,8 @@
 use std::path::{Path, PathBuf};
 
 use egui_kittest::Harness;
-use isoscope_viewer::compute::{self, ShapeInput};
+use isoscope_viewer::compute;
 use isoscope_viewer::{Args, Panel, ViewerApp};
-
-fn input(app: &ViewerApp, i: usize) -> ShapeInput {
-    let s = &app.shapes[i];
-    ShapeInput {
-        index: i,
-        name: s.name.clone(),
-        mesh: std::sync::Arc::new(s.mesh.clone()),
-        topology: std::sync::Arc::new(s.topology.clone()),
-        distances: s.distances.clone(),
-        spectrum: s.spectrum.clone(),
-    }
-}
 
 fn harness(meshes: &[PathBuf], cache: Option<&Path>, up: &str) -> Harness<'static, ViewerApp> {
     let args = Args {
@@ -85,7 +73,7 @@ fn main() {
 
     // Spectrum and symmetry of a FAUST human.
     let mut h = harness(&human, cache.as_deref(), "y");
-    let x = input(h.state(), 0);
+    let x = h.state().input(0);
     h.state_mut()
         .run_now(move |p, tx| compute::symmetry(&x, p, tx));
     h.state_mut().panel = Panel::Spectrum;
@@ -114,7 +102,7 @@ fn main() {
         tosca.join("corres/wolf1.vts").display()
     );
     h.state_mut().set_ground_truth(&gt).unwrap();
-    let (x, y) = (input(h.state(), 0), input(h.state(), 1));
+    let (x, y) = (h.state().input(0), h.state().input(1));
     h.state_mut()
         .run_now(move |p, tx| compute::correspondence(&x, &y, p, tx));
     h.state_mut().panel = Panel::Correspondence;

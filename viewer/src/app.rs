@@ -395,8 +395,8 @@ impl ViewerApp {
         self.active = self.active.min(self.shapes.len().saturating_sub(1));
     }
 
-    /// What a job needs about shape `i`.
-    pub(crate) fn input(&self, i: usize) -> ShapeInput {
+    /// What a job needs about shape `i` (cheap clones; for `compute` functions run elsewhere).
+    pub fn input(&self, i: usize) -> ShapeInput {
         let s = &self.shapes[i];
         ShapeInput {
             index: i,

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use egui::accesskit::Role;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use isoscope_viewer::compute::{self, ShapeInput};
+use isoscope_viewer::compute;
 use isoscope_viewer::{Args, Panel, ViewerApp};
 
 const SIZE: [f32; 2] = [1100.0, 680.0];
@@ -48,18 +48,6 @@ fn harness(meshes: &[&str]) -> Option<Harness<'static, ViewerApp>> {
     Some(h)
 }
 
-fn input(app: &ViewerApp, i: usize) -> ShapeInput {
-    let s = &app.shapes[i];
-    ShapeInput {
-        index: i,
-        name: s.name.clone(),
-        mesh: std::sync::Arc::new(s.mesh.clone()),
-        topology: std::sync::Arc::new(s.topology.clone()),
-        distances: s.distances.clone(),
-        spectrum: s.spectrum.clone(),
-    }
-}
-
 fn snapshot_options() -> egui_kittest::SnapshotOptions {
     // llvmpipe on another CPU may round a few edge pixels differently.
     egui_kittest::SnapshotOptions::new()
@@ -87,7 +75,7 @@ fn correspondence_of_two_poses() {
     let Some(mut h) = harness(&["builtin:creature:32:0", "builtin:creature:32:0.5"]) else {
         return;
     };
-    let (x, y) = (input(h.state(), 0), input(h.state(), 1));
+    let (x, y) = (h.state().input(0), h.state().input(1));
     h.state_mut().gt = isoscope_viewer::app::GroundTruth::Identity;
     h.state_mut()
         .run_now(move |p, tx| compute::correspondence(&x, &y, p, tx));
@@ -110,7 +98,7 @@ fn symmetry_partner_is_marked() {
     let Some(mut h) = harness(&["builtin:creature:32"]) else {
         return;
     };
-    let x = input(h.state(), 0);
+    let x = h.state().input(0);
     h.state_mut()
         .run_now(move |p, tx| compute::symmetry(&x, p, tx));
     h.state_mut().panel = Panel::Symmetry;
@@ -191,7 +179,7 @@ fn the_k_slider_changes_the_shown_eigenvector() {
     let Some(mut h) = harness(&["builtin:creature:32"]) else {
         return;
     };
-    let x = input(h.state(), 0);
+    let x = h.state().input(0);
     h.state_mut()
         .run_now(move |p, tx| compute::analyse(&x, p, tx).map(|_| ()));
     h.state_mut().panel = Panel::Spectrum;
