@@ -386,7 +386,18 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             dashed: false,
         });
     }
-    let title = args.pairs.display().to_string();
+    // The pairs file with its folder (`tosca/test_pairs.txt`) names the benchmark.
+    let title = {
+        let mut parts: Vec<String> = args
+            .pairs
+            .components()
+            .rev()
+            .take(2)
+            .map(|c| c.as_os_str().to_string_lossy().into_owned())
+            .collect();
+        parts.reverse();
+        parts.join("/")
+    };
     let svg_curves = plots::curves(
         &args.output.join("curves"),
         &format!("cumulative geodesic error — {title}"),
