@@ -292,7 +292,31 @@ pub fn paint_markers(
     }
     for m in markers.iter().chain(links.iter().flat_map(|(a, b)| [a, b])) {
         if let Some(p) = pos(m) {
-            painter.circle(p, 5.0, m.color, Stroke::new(1.5, Color32::from_gray(20)));
+            if hidden(camera, shapes, models, m) {
+                // Behind the surface: a hollow ring, so it reads as "on the far side".
+                painter.circle_stroke(p, 5.0, Stroke::new(2.0, m.color.gamma_multiply(0.8)));
+            } else {
+                painter.circle(p, 5.0, m.color, Stroke::new(1.5, Color32::from_gray(20)));
+            }
         }
     }
+}
+
+/// Whether a marked vertex is occluded: the ray from the eye meets a surface well before it.
+fn hidden(camera: &OrbitCamera, shapes: &[Shape], models: &[Mat4], m: &Marker) -> bool {
+    let (Some(s), Some(model)) = (shapes.get(m.shape), models.get(m.shape)) else {
+        return false;
+    };
+    let Some(p) = s.positions.get(m.vertex as usize) else {
+        return false;
+    };
+    let target = model.transform_point3(*p);
+    let eye = camera.eye();
+    let dist = target.distance(eye);
+    let dir = (target - eye) / dist.max(1e-12);
+    let tolerance = camera.scene_radius * 0.01;
+    shapes.iter().zip(models).any(|(o, om)| {
+        isoscope_render::pick(&o.positions, &o.mesh.triangles, *om, eye, dir)
+            .is_some_and(|h| h.t < dist - tolerance)
+    })
 }
