@@ -72,15 +72,20 @@ pub fn analyse(
         return Err(UsageError(format!("-k {k}: between 1 and {n} for {}", arg.display())).into());
     }
     let distances = distance_matrix(&mesh, cached, quiet)?;
-    let op = DistanceOperator::new(distances.as_slice(), n, Kernel::Raw)
-        .map_err(|e| UsageError(format!("{}: {e}", arg.display())))?;
-    let spectrum =
-        top_k(&op, k, 1e-10).with_context(|| format!("eigensolver on {}", arg.display()))?;
+    let spectrum = spectrum_of(distances.as_slice(), n, k, &arg.display().to_string())?;
     Ok(Analysed {
         mesh,
         distances,
         spectrum,
     })
+}
+
+/// Top-`k` eigenpairs of the raw kernel of the n×n matrix `d` (read in place); `what` names
+/// the shape in errors.
+pub fn spectrum_of(d: &[f32], n: usize, k: usize, what: &str) -> Result<Spectrum> {
+    let op =
+        DistanceOperator::new(d, n, Kernel::Raw).map_err(|e| UsageError(format!("{what}: {e}")))?;
+    top_k(&op, k, 1e-10).with_context(|| format!("eigensolver on {what}"))
 }
 
 /// Reads 0-based vertex ids, one per line, each below `n`; `count` ids when given.

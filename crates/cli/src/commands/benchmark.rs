@@ -11,9 +11,9 @@ use anyhow::{Context as _, Result};
 use isoscope_analysis::{
     CorrespondenceOptions, SymmetryOptions, correspond, map_error_at, symmetry_map,
 };
-use isoscope_geodesic::{FimOptions, FimSolver, MappedMatrix};
+use isoscope_geodesic::MappedMatrix;
 use isoscope_mesh::RepairOptions;
-use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+use isoscope_spectral::Spectrum;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -98,32 +98,17 @@ fn prepare(
         let m = isoscope_mesh::load(&path, &RepairOptions::default())?;
         let n = m.mesh.vertex_count();
         let matrix = cache::matrix_path(cache_dir, &path)?;
-        if !matrix.is_file() {
-            let t = Instant::now();
-            let solver = FimSolver::new(&m.mesh, &m.topology, FimOptions::default());
-            let d = solver
-                .all_pairs(&|_| {})
-                .with_context(|| format!("distances of {}", path.display()))?;
-            d.write_npy(&matrix)?;
-            t_dist += t.elapsed().as_secs_f64();
-        }
         let t = Instant::now();
-        let mapped = MappedMatrix::open(&matrix)?;
-        if mapped.rows() != n || mapped.cols() != n {
-            return Err(UsageError(format!(
-                "{}: a {}×{} matrix for {} vertices (delete it to recompute)",
-                matrix.display(),
-                mapped.rows(),
-                mapped.cols(),
-                n
-            ))
-            .into());
-        }
-        let op = DistanceOperator::new(mapped.as_slice(), n, Kernel::Raw)
-            .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
-        let spectrum = top_k(&op, k.min(n), 1e-10)
-            .with_context(|| format!("eigensolver on {}", path.display()))?;
-        t_eig += t.elapsed().as_secs_f64();
+        let (spectrum, computed) = cache::cached_spectrum(
+            &m.mesh,
+            &m.topology,
+            &matrix,
+            k,
+            &path.display().to_string(),
+        )?;
+        let distances = computed.unwrap_or(0.0);
+        t_dist += distances;
+        t_eig += t.elapsed().as_secs_f64() - distances;
         out.insert(
             name.clone(),
             Prepared {

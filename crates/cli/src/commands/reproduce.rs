@@ -13,13 +13,13 @@ use anyhow::{Context as _, Result};
 use isoscope_analysis::{
     CorrespondenceOptions, SymmetryOptions, correspond, map_error_at, stable_regions, symmetry_map,
 };
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, MappedMatrix};
+use isoscope_geodesic::MappedMatrix;
 use isoscope_mesh::{RepairOptions, Topology, TriMesh};
-use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+use isoscope_spectral::Spectrum;
 use serde::{Deserialize, Serialize};
 
 use super::{Context, UsageError};
-use crate::benchmark::cache::fnv1a;
+use crate::benchmark::cache::{cached_spectrum, fnv1a};
 
 /// Arguments of `isoscope reproduce`.
 #[derive(clap::Args, Debug)]
@@ -148,18 +148,7 @@ fn mesh_hash(m: &TriMesh) -> u64 {
 
 fn prepare(name: String, mesh: TriMesh, cache: &Path, k: usize) -> Result<(Pose, bool)> {
     let matrix = cache.join(format!("{name}-{:016x}.npy", mesh_hash(&mesh)));
-    let computed = !matrix.is_file();
-    if computed {
-        let topo = Topology::build(&mesh);
-        let d: DistanceMatrix =
-            FimSolver::new(&mesh, &topo, FimOptions::default()).all_pairs(&|_| {})?;
-        d.write_npy(&matrix)?;
-    }
-    let n = mesh.vertex_count();
-    let mapped = MappedMatrix::open(&matrix)?;
-    let op = DistanceOperator::new(mapped.as_slice(), n, Kernel::Raw)
-        .map_err(|e| UsageError(format!("{name}: {e} (the decimated mesh is not connected)")))?;
-    let spectrum = top_k(&op, k.min(n), 1e-10).with_context(|| format!("eigensolver on {name}"))?;
+    let (spectrum, computed) = cached_spectrum(&mesh, &Topology::build(&mesh), &matrix, k, &name)?;
     Ok((
         Pose {
             name,
@@ -167,7 +156,7 @@ fn prepare(name: String, mesh: TriMesh, cache: &Path, k: usize) -> Result<(Pose,
             matrix,
             spectrum,
         },
-        computed,
+        computed.is_some(),
     ))
 }
 
