@@ -27,10 +27,7 @@ fn frame(
     camera: &isoscope_render::OrbitCamera,
     inst: &[Instance<'_>],
 ) {
-    let mut encoder = h.device.create_command_encoder(&Default::default());
-    h.renderer
-        .render(&h.device, &h.queue, &mut encoder, target, camera, inst);
-    h.queue.submit([encoder.finish()]);
+    h.renderer.draw(&h.device, &h.queue, target, camera, inst);
     wait(h);
 }
 

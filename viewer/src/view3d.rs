@@ -96,16 +96,8 @@ impl ViewRenderer {
         }
         let target = self.target.as_ref().expect("just made");
         let instances = instances(shapes, models, options);
-        let mut encoder = rs.device.create_command_encoder(&Default::default());
-        self.renderer.render(
-            &rs.device,
-            &rs.queue,
-            &mut encoder,
-            target,
-            camera,
-            &instances,
-        );
-        rs.queue.submit([encoder.finish()]);
+        self.renderer
+            .draw(&rs.device, &rs.queue, target, camera, &instances);
         self.texture.expect("registered")
     }
 
@@ -126,16 +118,7 @@ impl ViewRenderer {
         });
         let target = RenderTarget::new(&rs.device, size, renderer.samples());
         let instances = instances(shapes, models, options);
-        let mut encoder = rs.device.create_command_encoder(&Default::default());
-        renderer.render(
-            &rs.device,
-            &rs.queue,
-            &mut encoder,
-            &target,
-            camera,
-            &instances,
-        );
-        rs.queue.submit([encoder.finish()]);
+        renderer.draw(&rs.device, &rs.queue, &target, camera, &instances);
         Ok(target.read_rgba(&rs.device, &rs.queue)?)
     }
 }

@@ -63,16 +63,8 @@ impl Headless {
         size: (u32, u32),
     ) -> Result<Vec<u8>, RenderError> {
         let target = RenderTarget::new(&self.device, size, self.renderer.samples());
-        let mut encoder = self.device.create_command_encoder(&Default::default());
-        self.renderer.render(
-            &self.device,
-            &self.queue,
-            &mut encoder,
-            &target,
-            camera,
-            instances,
-        );
-        self.queue.submit([encoder.finish()]);
+        self.renderer
+            .draw(&self.device, &self.queue, &target, camera, instances);
         target.read_rgba(&self.device, &self.queue)
     }
 

@@ -242,6 +242,20 @@ impl MeshRenderer {
         self.samples
     }
 
+    /// [`MeshRenderer::render`] in a command buffer of its own, submitted.
+    pub fn draw(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        target: &RenderTarget,
+        camera: &OrbitCamera,
+        instances: &[Instance<'_>],
+    ) {
+        let mut encoder = device.create_command_encoder(&Default::default());
+        self.render(device, queue, &mut encoder, target, camera, instances);
+        queue.submit([encoder.finish()]);
+    }
+
     /// Records a pass that clears `target` and draws `instances` seen by `camera`.
     pub fn render(
         &mut self,
