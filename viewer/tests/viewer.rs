@@ -13,25 +13,8 @@ use isoscope_viewer::{Args, Panel, ViewerApp};
 
 const SIZE: [f32; 2] = [1100.0, 680.0];
 
-/// Whether a missing adapter fails (CI) or skips the test.
-fn adapter_or_skip() -> bool {
-    let required = ["CI", "ISOSCOPE_REQUIRE_GPU"]
-        .iter()
-        .any(|k| std::env::var(k).is_ok_and(|v| !v.is_empty() && v != "0" && v != "false"));
-    match isoscope_render::Headless::new() {
-        Ok(_) => true,
-        Err(e) if !required => {
-            eprintln!("SKIPPED: {e}; set CI=1 or ISOSCOPE_REQUIRE_GPU=1 to fail instead");
-            false
-        }
-        Err(e) => panic!("an adapter is required (CI / ISOSCOPE_REQUIRE_GPU): {e}"),
-    }
-}
-
 fn harness(meshes: &[&str]) -> Option<Harness<'static, ViewerApp>> {
-    if !adapter_or_skip() {
-        return None;
-    }
+    isoscope_render::testing::headless()?;
     let args = Args {
         meshes: meshes.iter().map(PathBuf::from).collect(),
         ..Args::default()

@@ -4,18 +4,12 @@
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn required() -> bool {
-    ["CI", "ISOSCOPE_REQUIRE_GPU"]
-        .iter()
-        .any(|k| std::env::var(k).is_ok_and(|v| !v.is_empty() && v != "0" && v != "false"))
-}
-
 #[test]
 fn the_binary_opens_a_window_and_saves_a_screenshot() {
     let has_xvfb = Command::new("xvfb-run").arg("--help").output().is_ok();
     if !has_xvfb {
         assert!(
-            !required(),
+            !isoscope_gpu::testing::adapter_required(),
             "xvfb-run is needed in CI (apt-get install xvfb xauth)"
         );
         eprintln!("SKIPPED: no xvfb-run");

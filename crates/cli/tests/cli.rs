@@ -886,7 +886,7 @@ fn correspond_evaluate_and_stable_on_two_poses() {
 
 #[test]
 fn render_writes_a_png_of_a_field_and_refuses_bad_fields() {
-    let required = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "0");
+    let required = isoscope_gpu::testing::adapter_required();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("d.png");
     let o = isoscope(&[

@@ -13,6 +13,7 @@ pub mod layout;
 pub mod pick;
 pub mod renderer;
 pub mod target;
+pub mod testing;
 
 pub use camera::OrbitCamera;
 pub use colormap::Colormap;

@@ -4,29 +4,7 @@
 
 use glam::Mat4;
 use isoscope_mesh::shapes::icosphere;
-use isoscope_render::{
-    ColorMode, Colormap, GpuMesh, Headless, Instance, OrbitCamera, Style, image, layout,
-};
-
-fn headless() -> Option<Headless> {
-    let required = ["CI", "ISOSCOPE_REQUIRE_GPU"]
-        .iter()
-        .any(|k| std::env::var(k).is_ok_and(|v| !v.is_empty() && v != "0" && v != "false"));
-    match Headless::new() {
-        Ok(h) => {
-            eprintln!(
-                "rendering on {} ({:?})",
-                h.adapter.name, h.adapter.device_type
-            );
-            Some(h)
-        }
-        Err(e) if !required => {
-            eprintln!("SKIPPED: {e}; set CI=1 or ISOSCOPE_REQUIRE_GPU=1 to fail instead");
-            None
-        }
-        Err(e) => panic!("an adapter is required (CI / ISOSCOPE_REQUIRE_GPU): {e}"),
-    }
-}
+use isoscope_render::{ColorMode, Colormap, GpuMesh, Instance, OrbitCamera, Style, image, layout};
 
 #[test]
 fn mesh_shader_validates() {
@@ -52,7 +30,9 @@ fn pixel(rgba: &[u8], w: u32, x: u32, y: u32) -> [u8; 3] {
 
 #[test]
 fn a_sphere_coloured_by_height() {
-    let Some(mut h) = headless() else { return };
+    let Some(mut h) = isoscope_render::testing::headless() else {
+        return;
+    };
     let sphere = icosphere(1.0, 12).mesh;
     let heights: Vec<f32> = sphere.positions.iter().map(|p| p[1] as f32).collect();
     let dir = tempfile::tempdir().unwrap();
@@ -95,7 +75,9 @@ fn a_sphere_coloured_by_height() {
 
 #[test]
 fn two_meshes_side_by_side_and_plain_colour() {
-    let Some(mut h) = headless() else { return };
+    let Some(mut h) = isoscope_render::testing::headless() else {
+        return;
+    };
     let sphere = icosphere(1.0, 6).mesh;
     let a = GpuMesh::new(&h.device, &sphere);
     let b = GpuMesh::new(&h.device, &sphere);
