@@ -60,17 +60,7 @@ impl Default for Args {
 impl Args {
     /// `--size` as (width, height).
     pub fn size(&self) -> anyhow::Result<(u32, u32)> {
-        let (w, h) = self
-            .size
-            .split_once(['x', 'X'])
-            .ok_or_else(|| anyhow::anyhow!("--size {}: expected WIDTHxHEIGHT", self.size))?;
-        let parse = |s: &str| {
-            s.trim()
-                .parse::<u32>()
-                .ok()
-                .filter(|v| (16..=8192).contains(v))
-                .ok_or_else(|| anyhow::anyhow!("--size {}: sides between 16 and 8192", self.size))
-        };
-        Ok((parse(w)?, parse(h)?))
+        isoscope_render::image::parse_size(&self.size)
+            .ok_or_else(|| anyhow::anyhow!("--size {}: WIDTHxHEIGHT, sides 16 to 8192", self.size))
     }
 }

@@ -29,6 +29,18 @@ pub fn write_png(
     .map_err(|e| crate::RenderError::Image(e.to_string()))
 }
 
+/// An image size written `WIDTHxHEIGHT` (`x` or `X`), each side 16 to 8192 pixels.
+pub fn parse_size(s: &str) -> Option<(u32, u32)> {
+    let (w, h) = s.split_once(['x', 'X'])?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|v| (16..=8192).contains(v))
+    };
+    Some((side(w)?, side(h)?))
+}
+
 /// Fraction of pixels that differ from the top-left pixel: 0 for a blank image.
 pub fn non_blank_fraction(rgba: &[u8]) -> f64 {
     let Some(first) = rgba.get(..4) else {
@@ -37,4 +49,18 @@ pub fn non_blank_fraction(rgba: &[u8]) -> f64 {
     let px = rgba.len() / 4;
     let differ = rgba.chunks_exact(4).filter(|p| *p != first).count();
     differ as f64 / px.max(1) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes() {
+        assert_eq!(parse_size("1280x800"), Some((1280, 800)));
+        assert_eq!(parse_size(" 64 X 32"), Some((64, 32)));
+        for bad in ["1280", "8x800", "100x9000", "axb", ""] {
+            assert_eq!(parse_size(bad), None, "{bad}");
+        }
+    }
 }

@@ -71,18 +71,6 @@ struct Report {
     seconds: f64,
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32)> {
-    let bad = || UsageError(format!("--size {s}: WIDTHxHEIGHT, sides 16 to 8192"));
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let p = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|v| (16..=8192).contains(v))
-    };
-    Ok((p(w).ok_or_else(bad)?, p(h).ok_or_else(bad)?))
-}
-
 /// Runs `isoscope render`.
 pub fn run(args: Args, _ctx: &Context) -> Result<()> {
     let start = Instant::now();
@@ -93,7 +81,12 @@ pub fn run(args: Args, _ctx: &Context) -> Result<()> {
     {
         return Err(UsageError("render writes a .png".into()).into());
     }
-    let size = parse_size(&args.size)?;
+    let size = isoscope_render::image::parse_size(&args.size).ok_or_else(|| {
+        UsageError(format!(
+            "--size {}: WIDTHxHEIGHT, sides 16 to 8192",
+            args.size
+        ))
+    })?;
     let m = input::load(&args.mesh, &args.repair.options())?;
     let n = m.mesh.vertex_count();
     let field: Option<Field> = if let Some(v) = args.from {
