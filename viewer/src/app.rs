@@ -337,30 +337,11 @@ impl ViewerApp {
         let (a, b) = spec
             .split_once(',')
             .ok_or_else(|| anyhow::anyhow!("--gt {spec}: `identity` or `A.vts,B.vts`"))?;
-        let read = |p: &str, n: Option<usize>| -> anyhow::Result<Vec<u32>> {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| anyhow::anyhow!("{p}: cannot read ({e})"))?;
-            let mut ids = Vec::new();
-            for (i, line) in text.lines().enumerate() {
-                let Some(t) = line.split_whitespace().next() else {
-                    continue;
-                };
-                let v: usize = t.parse().map_err(|_| {
-                    anyhow::anyhow!("{p}:{}: expected a vertex id, found {t:?}", i + 1)
-                })?;
-                if v == 0 || n.is_some_and(|n| v > n) {
-                    anyhow::bail!("{p}:{}: 1-based vertex id {v} out of range", i + 1);
-                }
-                ids.push(v as u32 - 1);
-            }
-            Ok(ids)
-        };
-        let nx = self.shapes.first().map(Shape::vertex_count);
-        let ny = self.shapes.get(1).map(Shape::vertex_count);
-        let (pa, pb) = (read(a, nx)?, read(b, ny)?);
-        if pa.len() != pb.len() {
-            anyhow::bail!("{a} has {} ids, {b} has {}", pa.len(), pb.len());
-        }
+        // Without a loaded mesh the ids cannot be checked against it yet.
+        let nx = self.shapes.first().map_or(usize::MAX, Shape::vertex_count);
+        let ny = self.shapes.get(1).map_or(usize::MAX, Shape::vertex_count);
+        let pa = isoscope_mesh::io::read_ids(Path::new(a), nx, None, true)?;
+        let pb = isoscope_mesh::io::read_ids(Path::new(b), ny, Some(pa.len()), true)?;
         self.gt = GroundTruth::Lists(pa, pb);
         Ok(())
     }

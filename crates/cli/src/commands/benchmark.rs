@@ -13,12 +13,12 @@ use isoscope_analysis::{
 };
 use isoscope_geodesic::MappedMatrix;
 use isoscope_mesh::RepairOptions;
+use isoscope_mesh::io::read_ids;
 use isoscope_spectral::Spectrum;
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Context, UsageError};
-use crate::analysed::read_ids;
 use crate::benchmark::results::{Aggregate, Appender, Row, by_class, read_rows};
 use crate::benchmark::{cache, pairs, plots, report};
 

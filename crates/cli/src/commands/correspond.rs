@@ -11,8 +11,9 @@ use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, UsageError, write_id_list};
-use crate::analysed::{analyse, distance_matrix, read_ids};
+use crate::analysed::{analyse, distance_matrix};
 use crate::input;
+use isoscope_mesh::io::read_ids;
 
 /// Ground truth options shared by `correspond` and `evaluate`.
 #[derive(clap::Args, Debug)]

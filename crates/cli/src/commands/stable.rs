@@ -10,7 +10,8 @@ use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, UsageError};
-use crate::analysed::{analyse, read_ids};
+use crate::analysed::analyse;
+use isoscope_mesh::io::read_ids;
 
 /// Arguments of `isoscope stable`.
 #[derive(clap::Args, Debug)]

@@ -79,7 +79,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let truth = args
         .truth
         .as_deref()
-        .map(|p| crate::analysed::read_ids(p, n, Some(n), false))
+        .map(|p| isoscope_mesh::io::read_ids(p, n, Some(n), false))
         .transpose()?;
     if args.k == 0 || args.k > n || args.k0 == 0 || args.k0 > args.k {
         return Err(UsageError(format!(

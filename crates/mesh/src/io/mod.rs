@@ -1,6 +1,7 @@
 //! Mesh files: format detection by extension, reading with validation and repair, atomic writing.
 
 pub mod gltf;
+pub mod ids;
 pub mod obj;
 pub mod off;
 pub mod ply;
@@ -14,6 +15,7 @@ use crate::error::{MeshError, Result};
 use crate::repair::{RawMesh, RepairOptions, RepairReport, repair};
 use crate::topology::Topology;
 use crate::trimesh::TriMesh;
+pub use ids::read_ids;
 pub use ply::{PlyOptions, VertexField};
 
 /// A mesh file format.
