@@ -154,6 +154,7 @@ pub struct ViewerApp {
     last_frame: Option<Instant>,
     auto_screenshot: Option<(PathBuf, (u32, u32), u32)>,
     pending: Vec<Outcome>,
+    occlusion: crate::view3d::Occlusion,
     measure: Option<(u32, u32, Option<Instant>)>,
 }
 
@@ -207,6 +208,7 @@ impl ViewerApp {
             last_frame: None,
             auto_screenshot: None,
             pending: Vec::new(),
+            occlusion: Default::default(),
             measure: args.measure_frames.map(|n| (n.max(1), 0, None)),
         };
         for m in &args.meshes {
@@ -932,6 +934,13 @@ impl ViewerApp {
         if let Some(clicked) = self.shown_click.take() {
             self.last_geodesic_ms = Some(clicked.elapsed().as_secs_f64() * 1e3);
         }
+        let hidden = self.occlusion.update(
+            &self.camera,
+            &self.shapes,
+            &self.models,
+            &self.markers,
+            &self.links,
+        );
         crate::view3d::paint_markers(
             ui.painter(),
             &self.camera,
@@ -940,6 +949,7 @@ impl ViewerApp {
             &self.models,
             &self.markers,
             &self.links,
+            hidden,
         );
         if let Some((s, v, shift)) = events.picked {
             let ctx = ui.ctx().clone();

@@ -250,7 +250,9 @@ pub fn screen_position(camera: &OrbitCamera, rect: Rect, model: Mat4, p: Vec3) -
     Some(rect.min + Vec2::new(px.x, px.y))
 }
 
-/// Paints markers (dots with a dark ring) and lines between consecutive pairs of `links`.
+/// Paints markers (dots with a dark ring; hollow rings where `hidden`, from [`Occlusion`]) and
+/// lines between the two ends of each of `links`.
+#[allow(clippy::too_many_arguments)]
 pub fn paint_markers(
     painter: &egui::Painter,
     camera: &OrbitCamera,
@@ -259,6 +261,7 @@ pub fn paint_markers(
     models: &[Mat4],
     markers: &[Marker],
     links: &[(Marker, Marker)],
+    hidden: &[bool],
 ) {
     let pos = |m: &Marker| {
         let s = shapes.get(m.shape)?;
@@ -273,15 +276,55 @@ pub fn paint_markers(
             );
         }
     }
-    for m in markers.iter().chain(links.iter().flat_map(|(a, b)| [a, b])) {
+    for (i, m) in all_markers(markers, links).enumerate() {
         if let Some(p) = pos(m) {
-            if hidden(camera, shapes, models, m) {
+            if hidden.get(i).copied().unwrap_or(false) {
                 // Behind the surface: a hollow ring, so it reads as "on the far side".
                 painter.circle_stroke(p, 5.0, Stroke::new(2.0, m.color.gamma_multiply(0.8)));
             } else {
                 painter.circle(p, 5.0, m.color, Stroke::new(1.5, Color32::from_gray(20)));
             }
         }
+    }
+}
+
+/// The markers and then both ends of every link, the order of [`Occlusion::update`]'s flags.
+fn all_markers<'a>(
+    markers: &'a [Marker],
+    links: &'a [(Marker, Marker)],
+) -> impl Iterator<Item = &'a Marker> {
+    markers.iter().chain(links.iter().flat_map(|(a, b)| [a, b]))
+}
+
+/// Which markers are occluded, recomputed only when the camera, the placement or the markers
+/// change (each test casts a ray against every triangle: not work for every frame).
+#[derive(Debug, Default)]
+pub struct Occlusion {
+    key: Option<(OrbitCamera, Vec<Mat4>, Vec<Marker>)>,
+    hidden: Vec<bool>,
+}
+
+impl Occlusion {
+    /// The occlusion flag of each of `markers` then each end of `links`.
+    pub fn update(
+        &mut self,
+        camera: &OrbitCamera,
+        shapes: &[Shape],
+        models: &[Mat4],
+        markers: &[Marker],
+        links: &[(Marker, Marker)],
+    ) -> &[bool] {
+        let all: Vec<Marker> = all_markers(markers, links).copied().collect();
+        let key = (*camera, models.to_vec(), all);
+        if self.key.as_ref() != Some(&key) {
+            self.hidden = key
+                .2
+                .iter()
+                .map(|m| hidden(camera, shapes, models, m))
+                .collect();
+            self.key = Some(key);
+        }
+        &self.hidden
     }
 }
 
