@@ -5,12 +5,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
-use isoscope_analysis::{CorrespondenceOptions, MapError, correspond, map_error_at};
+use isoscope_analysis::{MapError, correspond, map_error_at};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
-use super::{Context, RepairArgs, UsageError, write_id_list};
+use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
 use crate::analysed::{analyse, distance_matrix};
 use crate::input;
 use isoscope_mesh::io::read_ids;
@@ -50,15 +50,8 @@ pub struct Args {
     /// Eigenpairs per shape (the refinement grows the basis up to this).
     #[arg(short, default_value_t = 20)]
     k: usize,
-    /// Eigenvectors of the sign search.
-    #[arg(long, default_value_t = 10)]
-    k0: usize,
-    /// Eigenvectors taking both signs in the search (2^free hypotheses).
-    #[arg(long, default_value_t = 8)]
-    free: usize,
-    /// Hypotheses refined to the end.
-    #[arg(long, default_value_t = 8)]
-    candidates: usize,
+    #[command(flatten)]
+    search: SearchArgs,
     #[command(flatten)]
     truth: TruthArgs,
     /// Print a JSON report.
@@ -190,25 +183,17 @@ fn print_evaluation(e: &MapError) {
 pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let start = Instant::now();
     let quiet = ctx.quiet || args.json;
-    if args.k0 == 0 || args.k0 > args.k {
-        return Err(UsageError(format!("--k0 {}: between 1 and -k {}", args.k0, args.k)).into());
+    if args.search.k0 == 0 || args.search.k0 > args.k {
+        return Err(UsageError(format!(
+            "--k0 {}: between 1 and -k {}",
+            args.search.k0, args.k
+        ))
+        .into());
     }
     let repair = args.repair.options();
     let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
     let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
-    if args.free > 12 {
-        return Err(UsageError(format!(
-            "--free {}: at most 12 (4096 hypotheses)",
-            args.free
-        ))
-        .into());
-    }
-    let options = CorrespondenceOptions {
-        k0: args.k0,
-        free: args.free,
-        candidates: args.candidates,
-        ..Default::default()
-    };
+    let options = args.search.options()?;
     let c = correspond(
         x.distances.as_slice(),
         &x.spectrum,

@@ -60,6 +60,38 @@ pub fn write_id_list(path: &std::path::Path, ids: &[u32]) -> Result<(), isoscope
     })
 }
 
+/// The sign search of `symmetry` and `correspond` (the analysis crate's `SearchOptions`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct SearchArgs {
+    /// Eigenvectors of the sign search (k0 ≤ 20 in the paper).
+    #[arg(long, default_value_t = 10)]
+    pub k0: usize,
+    /// Eigenvectors taking both signs in the search (2^free sign patterns).
+    #[arg(long, default_value_t = 8)]
+    pub free: usize,
+    /// Sign patterns refined to the end.
+    #[arg(long, default_value_t = 8)]
+    pub candidates: usize,
+}
+
+impl SearchArgs {
+    /// The analysis options; refuses more than 12 free eigenvectors (4096 sign patterns).
+    pub fn options(&self) -> Result<isoscope_analysis::SearchOptions, UsageError> {
+        if self.free > 12 {
+            return Err(UsageError(format!(
+                "--free {}: at most 12 (4096 sign patterns)",
+                self.free
+            )));
+        }
+        Ok(isoscope_analysis::SearchOptions {
+            k0: self.k0,
+            free: self.free,
+            candidates: self.candidates,
+            ..Default::default()
+        })
+    }
+}
+
 /// Repair options shared by the commands that load meshes.
 #[derive(clap::Args, Debug, Clone)]
 pub struct RepairArgs {

@@ -5,13 +5,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope_analysis::{SymmetryOptions, map_error, symmetry_map};
+use isoscope_analysis::{map_error, symmetry_map};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
 use isoscope_spectral::{DistanceOperator, Kernel, top_k};
 use serde::Serialize;
 
-use super::{Context, RepairArgs, UsageError, write_id_list};
+use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
 use crate::input;
 
 /// Arguments of `isoscope symmetry`.
@@ -32,15 +32,8 @@ pub struct Args {
     /// Eigenpairs computed (the refinement grows the basis up to this).
     #[arg(short, default_value_t = 20)]
     k: usize,
-    /// Eigenvectors of the initial sign search (k0 ≤ 20 in the paper).
-    #[arg(long, default_value_t = 10)]
-    k0: usize,
-    /// Eigenvectors taking both signs in the search (2^free patterns).
-    #[arg(long, default_value_t = 8)]
-    free: usize,
-    /// Patterns refined to the end.
-    #[arg(long, default_value_t = 8)]
-    candidates: usize,
+    #[command(flatten)]
+    search: SearchArgs,
     /// Ground truth to evaluate against: a file of partner ids, one per line (as `isoscope
     /// shapes --symmetry` writes).
     #[arg(long)]
@@ -81,10 +74,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .as_deref()
         .map(|p| isoscope_mesh::io::read_ids(p, n, Some(n), false))
         .transpose()?;
-    if args.k == 0 || args.k > n || args.k0 == 0 || args.k0 > args.k {
+    if args.k == 0 || args.k > n || args.search.k0 == 0 || args.search.k0 > args.k {
         return Err(UsageError(format!(
             "-k {} --k0 {}: need 1 ≤ k0 ≤ k ≤ {n}",
-            args.k, args.k0
+            args.k, args.search.k0
         ))
         .into());
     }
@@ -94,15 +87,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let op = DistanceOperator::new(d, n, Kernel::Raw)
         .map_err(|e| UsageError(format!("{}: {e}", args.mesh.display())))?;
     let spectrum = top_k(&op, args.k, 1e-10).context("eigensolver")?;
-    if args.free > 12 {
-        return Err(UsageError(format!("--free {}: at most 12 (4096 patterns)", args.free)).into());
-    }
-    let options = SymmetryOptions {
-        k0: args.k0,
-        free: args.free,
-        candidates: args.candidates,
-        ..Default::default()
-    };
+    let options = args.search.options()?;
     let sym = symmetry_map(d, &spectrum, options);
     let evaluation = truth
         .as_ref()
