@@ -52,64 +52,96 @@ pub(crate) fn bad(path: &Path, message: impl Into<String>) -> GeodesicError {
     }
 }
 
-/// Parses a `.npy` header; returns the shape and the byte offset of the data.
-pub fn read_header(path: &Path, file: &mut File) -> Result<(Vec<usize>, u64)> {
-    let mut pre = [0u8; 10];
-    file.read_exact(&mut pre)
-        .map_err(|_| bad(path, "not a .npy file (too short)"))?;
+/// What a `.npy` header says: the dtype (`'<f4'`, …), the storage order and the shape.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NpyHeader {
+    /// NumPy's dtype string, e.g. `<f4`.
+    pub descr: String,
+    /// Column-major (Fortran) storage.
+    pub fortran: bool,
+    /// The shape (empty for a scalar).
+    pub shape: Vec<usize>,
+}
+
+/// The first bytes of a `.npy` file (at least 10; 12 for format 2 and 3): the length of the
+/// header dictionary and the byte where it starts.
+pub fn parse_preamble(pre: &[u8]) -> std::result::Result<(usize, usize), String> {
+    if pre.len() < 10 {
+        return Err("not a .npy file (too short)".into());
+    }
     if &pre[..6] != MAGIC {
-        return Err(bad(path, "not a .npy file (bad magic)"));
+        return Err("not a .npy file (bad magic)".into());
     }
-    let (hlen, start) = match pre[6] {
-        1 => (u16::from_le_bytes([pre[8], pre[9]]) as usize, 10u64),
-        2 | 3 => {
-            let mut ext = [0u8; 2];
-            file.read_exact(&mut ext)
-                .map_err(|_| bad(path, "truncated header"))?;
-            (
-                u32::from_le_bytes([pre[8], pre[9], ext[0], ext[1]]) as usize,
-                12u64,
-            )
-        }
-        v => return Err(bad(path, format!("unsupported .npy version {v}"))),
-    };
-    if hlen > 1 << 20 {
-        return Err(bad(path, format!("header of {hlen} bytes")));
+    match pre[6] {
+        1 => Ok((u16::from_le_bytes([pre[8], pre[9]]) as usize, 10)),
+        2 | 3 if pre.len() >= 12 => Ok((
+            u32::from_le_bytes([pre[8], pre[9], pre[10], pre[11]]) as usize,
+            12,
+        )),
+        2 | 3 => Err("truncated header".into()),
+        v => Err(format!("unsupported .npy version {v}")),
     }
-    let mut h = vec![0u8; hlen];
-    file.read_exact(&mut h)
-        .map_err(|_| bad(path, "truncated header"))?;
-    let h = String::from_utf8_lossy(&h);
-    let descr = h
-        .split("'descr':")
-        .nth(1)
+}
+
+/// Parses the header dictionary (`{'descr': '<f4', 'fortran_order': False, 'shape': (3, 4), }`).
+pub fn parse_header_dict(h: &str) -> std::result::Result<NpyHeader, String> {
+    let field = |key: &str| h.split(key).nth(1).map(str::trim_start);
+    let descr = field("'descr':")
         .and_then(|r| r.split('\'').nth(1))
-        .unwrap_or("");
-    if descr != "<f4" {
-        return Err(bad(
-            path,
-            format!("dtype {descr:?}: expected little-endian float32 ('<f4')"),
-        ));
-    }
-    if h.contains("'fortran_order': True") {
-        return Err(bad(path, "Fortran-order arrays are not supported"));
-    }
-    let shape_s = h
-        .split("'shape':")
-        .nth(1)
+        .ok_or("no dtype in header")?
+        .to_string();
+    let fortran = field("'fortran_order':").is_some_and(|r| r.starts_with("True"));
+    let shape_s = field("'shape':")
         .and_then(|r| r.split('(').nth(1))
         .and_then(|r| r.split(')').next())
-        .ok_or_else(|| bad(path, "no shape in header"))?;
+        .ok_or("no shape in header")?;
     let shape = shape_s
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
         .map(|s| {
             s.parse::<usize>()
-                .map_err(|_| bad(path, format!("bad shape {shape_s:?}")))
+                .map_err(|_| format!("bad shape {shape_s:?}"))
         })
-        .collect::<Result<Vec<_>>>()?;
-    Ok((shape, start + hlen as u64))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    Ok(NpyHeader {
+        descr,
+        fortran,
+        shape,
+    })
+}
+
+/// Parses a `.npy` header of a C-order little-endian `float32` array; returns the shape and the
+/// byte offset of the data.
+pub fn read_header(path: &Path, file: &mut File) -> Result<(Vec<usize>, u64)> {
+    let mut pre = Vec::with_capacity(12);
+    Read::by_ref(file)
+        .take(12)
+        .read_to_end(&mut pre)
+        .map_err(io(path, "cannot read"))?;
+    let (hlen, start) = parse_preamble(&pre).map_err(|m| bad(path, m))?;
+    if hlen > 1 << 20 {
+        return Err(bad(path, format!("header of {hlen} bytes")));
+    }
+    file.seek(SeekFrom::Start(start as u64))
+        .map_err(io(path, "cannot seek"))?;
+    let mut h = vec![0u8; hlen];
+    file.read_exact(&mut h)
+        .map_err(|_| bad(path, "truncated header"))?;
+    let header = parse_header_dict(&String::from_utf8_lossy(&h)).map_err(|m| bad(path, m))?;
+    if header.descr != "<f4" {
+        return Err(bad(
+            path,
+            format!(
+                "dtype {:?}: expected little-endian float32 ('<f4')",
+                header.descr
+            ),
+        ));
+    }
+    if header.fortran {
+        return Err(bad(path, "Fortran-order arrays are not supported"));
+    }
+    Ok((header.shape, (start + hlen) as u64))
 }
 
 /// Reads a 2-D `float32` `.npy` file: (rows, cols, row-major data).
@@ -400,6 +432,34 @@ mod tests {
             assert_eq!(got.max_abs, want.max_abs);
             assert!((got.mean_abs - want.mean_abs).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn header_parts() {
+        let h = header(&[3, 4]);
+        let (hlen, start) = parse_preamble(&h).unwrap();
+        assert_eq!((start + hlen) % 64, 0);
+        let d = parse_header_dict(std::str::from_utf8(&h[start..start + hlen]).unwrap()).unwrap();
+        assert_eq!(
+            (d.descr.as_str(), d.fortran, d.shape),
+            ("<f4", false, vec![3, 4])
+        );
+        let d =
+            parse_header_dict("{'descr': '<f8', 'fortran_order': True, 'shape': (5,), }").unwrap();
+        assert_eq!(
+            (d.descr.as_str(), d.fortran, d.shape),
+            ("<f8", true, vec![5])
+        );
+        assert!(
+            parse_preamble(b"\x93NUMPX\x01\x00\x10\x00")
+                .unwrap_err()
+                .contains("magic")
+        );
+        assert!(
+            parse_header_dict("{'descr': '<f4', 'shape': (a, 2)}")
+                .unwrap_err()
+                .contains("bad shape")
+        );
     }
 
     #[test]

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use crate::eigen::Spectrum;
 use crate::error::{Result, SpectralError};
+use isoscope_geodesic::npy::{NpyHeader, parse_header_dict, parse_preamble};
 
 /// One `.npy` file: a float64 array of `shape` (Fortran order when `fortran`).
 fn npy_f64(shape: &[usize], fortran: bool, data: &[f64]) -> Vec<u8> {
@@ -145,44 +146,21 @@ fn file_error(path: &Path, message: impl Into<String>) -> SpectralError {
 /// Parses one `.npy` member; `what` names it in errors.
 fn parse_npy(bytes: &[u8], path: &Path, what: &str) -> Result<(Vec<usize>, Vec<f64>)> {
     let bad = |m: String| file_error(path, format!("{what}: {m}"));
-    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        return Err(bad("not a .npy array".into()));
-    }
-    let (hlen, start) = match bytes[6] {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (
-            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
-            12,
-        ),
-        v => return Err(bad(format!("unsupported .npy version {v}"))),
-    };
+    let (hlen, start) = parse_preamble(bytes).map_err(bad)?;
     let header = bytes
         .get(start..start + hlen)
         .ok_or_else(|| bad("truncated header".into()))?;
-    let header = String::from_utf8_lossy(header);
-    let field = |key: &str| header.split(key).nth(1).map(str::trim_start);
-    let descr = field("'descr':")
-        .and_then(|r| r.split('\'').nth(1))
-        .ok_or_else(|| bad("no dtype in header".into()))?;
-    let fortran = field("'fortran_order':").is_some_and(|r| r.starts_with("True"));
-    let shape_s = field("'shape':")
-        .and_then(|r| r.split('(').nth(1))
-        .and_then(|r| r.split(')').next())
-        .ok_or_else(|| bad("no shape in header".into()))?;
-    let shape = shape_s
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| {
-            s.parse::<usize>()
-                .map_err(|_| bad(format!("bad shape ({shape_s})")))
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let NpyHeader {
+        descr,
+        fortran,
+        shape,
+    } = parse_header_dict(&String::from_utf8_lossy(header)).map_err(bad)?;
+    let shape_s = format!("{shape:?}");
     let count = shape.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
-    let count = count.ok_or_else(|| bad(format!("shape ({shape_s}) overflows")))?;
+    let count = count.ok_or_else(|| bad(format!("shape {shape_s} overflows")))?;
     let body = &bytes[start + hlen..];
     type Conv = fn(&[u8]) -> f64;
-    let (size, conv): (usize, Conv) = match descr {
+    let (size, conv): (usize, Conv) = match descr.as_str() {
         "<f8" => (8, |b| f64::from_le_bytes(b.try_into().unwrap())),
         "<f4" => (4, |b| f32::from_le_bytes(b.try_into().unwrap()) as f64),
         "<i8" => (8, |b| i64::from_le_bytes(b.try_into().unwrap()) as f64),
@@ -197,7 +175,7 @@ fn parse_npy(bytes: &[u8], path: &Path, what: &str) -> Result<(Vec<usize>, Vec<f
     };
     if body.len() != count * size {
         return Err(bad(format!(
-            "shape ({shape_s}) of {descr} needs {} bytes, the member has {}",
+            "shape {shape_s} of {descr} needs {} bytes, the member has {}",
             count * size,
             body.len()
         )));
