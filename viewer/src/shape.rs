@@ -96,21 +96,23 @@ impl Shape {
     /// repaired with the default options.
     /// A PLY's scalar vertex properties come with it as fields.
     pub fn load(path: &Path) -> Result<Self> {
-        let loaded = isoscope_mesh::load_argument(path, &RepairOptions::default())?;
+        let options = RepairOptions::default();
+        let (loaded, fields) = if path.is_file() {
+            isoscope_mesh::load_with_fields(path, &options)?
+        } else {
+            (isoscope_mesh::load_argument(path, &options)?, Vec::new())
+        };
         let name = path
             .file_name()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| path.display().to_string());
         let mut shape =
             Shape::from_mesh(name, Some(path.to_path_buf()), loaded.mesh, loaded.topology);
-        if loaded.format == isoscope_mesh::io::Format::Ply && path.is_file() {
-            // Fields of a PLY only match when repair kept every vertex in place.
-            if let Ok(fields) = isoscope_render::read_fields(path, shape.mesh.vertex_count()) {
-                for f in fields {
-                    shape.set_field(f);
-                }
-                shape.show_field(0);
+        if !fields.is_empty() {
+            for f in fields {
+                shape.set_field(Field::new(f.name, f.values));
             }
+            shape.show_field(0);
         }
         Ok(shape)
     }

@@ -49,7 +49,7 @@ pub use argument::load_argument;
 pub use csr::Csr;
 pub use decimate::{Decimation, decimate, decimate_shared};
 pub use error::{Location, MeshError, Result};
-pub use io::{Format, LoadedMesh, SaveOptions, VertexField, load, save};
+pub use io::{Format, LoadedMesh, SaveOptions, VertexField, load, load_with_fields, save};
 pub use normalize::{Normalization, normalize};
 pub use repair::{RawMesh, RepairOptions, RepairReport, repair};
 pub use sampling::farthest_point_sampling;

@@ -99,10 +99,33 @@ pub struct LoadedMesh {
 
 /// Reads, validates and repairs a mesh file.
 pub fn load(path: &Path, options: &RepairOptions) -> Result<LoadedMesh> {
+    load_inner(path, options, false).map(|(m, _)| m)
+}
+
+/// [`load`], and for a PLY each scalar vertex property (not position, normal or colour) as a
+/// field, parsed in the same pass; none when repair dropped vertices (the file's vertex order
+/// would no longer be the mesh's).
+pub fn load_with_fields(
+    path: &Path,
+    options: &RepairOptions,
+) -> Result<(LoadedMesh, Vec<VertexField>)> {
+    load_inner(path, options, true)
+}
+
+fn load_inner(
+    path: &Path,
+    options: &RepairOptions,
+    with_fields: bool,
+) -> Result<(LoadedMesh, Vec<VertexField>)> {
     let format = Format::from_path(path)?;
     let bytes = read_bytes(path)?;
-    let raw = parse(&bytes, format, path)?;
+    let (raw, fields) = if with_fields && format == Format::Ply {
+        ply::read_with_fields(&bytes, path)?
+    } else {
+        (parse(&bytes, format, path)?, Vec::new())
+    };
     drop(bytes);
+    let file_vertices = raw.positions.len();
     let (mesh, topology, report) = repair(raw, options, path)?;
     tracing::debug!(
         path = %path.display(),
@@ -110,13 +133,21 @@ pub fn load(path: &Path, options: &RepairOptions) -> Result<LoadedMesh> {
         triangles = mesh.triangle_count(),
         "loaded mesh"
     );
-    Ok(LoadedMesh {
-        path: path.to_path_buf(),
-        format,
-        mesh,
-        topology,
-        report,
-    })
+    let fields = if mesh.vertex_count() == file_vertices {
+        fields
+    } else {
+        Vec::new()
+    };
+    Ok((
+        LoadedMesh {
+            path: path.to_path_buf(),
+            format,
+            mesh,
+            topology,
+            report,
+        },
+        fields,
+    ))
 }
 
 /// What to write beside the geometry.
