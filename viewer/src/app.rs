@@ -272,7 +272,7 @@ impl ViewerApp {
     /// Adds the fields of a file to the first shape of matching vertex count.
     pub fn open_fields(&mut self, path: &Path) -> bool {
         let mut last = None;
-        for (i, s) in self.shapes.iter_mut().enumerate() {
+        for s in self.shapes.iter_mut() {
             match s.add_fields_from(path) {
                 Ok(_) => {
                     let k = s.fields.len();
@@ -280,7 +280,6 @@ impl ViewerApp {
                         s.show_field(k.saturating_sub(1));
                     }
                     self.status = format!("fields of {} on {}", path.display(), s.name);
-                    let _ = i;
                     return true;
                 }
                 Err(e) => last = Some(e),
