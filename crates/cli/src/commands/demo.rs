@@ -13,7 +13,6 @@ use isoscope_analysis::{
 use isoscope_geodesic::DistanceMatrix;
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, Topology, TriMesh, VertexField, shapes};
-use isoscope_spectral::{DistanceOperator, Kernel, top_k};
 use serde::Serialize;
 
 use super::{Context, UsageError, write_id_list};
@@ -120,16 +119,8 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let dy = distances(&bent, quiet)?;
     let distance_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let sx = top_k(
-        &DistanceOperator::new(dx.as_slice(), n, Kernel::Raw)?,
-        20,
-        1e-10,
-    )?;
-    let sy = top_k(
-        &DistanceOperator::new(dy.as_slice(), n, Kernel::Raw)?,
-        20,
-        1e-10,
-    )?;
+    let sx = crate::analysed::spectrum_of(dx.as_slice(), n, 20, "the rest pose")?;
+    let sy = crate::analysed::spectrum_of(dy.as_slice(), n, 20, "the bent pose")?;
     let eigen_seconds = t.elapsed().as_secs_f64();
 
     let sym = symmetry_map(dx.as_slice(), &sx, SymmetryOptions::default());

@@ -4,11 +4,10 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use isoscope_analysis::{map_error, symmetry_map};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
-use isoscope_spectral::{DistanceOperator, Kernel, top_k};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
@@ -84,9 +83,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let matrix =
         crate::analysed::distance_matrix(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
     let d = matrix.as_slice();
-    let op = DistanceOperator::new(d, n, Kernel::Raw)
-        .map_err(|e| UsageError(format!("{}: {e}", args.mesh.display())))?;
-    let spectrum = top_k(&op, args.k, 1e-10).context("eigensolver")?;
+    let spectrum = crate::analysed::spectrum_of(d, n, args.k, &args.mesh.display().to_string())?;
     let options = args.search.options()?;
     let sym = symmetry_map(d, &spectrum, options);
     let evaluation = truth
