@@ -451,6 +451,17 @@ impl ViewerApp {
         self.spawn_geodesic(ctx, shape, sources, clicked);
     }
 
+    /// The live engine of shape `shape`, built on first use and kept.
+    fn engine(&mut self, shape: usize) -> anyhow::Result<LiveEngine> {
+        if let Some(e) = &self.engines[shape] {
+            return Ok(e.clone());
+        }
+        let s = &self.shapes[shape];
+        let e = LiveEngine::new(&s.mesh, &s.topology, self.gpu.as_ref())?;
+        self.engines[shape] = Some(e.clone());
+        Ok(e)
+    }
+
     fn spawn_geodesic(
         &mut self,
         ctx: &egui::Context,
@@ -458,20 +469,13 @@ impl ViewerApp {
         sources: Vec<u32>,
         clicked: Instant,
     ) {
-        let s = &self.shapes[shape];
-        let n = s.vertex_count();
-        let engine = match &self.engines[shape] {
-            Some(e) => e.clone(),
-            None => match LiveEngine::new(&s.mesh, &s.topology, self.gpu.as_ref()) {
-                Ok(e) => {
-                    self.engines[shape] = Some(e.clone());
-                    e
-                }
-                Err(e) => {
-                    self.errors.push(format!("{e:#}"));
-                    return;
-                }
-            },
+        let n = self.shapes[shape].vertex_count();
+        let engine = match self.engine(shape) {
+            Ok(e) => e,
+            Err(e) => {
+                self.errors.push(format!("{e:#}"));
+                return;
+            }
         };
         let c = ctx.clone();
         self.geodesic_job = Some(Job::spawn(
@@ -493,9 +497,8 @@ impl ViewerApp {
 
     /// Distance field computed now, on this thread (for tests and the CLI's batch use).
     pub fn geodesic_now(&mut self, shape: usize, sources: Vec<u32>) -> anyhow::Result<()> {
-        let s = &self.shapes[shape];
-        let engine = LiveEngine::new(&s.mesh, &s.topology, self.gpu.as_ref())?;
-        let field = engine.field(s.vertex_count(), &sources)?;
+        let engine = self.engine(shape)?;
+        let field = engine.field(self.shapes[shape].vertex_count(), &sources)?;
         self.apply(Outcome::Geodesic {
             shape,
             sources,
