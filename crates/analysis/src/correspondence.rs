@@ -17,17 +17,19 @@
 //!    embedding and is scored by the geodesic distortion mean |D_X(p,q) − D_Y(π(p),π(q))| /
 //!    mean D_X on sampled pairs — where D_g itself decides between hypotheses.
 //! 4. Look at the best eight with one refinement round, refine the best two of those to the end (functional maps, growing k: [`crate::refine::refine_map`]) and keep
-//!    the least distorted. A shape's intrinsic symmetry makes two maps equally good: which one
+//!    the least distorted; then correct it by geodesic distances to anchors
+//!    ([`crate::distance_refine`]). A shape's intrinsic symmetry makes two maps equally good: which one
 //!    comes out is not defined (evaluation forgives the flip and counts it).
 
 use isoscope_spectral::Spectrum;
 
+use crate::distance_refine::refine_by_distances;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::{SearchOptions, refine_candidates};
+use crate::refine::{SearchOptions, refine_candidates, refine_map};
 
 /// Settings of [`correspond`].
 pub type CorrespondenceOptions = SearchOptions;
@@ -187,8 +189,11 @@ pub fn correspond(
             .take(options.candidates.max(1))
             .map(|(_, signs)| signs),
         |signs| nearest(&ex.flipped(signs), &ey),
-        k0,
-        options.rounds,
+        (k0, options.rounds, options.finalists),
+        |map| {
+            let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);
+            refine_map(x, y, map, x.k().min(y.k()), options.rounds)
+        },
         |map| distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize),
     );
     // C_XY and the stability field with Φ̄ = √n φ.

@@ -1,12 +1,13 @@
 //! What isoscope does with the spectrum of D_g: spectral embeddings ([`embedding`]), nearest
 //! neighbours in them ([`nearest`]), the intrinsic self-symmetry map ([`symmetry`]), correspondence between shapes
-//! ([`correspondence`], refined by [`refine`]), stable regions ([`stable`]) and the evaluation of
+//! ([`correspondence`], refined by [`refine`] and [`distance_refine`]), stable regions ([`stable`]) and the evaluation of
 //! maps against ground truth ([`evaluate`]).
 
 // Embedding loops index several parallel arrays by coordinate.
 #![allow(clippy::needless_range_loop)]
 
 pub mod correspondence;
+pub mod distance_refine;
 pub mod distortion;
 pub mod embedding;
 pub mod evaluate;
@@ -16,6 +17,7 @@ pub mod stable;
 pub mod symmetry;
 
 pub use correspondence::{Correspondence, CorrespondenceOptions, correspond};
+pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
 pub use evaluate::{MapError, map_error, map_error_at};
 pub use refine::SearchOptions;

@@ -2,6 +2,7 @@
 
 use isoscope_spectral::Spectrum;
 
+use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
 
@@ -71,9 +72,14 @@ pub struct SearchOptions {
     pub sample_pairs: usize,
     /// Refinement rounds per basis size.
     pub rounds: usize,
-    /// Patterns (best first by their initial distortion) given a first refinement round; the
-    /// [`FINALISTS`] best of those are refined to the end.
+    /// Patterns (best first by their initial distortion) given a first refinement round.
     pub candidates: usize,
+    /// The best of those refined to the end (functional maps, then distances to anchors); the
+    /// least distorted result wins.
+    pub finalists: usize,
+    /// The last step: refinement by geodesic distances to anchors
+    /// ([`crate::distance_refine`]).
+    pub distances: DistanceRefineOptions,
 }
 
 impl Default for SearchOptions {
@@ -84,24 +90,24 @@ impl Default for SearchOptions {
             sample_pairs: 400,
             rounds: 2,
             candidates: 8,
+            finalists: 4,
+            distances: DistanceRefineOptions::default(),
         }
     }
 }
 
-/// Candidates refined to the end after a cheap first look (see [`refine_candidates`]).
-pub const FINALISTS: usize = 2;
-
 /// The last stage of the symmetry and correspondence searches: each sign pattern's
 /// nearest-neighbour map (`first(signs)`) gets one refinement round in the k0 basis, the
-/// [`FINALISTS`] least distorted of those (by `score`) the whole [`refine_map`]; returns
-/// (distortion, signs, map) of the least distorted. `patterns` must not be empty.
+/// `finalists` least distorted of those (by `score`) the whole [`refine_map`] and then `finish`;
+/// returns (distortion, signs, map) of the least distorted. `patterns` must not be empty.
+#[allow(clippy::too_many_arguments)]
 pub fn refine_candidates(
     x: &Spectrum,
     y: &Spectrum,
     patterns: impl IntoIterator<Item = Vec<f64>>,
     first: impl Fn(&[f64]) -> Vec<u32>,
-    k0: usize,
-    rounds: usize,
+    (k0, rounds, finalists): (usize, usize, usize),
+    finish: impl Fn(Vec<u32>) -> Vec<u32>,
     score: impl Fn(&[u32]) -> f64,
 ) -> (f64, Vec<f64>, Vec<u32>) {
     let mut looked: Vec<(f64, Vec<f64>, Vec<u32>)> = patterns
@@ -113,8 +119,8 @@ pub fn refine_candidates(
         .collect();
     looked.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut best: Option<(f64, Vec<f64>, Vec<u32>)> = None;
-    for (_, signs, map) in looked.into_iter().take(FINALISTS) {
-        let map = refine_map(x, y, map, k0, rounds);
+    for (_, signs, map) in looked.into_iter().take(finalists.max(1)) {
+        let map = finish(refine_map(x, y, map, k0, rounds));
         let s = score(&map);
         if best.as_ref().is_none_or(|(b, _, _)| s < *b) {
             best = Some((s, signs, map));

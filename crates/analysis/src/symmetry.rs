@@ -17,13 +17,15 @@
 //!    C = Φ_kᵀ Φ_k[s] that carries the eigenvectors across it (which also rotates nearly repeated
 //!    eigenvalues' subspaces correctly), then s(p) = nearest Φ_k(p) C, for k growing to the
 //!    spectrum's size.
+//! 4. Correct it by geodesic distances to anchors and their images ([`crate::distance_refine`]).
 
+use crate::distance_refine::refine_by_distances;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::{SearchOptions, refine_candidates};
+use crate::refine::{SearchOptions, refine_candidates, refine_map};
 use isoscope_spectral::Spectrum;
 
 /// Settings of [`symmetry_map`].
@@ -95,8 +97,11 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
             .take(options.candidates.max(1))
             .map(|(_, signs)| signs),
         |signs| nearest(&emb.flipped(signs), &emb),
-        k0,
-        options.rounds,
+        (k0, options.rounds, options.finalists),
+        |map| {
+            let map = refine_by_distances(d, n, d, n, map, options.distances);
+            refine_map(spectrum, spectrum, map, spectrum.k(), options.rounds)
+        },
         |map| distortion(d, n, d, n, &pairs, |p| map[p] as usize),
     );
     let sums: Vec<f64> = (0..n)

@@ -69,9 +69,15 @@ pub struct SearchArgs {
     /// Eigenvectors taking both signs in the search (2^free sign patterns).
     #[arg(long, default_value_t = 8)]
     pub free: usize,
-    /// Sign patterns refined to the end.
+    /// Sign patterns given a first refinement round.
     #[arg(long, default_value_t = 8)]
     pub candidates: usize,
+    /// The best of those refined to the end (the least distorted result wins).
+    #[arg(long, default_value_t = 4)]
+    pub finalists: usize,
+    /// Anchors of the final refinement by geodesic distances (0: none).
+    #[arg(long, default_value_t = 64)]
+    pub anchors: usize,
 }
 
 impl SearchArgs {
@@ -87,6 +93,11 @@ impl SearchArgs {
             k0: self.k0,
             free: self.free,
             candidates: self.candidates,
+            finalists: self.finalists,
+            distances: isoscope_analysis::DistanceRefineOptions {
+                anchors: self.anchors,
+                ..Default::default()
+            },
             ..Default::default()
         })
     }

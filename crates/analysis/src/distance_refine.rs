@@ -1,0 +1,202 @@
+//! Refinement of a vertex map X → Y by geodesic distances to anchor points, where D_g itself
+//! pins each point down.
+//!
+//! An isometry π preserves every distance, so a vertex p of X and its image π(p) see the same
+//! distances to any set of anchors and their images: D_X(p, a_i) = D_Y(π(p), π(a_i)). Given a
+//! map that is right on most of the shape (what the spectral search gives), each round
+//!
+//! 1. takes candidate anchors spread over X by geodesic farthest-point sampling (4m of them,
+//!    fixed), scores each one's consistency under the current map, the median over the others
+//!    of |D_X(a, b) − c·D_Y(π(a), π(b))| (c = mean D_X / mean D_Y over all pairs, so shapes of
+//!    different scale compare; a ratio measured through the map would be biased by its errors),
+//!    and keeps the m most consistent:
+//!    anchors in a wrongly mapped part (an arm sent to the other arm) drop out;
+//! 2. maps every p to the vertex q of Y minimising Σ_i |D_X(p, a_i) − c·D_Y(q, π(a_i))|
+//!    (L1, so the few wrong anchors left weigh little), over all of Y.
+//!
+//! 3. after the rounds, a vertex whose new image lies within `keep_within` (a fifth of Y's mean
+//!    geodesic distance) of its first image keeps the first one: the anchors' distances carry
+//!    the non-isometry of the two shapes and the anchors' own error, so locally the eigenbasis
+//!    map is the more precise; what the anchors correct is its gross errors, parts mapped to
+//!    their symmetric twin or elsewhere while the rest is right. (The callers finish with a
+//!    functional-map round in the full basis, which smooths the seams.) Cost per round: n_X · n_Y · m additions
+//! (0.4 s for 5k × 5k with m = 64 on two cores).
+
+use rayon::prelude::*;
+
+/// Settings of [`refine_by_distances`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DistanceRefineOptions {
+    /// Anchors kept per round (0: no refinement).
+    pub anchors: usize,
+    /// Rounds (each re-chooses the anchors under the map of the previous one).
+    pub rounds: usize,
+    /// Vertices whose refined image lies within this distance of their first image (relative
+    /// to Y's mean geodesic distance) keep the first image: the eigenbasis map is the more
+    /// precise one locally, the anchors' job is its gross errors.
+    pub keep_within: f64,
+}
+
+impl Default for DistanceRefineOptions {
+    fn default() -> Self {
+        DistanceRefineOptions {
+            anchors: 64,
+            rounds: 3,
+            keep_within: 0.2,
+        }
+    }
+}
+
+/// `count` vertices spread over the shape by geodesic farthest-point sampling on the distance
+/// matrix `d` (n × n, row-major), starting from the vertex farthest from vertex 0.
+pub fn farthest_points(d: &[f32], n: usize, count: usize) -> Vec<usize> {
+    let count = count.min(n);
+    if count == 0 {
+        return Vec::new();
+    }
+    let argmax = |v: &[f32]| {
+        let mut best = (f32::NEG_INFINITY, 0usize);
+        for (i, &x) in v.iter().enumerate() {
+            if x > best.0 {
+                best = (x, i);
+            }
+        }
+        best.1
+    };
+    let first = argmax(&d[..n]);
+    let mut chosen = vec![first];
+    let mut nearest: Vec<f32> = d[first * n..(first + 1) * n].to_vec();
+    while chosen.len() < count {
+        let next = argmax(&nearest);
+        if nearest[next] <= 0.0 {
+            break;
+        }
+        chosen.push(next);
+        for (m, &x) in nearest.iter_mut().zip(&d[next * n..(next + 1) * n]) {
+            *m = m.min(x);
+        }
+    }
+    chosen
+}
+
+/// The `m` candidates most consistent under `map` (step 1 of the module doc), with the scale c.
+fn consistent_anchors(
+    dx: &[f32],
+    nx: usize,
+    dy: &[f32],
+    ny: usize,
+    map: &[u32],
+    candidates: &[usize],
+    m: usize,
+    scale: f32,
+) -> Vec<usize> {
+    let image = |a: usize| map[a] as usize;
+    let mut scored: Vec<(f32, usize)> = candidates
+        .iter()
+        .map(|&a| {
+            let mut errors: Vec<f32> = candidates
+                .iter()
+                .filter(|&&b| b != a)
+                .map(|&b| (dx[a * nx + b] - scale * dy[image(a) * ny + image(b)]).abs())
+                .collect();
+            let mid = errors.len() / 2;
+            let median = if errors.is_empty() {
+                0.0
+            } else {
+                *errors.select_nth_unstable_by(mid, f32::total_cmp).1
+            };
+            (median, a)
+        })
+        .collect();
+    scored.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    scored.into_iter().take(m).map(|(_, a)| a).collect()
+}
+
+/// One matching pass: each vertex of X to the vertex of Y whose distances to the anchors'
+/// images best match its own distances to the anchors (L1, step 2 of the module doc).
+fn match_by_distances(
+    dx: &[f32],
+    nx: usize,
+    dy: &[f32],
+    ny: usize,
+    anchors: &[usize],
+    images: &[usize],
+    scale: f32,
+) -> Vec<u32> {
+    let m = anchors.len();
+    // Y's descriptors, row-major ny × m, so the inner loop runs over contiguous memory.
+    let mut ey = vec![0.0f32; ny * m];
+    for (i, &b) in images.iter().enumerate() {
+        // D_Y is symmetric: row b holds D_Y(q, b) for every q.
+        for (q, &v) in dy[b * ny..(b + 1) * ny].iter().enumerate() {
+            ey[q * m + i] = scale * v;
+        }
+    }
+    (0..nx)
+        .into_par_iter()
+        .map(|p| {
+            let desc: Vec<f32> = anchors.iter().map(|&a| dx[a * nx + p]).collect();
+            let mut best = (f32::INFINITY, 0u32);
+            for (q, e) in ey.chunks_exact(m).enumerate() {
+                let cost: f32 = desc.iter().zip(e).map(|(a, b)| (a - b).abs()).sum();
+                if cost < best.0 {
+                    best = (cost, q as u32);
+                }
+            }
+            best.1
+        })
+        .collect()
+}
+
+/// The mean of a distance matrix's entries.
+fn mean(d: &[f32]) -> f64 {
+    d.par_chunks(1 << 16)
+        .map(|c| c.iter().map(|&x| x as f64).sum::<f64>())
+        .sum::<f64>()
+        / d.len().max(1) as f64
+}
+
+/// The map X → Y refined by geodesic distances to anchors (module doc); `dx`, `dy` are the
+/// two distance matrices (row-major, square, symmetric), `map[p]` the current image of p.
+/// X = Y refines a self-map (a symmetry).
+pub fn refine_by_distances(
+    dx: &[f32],
+    nx: usize,
+    dy: &[f32],
+    ny: usize,
+    mut map: Vec<u32>,
+    options: DistanceRefineOptions,
+) -> Vec<u32> {
+    assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n × n");
+    assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n × n");
+    assert_eq!(map.len(), nx, "the map does not cover X");
+    let m = options.anchors.min(nx);
+    if m == 0 {
+        return map;
+    }
+    let candidates = farthest_points(dx, nx, 4 * m);
+    let mean_y = mean(dy);
+    let scale = (mean(dx) / mean_y) as f32;
+    let first = map.clone();
+    for round in 0..options.rounds {
+        let anchors = consistent_anchors(dx, nx, dy, ny, &map, &candidates, m, scale);
+        let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
+        let next = match_by_distances(dx, nx, dy, ny, &anchors, &images, scale);
+        let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
+        tracing::debug!(round, changed, scale, "distance refinement");
+        map = next;
+        if changed == 0 {
+            break;
+        }
+    }
+    let radius = (options.keep_within * mean_y) as f32;
+    let mut kept = 0usize;
+    for (image, &was) in map.iter_mut().zip(&first) {
+        if dy[*image as usize * ny + was as usize] < radius {
+            *image = was;
+            kept += 1;
+        }
+    }
+    tracing::debug!(kept, of = nx, "distance refinement: first images kept");
+    map
+}
