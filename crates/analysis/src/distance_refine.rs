@@ -19,8 +19,9 @@
 //!    the non-isometry of the two shapes and the anchors' own error, so locally the eigenbasis
 //!    map is the more precise; what the anchors correct is its gross errors, parts mapped to
 //!    their symmetric twin or elsewhere while the rest is right. (The callers finish with a
-//!    functional-map round in the full basis, which smooths the seams.) Cost per round: n_X · n_Y · m additions
-//! (0.4 s for 5k × 5k with m = 64 on two cores).
+//!    functional-map round in the full basis, which smooths the seams.)
+//!
+//! Cost per round: n_X · n_Y · m additions (0.4 s for 5k × 5k with m = 64 on two cores).
 
 use rayon::prelude::*;
 
@@ -79,17 +80,25 @@ pub fn farthest_points(d: &[f32], n: usize, count: usize) -> Vec<usize> {
     chosen
 }
 
-/// The `m` candidates most consistent under `map` (step 1 of the module doc), with the scale c.
-fn consistent_anchors(
-    dx: &[f32],
+/// The two distance matrices and the scale c that makes Y's comparable to X's.
+#[derive(Clone, Copy)]
+struct Pair<'a> {
+    dx: &'a [f32],
     nx: usize,
-    dy: &[f32],
+    dy: &'a [f32],
     ny: usize,
-    map: &[u32],
-    candidates: &[usize],
-    m: usize,
     scale: f32,
-) -> Vec<usize> {
+}
+
+/// The `m` candidates most consistent under `map` (step 1 of the module doc).
+fn consistent_anchors(pair: Pair<'_>, map: &[u32], candidates: &[usize], m: usize) -> Vec<usize> {
+    let Pair {
+        dx,
+        nx,
+        dy,
+        ny,
+        scale,
+    } = pair;
     let image = |a: usize| map[a] as usize;
     let mut scored: Vec<(f32, usize)> = candidates
         .iter()
@@ -114,15 +123,14 @@ fn consistent_anchors(
 
 /// One matching pass: each vertex of X to the vertex of Y whose distances to the anchors'
 /// images best match its own distances to the anchors (L1, step 2 of the module doc).
-fn match_by_distances(
-    dx: &[f32],
-    nx: usize,
-    dy: &[f32],
-    ny: usize,
-    anchors: &[usize],
-    images: &[usize],
-    scale: f32,
-) -> Vec<u32> {
+fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Vec<u32> {
+    let Pair {
+        dx,
+        nx,
+        dy,
+        ny,
+        scale,
+    } = pair;
     let m = anchors.len();
     // Y's descriptors, row-major ny × m, so the inner loop runs over contiguous memory.
     let mut ey = vec![0.0f32; ny * m];
@@ -177,11 +185,18 @@ pub fn refine_by_distances(
     let candidates = farthest_points(dx, nx, 4 * m);
     let mean_y = mean(dy);
     let scale = (mean(dx) / mean_y) as f32;
+    let pair = Pair {
+        dx,
+        nx,
+        dy,
+        ny,
+        scale,
+    };
     let first = map.clone();
     for round in 0..options.rounds {
-        let anchors = consistent_anchors(dx, nx, dy, ny, &map, &candidates, m, scale);
+        let anchors = consistent_anchors(pair, &map, &candidates, m);
         let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
-        let next = match_by_distances(dx, nx, dy, ny, &anchors, &images, scale);
+        let next = match_by_distances(pair, &anchors, &images);
         let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
         tracing::debug!(round, changed, scale, "distance refinement");
         map = next;

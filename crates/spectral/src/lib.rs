@@ -12,4 +12,4 @@ pub mod operator;
 pub use eigen::{Spectrum, top_k};
 pub use error::{Result, SpectralError};
 pub use nystrom::{nystrom, subspace_cosines};
-pub use operator::{DistanceOperator, Kernel};
+pub use operator::{DistanceOperator, Kernel, Traversal};

@@ -1,5 +1,10 @@
 //! The distance matrix as a linear operator for faer's Krylov eigensolver: it reads the f32
 //! matrix in place (no second n² copy, no f64 copy) and applies one of the kernels of D_g.
+//!
+//! The product is bound by memory traffic (each Krylov step streams the matrix once), so by
+//! default it reads only the upper triangle: entry a_ij (j > i) serves both y_i += a_ij x_j and
+//! y_j += a_ij x_i, half the bytes of reading every row. The matrix must be symmetric (every
+//! caller symmetrises D_g first); the lower triangle is then never read.
 
 use faer::dyn_stack::{MemStack, StackReq};
 use faer::{MatMut, MatRef, Par};
@@ -49,12 +54,73 @@ fn dot(row: &[f32], x: &[f64], f: impl Fn(f64) -> f64) -> f64 {
     acc.iter().sum::<f64>() + tail
 }
 
+/// How the product reads the matrix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Traversal {
+    /// The upper triangle once, each entry used twice (the default: half the memory traffic).
+    Upper,
+    /// Every row dotted with the input (the plain product; the benchmark's baseline).
+    Rows,
+}
+
+/// Row blocks of the upper-triangle product: a fixed count, so that the summation order and
+/// hence the result do not depend on the number of threads.
+const UPPER_PARTS: usize = 16;
+
+/// Inputs of more columns than this are multiplied row by row: each row then serves all the
+/// columns from cache, and per-block accumulators would cost UPPER_PARTS·n·c memory.
+const UPPER_MAX_COLUMNS: usize = 4;
+
 /// A square distance matrix (f32, row-major, borrowed) seen through a [`Kernel`].
 #[derive(Debug, Clone, Copy)]
 pub struct DistanceOperator<'a> {
     data: &'a [f32],
     n: usize,
     kernel: Kernel,
+    traversal: Traversal,
+}
+
+/// `acc + Σ_l f(row[l])·x[l]`, and `y[l] += f(row[l])·xi` for every l, in one pass over `row`.
+#[inline(always)]
+fn dot_and_axpy(row: &[f32], x: &[f64], y: &mut [f64], xi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let chunks = row.len() / 8;
+    for c in 0..chunks {
+        let r = &row[c * 8..c * 8 + 8];
+        let v = &x[c * 8..c * 8 + 8];
+        let w = &mut y[c * 8..c * 8 + 8];
+        for l in 0..8 {
+            let a = f(r[l] as f64);
+            acc[l] += a * v[l];
+            w[l] += a * xi;
+        }
+    }
+    let mut tail = 0.0;
+    for i in chunks * 8..row.len() {
+        let a = f(row[i] as f64);
+        tail += a * x[i];
+        y[i] += a * xi;
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
+/// Row boundaries splitting the upper triangle of an n×n matrix into `parts` blocks of about
+/// equal entry counts (row i holds n − i of them).
+fn upper_blocks(n: usize, parts: usize) -> Vec<usize> {
+    let total = (n * (n + 1) / 2) as f64;
+    let mut bounds = vec![0usize];
+    let mut done = 0.0f64;
+    let mut i = 0usize;
+    for t in 1..parts {
+        let goal = total * t as f64 / parts as f64;
+        while i < n && done < goal {
+            done += (n - i) as f64;
+            i += 1;
+        }
+        bounds.push(i);
+    }
+    bounds.push(n);
+    bounds
 }
 
 impl<'a> DistanceOperator<'a> {
@@ -75,7 +141,17 @@ impl<'a> DistanceOperator<'a> {
                 data[i]
             )));
         }
-        Ok(DistanceOperator { data, n, kernel })
+        Ok(DistanceOperator {
+            data,
+            n,
+            kernel,
+            traversal: Traversal::Upper,
+        })
+    }
+
+    /// The same operator reading the matrix as `traversal` says (same result up to rounding).
+    pub fn reading(self, traversal: Traversal) -> Self {
+        DistanceOperator { traversal, ..self }
     }
 
     /// Order of the matrix.
@@ -97,6 +173,31 @@ impl<'a> DistanceOperator<'a> {
                 col.iter_mut().for_each(|x| *x -= mean);
             }
         }
+        let result = if self.traversal == Traversal::Upper && c <= UPPER_MAX_COLUMNS {
+            match self.kernel {
+                Kernel::Raw => self.upper_product(&cols, |d| d),
+                Kernel::Squared | Kernel::Mds => self.upper_product(&cols, |d| d * d),
+            }
+        } else {
+            self.row_product(&cols)
+        };
+        for j in 0..c {
+            let mut col: Vec<f64> = (0..n).map(|i| result[i * c + j]).collect();
+            if self.kernel == Kernel::Mds {
+                let mean = col.iter().sum::<f64>() / n as f64;
+                col.iter_mut().for_each(|x| *x = -0.5 * (*x - mean));
+            }
+            for (i, v) in col.into_iter().enumerate() {
+                out[(i, j)] = v;
+            }
+        }
+    }
+}
+
+impl DistanceOperator<'_> {
+    /// K·x for the columns `cols`, every row dotted with each (result row-major n × c).
+    fn row_product(&self, cols: &[Vec<f64>]) -> Vec<f64> {
+        let (n, c) = (self.n, cols.len());
         let mut result = vec![0.0f64; n * c];
         result
             .par_chunks_mut(c.max(1))
@@ -110,16 +211,44 @@ impl<'a> DistanceOperator<'a> {
                     };
                 }
             });
-        for j in 0..c {
-            let mut col: Vec<f64> = (0..n).map(|i| result[i * c + j]).collect();
-            if self.kernel == Kernel::Mds {
-                let mean = col.iter().sum::<f64>() / n as f64;
-                col.iter_mut().for_each(|x| *x = -0.5 * (*x - mean));
-            }
-            for (i, v) in col.into_iter().enumerate() {
-                out[(i, j)] = v;
+        result
+    }
+
+    /// K·x for the columns `cols` from the upper triangle only (module doc): blocks of rows in
+    /// parallel, each with its own accumulator for the scattered y_j terms, summed in block
+    /// order (result row-major n × c).
+    fn upper_product(&self, cols: &[Vec<f64>], f: impl Fn(f64) -> f64 + Sync) -> Vec<f64> {
+        let (n, c) = (self.n, cols.len());
+        let bounds = upper_blocks(n, UPPER_PARTS.min(n.max(1)));
+        let partials: Vec<Vec<f64>> = bounds
+            .windows(2)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|w| {
+                // Column-major n × c accumulator of this block.
+                let mut y = vec![0.0f64; n * c];
+                for i in w[0]..w[1] {
+                    let row = &self.data[i * n + i..(i + 1) * n];
+                    for (j, x) in cols.iter().enumerate() {
+                        let yj = &mut y[j * n..(j + 1) * n];
+                        let xi = x[i];
+                        let (head, rest) = yj.split_at_mut(i + 1);
+                        let off = dot_and_axpy(&row[1..], &x[i + 1..], rest, xi, &f);
+                        head[i] += f(row[0] as f64) * xi + off;
+                    }
+                }
+                y
+            })
+            .collect();
+        let mut result = vec![0.0f64; n * c];
+        for y in &partials {
+            for j in 0..c {
+                for i in 0..n {
+                    result[i * c + j] += y[j * n + i];
+                }
             }
         }
+        result
     }
 }
 
@@ -149,5 +278,70 @@ impl faer::matrix_free::LinOp<f64> for DistanceOperator<'_> {
     ) {
         // Real symmetric: the conjugate is the operator itself.
         self.apply_block(out, rhs);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric n×n matrix with a zero diagonal and pseudo-random positive entries.
+    fn symmetric(n: usize) -> Vec<f32> {
+        let mut state = 7u64;
+        let mut d = vec![0.0f32; n * n];
+        for i in 0..n {
+            for j in i + 1..n {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1);
+                let v = ((state >> 40) as f32) / (1u64 << 24) as f32 + 0.1;
+                d[i * n + j] = v;
+                d[j * n + i] = v;
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn upper_triangle_product_equals_the_row_product() {
+        for n in [1usize, 2, 7, 37, 130] {
+            let d = symmetric(n);
+            for c in [1usize, 3, 4] {
+                let cols: Vec<Vec<f64>> = (0..c)
+                    .map(|j| {
+                        (0..n)
+                            .map(|i| ((i * 7 + j * 3) % 11) as f64 - 5.0)
+                            .collect()
+                    })
+                    .collect();
+                for kernel in [Kernel::Raw, Kernel::Squared] {
+                    let op = DistanceOperator::new(&d, n, kernel).unwrap();
+                    let rows = op.row_product(&cols);
+                    let upper = match kernel {
+                        Kernel::Raw => op.upper_product(&cols, |x| x),
+                        _ => op.upper_product(&cols, |x| x * x),
+                    };
+                    for (a, b) in rows.iter().zip(&upper) {
+                        assert!(
+                            (a - b).abs() <= 1e-9 * (1.0 + a.abs()),
+                            "n {n}, c {c}, {kernel:?}: {a} vs {b}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn upper_blocks_cover_every_row_once_with_balanced_work() {
+        for n in [1usize, 5, 16, 1000] {
+            let b = upper_blocks(n, UPPER_PARTS.min(n));
+            assert_eq!(b[0], 0);
+            assert_eq!(*b.last().unwrap(), n);
+            assert!(b.windows(2).all(|w| w[0] <= w[1]), "{b:?}");
+        }
+        let n = 1000;
+        let b = upper_blocks(n, 16);
+        let work = |w: &[usize]| (w[0]..w[1]).map(|i| n - i).sum::<usize>();
+        let max = b.windows(2).map(work).max().unwrap();
+        assert!(max <= n * (n + 1) / 2 / 16 + n, "unbalanced blocks {b:?}");
     }
 }
