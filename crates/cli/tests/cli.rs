@@ -1061,6 +1061,21 @@ fn reproduce_prints_the_tables_and_reruns_from_the_cache() {
     assert!(err < 0.1, "pose-to-pose error {err}");
     let o = isoscope(&args);
     assert!(String::from_utf8_lossy(&o.stdout).contains("2 from the cache"));
+    // A cache kept elsewhere and an output folder that does not exist yet.
+    let other = dir.path().join("other").join("out");
+    let o = isoscope(&[
+        "reproduce",
+        "tosca",
+        tosca.to_str().unwrap(),
+        "--vertices",
+        "400",
+        "--cache",
+        out.join("cache").to_str().unwrap(),
+        "-o",
+        other.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(other.join("results.json").is_file());
     let o = isoscope(&[
         "reproduce",
         "tosca",

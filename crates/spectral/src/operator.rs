@@ -217,7 +217,7 @@ impl DistanceOperator<'_> {
     /// K·x for the columns `cols` from the upper triangle only (module doc): blocks of rows in
     /// parallel, each with its own accumulator for the scattered y_j terms, summed in block
     /// order (result row-major n × c).
-    fn upper_product(&self, cols: &[Vec<f64>], f: impl Fn(f64) -> f64 + Sync) -> Vec<f64> {
+    fn upper_product(&self, cols: &[Vec<f64>], f: impl Fn(f64) -> f64 + Sync + Copy) -> Vec<f64> {
         let (n, c) = (self.n, cols.len());
         let bounds = upper_blocks(n, UPPER_PARTS.min(n.max(1)));
         let partials: Vec<Vec<f64>> = bounds
@@ -227,15 +227,8 @@ impl DistanceOperator<'_> {
             .map(|w| {
                 // Column-major n × c accumulator of this block.
                 let mut y = vec![0.0f64; n * c];
-                for i in w[0]..w[1] {
-                    let row = &self.data[i * n + i..(i + 1) * n];
-                    for (j, x) in cols.iter().enumerate() {
-                        let yj = &mut y[j * n..(j + 1) * n];
-                        let xi = x[i];
-                        let (head, rest) = yj.split_at_mut(i + 1);
-                        let off = dot_and_axpy(&row[1..], &x[i + 1..], rest, xi, &f);
-                        head[i] += f(row[0] as f64) * xi + off;
-                    }
+                for (j, x) in cols.iter().enumerate() {
+                    upper_rows(self.data, n, w[0]..w[1], x, &mut y[j * n..(j + 1) * n], f);
                 }
                 y
             })
@@ -250,6 +243,125 @@ impl DistanceOperator<'_> {
         }
         result
     }
+}
+
+/// Rows of the upper triangle at a time in the product kernel: each loaded x_j, y_j serves
+/// this many matrix entries.
+const GROUP: usize = 4;
+
+/// y += (upper-triangle rows `rows` of f(D), mirrored) · x: the y_i terms of those rows and the
+/// y_j terms they scatter (j > i). Dispatches to an AVX2 build of the same code where the CPU
+/// has it (the default x86-64 target has two f64 lanes, AVX2 four).
+fn upper_rows(
+    d: &[f32],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    x: &[f64],
+    y: &mut [f64],
+    f: impl Fn(f64) -> f64 + Copy,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { upper_rows_avx2(d, n, rows, x, y, f) };
+        return;
+    }
+    upper_rows_generic(d, n, rows, x, y, f);
+}
+
+/// [`upper_rows_generic`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn upper_rows_avx2(
+    d: &[f32],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    x: &[f64],
+    y: &mut [f64],
+    f: impl Fn(f64) -> f64 + Copy,
+) {
+    upper_rows_generic(d, n, rows, x, y, f);
+}
+
+/// The kernel of [`upper_rows`]: rows in groups of [`GROUP`], whose small triangle among
+/// themselves is done entry by entry and whose common columns beyond it in one pass.
+#[inline(always)]
+fn upper_rows_generic(
+    d: &[f32],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    x: &[f64],
+    y: &mut [f64],
+    f: impl Fn(f64) -> f64 + Copy,
+) {
+    let mut i = rows.start;
+    while i + GROUP <= rows.end {
+        // The GROUP × GROUP corner (diagonal included).
+        for r in i..i + GROUP {
+            y[r] += f(d[r * n + r] as f64) * x[r];
+            for j in r + 1..i + GROUP {
+                let a = f(d[r * n + j] as f64);
+                y[r] += a * x[j];
+                y[j] += a * x[r];
+            }
+        }
+        let start = i + GROUP;
+        let group: [&[f32]; GROUP] =
+            std::array::from_fn(|r| &d[(i + r) * n + start..(i + r + 1) * n]);
+        let xi: [f64; GROUP] = std::array::from_fn(|r| x[i + r]);
+        let sums = dot_and_axpy_group(group, &x[start..], &mut y[start..], xi, f);
+        for r in 0..GROUP {
+            y[i + r] += sums[r];
+        }
+        i += GROUP;
+    }
+    for r in i..rows.end {
+        let row = &d[r * n + r..(r + 1) * n];
+        let (head, rest) = y.split_at_mut(r + 1);
+        let off = dot_and_axpy(&row[1..], &x[r + 1..], rest, x[r], f);
+        head[r] += f(row[0] as f64) * x[r] + off;
+    }
+}
+
+/// For each of the rows: Σ_l f(row[l])·x[l]; and y[l] += Σ_rows f(row[l])·xi[row], in one
+/// pass over the columns (four lanes of partial sums per row).
+#[inline(always)]
+fn dot_and_axpy_group(
+    rows: [&[f32]; GROUP],
+    x: &[f64],
+    y: &mut [f64],
+    xi: [f64; GROUP],
+    f: impl Fn(f64) -> f64,
+) -> [f64; GROUP] {
+    const LANES: usize = 4;
+    let len = x.len();
+    let mut acc = [[0.0f64; LANES]; GROUP];
+    let chunks = len / LANES;
+    for c in 0..chunks {
+        let base = c * LANES;
+        let xs = &x[base..base + LANES];
+        let ys = &mut y[base..base + LANES];
+        let mut yv = [0.0f64; LANES];
+        yv.copy_from_slice(ys);
+        for r in 0..GROUP {
+            let row = &rows[r][base..base + LANES];
+            for l in 0..LANES {
+                let a = f(row[l] as f64);
+                acc[r][l] += a * xs[l];
+                yv[l] += a * xi[r];
+            }
+        }
+        ys.copy_from_slice(&yv);
+    }
+    let mut sums: [f64; GROUP] = std::array::from_fn(|r| acc[r].iter().sum());
+    for l in chunks * LANES..len {
+        for r in 0..GROUP {
+            let a = f(rows[r][l] as f64);
+            sums[r] += a * x[l];
+            y[l] += a * xi[r];
+        }
+    }
+    sums
 }
 
 impl faer::matrix_free::LinOp<f64> for DistanceOperator<'_> {

@@ -181,8 +181,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .cache
         .clone()
         .unwrap_or_else(|| args.output.join("cache"));
-    std::fs::create_dir_all(&cache)
-        .with_context(|| format!("{}: cannot create", cache.display()))?;
+    for dir in [&cache, &args.output] {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create", dir.display()))?;
+    }
     let total_poses: usize = classes.values().map(Vec::len).sum();
     let pb = crate::progress::bar(total_poses, "poses", quiet);
     let (mut matrices, mut analysed, mut reused) = (0usize, 0usize, 0usize);
