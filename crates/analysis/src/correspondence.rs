@@ -39,7 +39,8 @@ pub type CorrespondenceOptions = SearchOptions;
 pub struct Correspondence {
     /// `map[p]`: the vertex of Y matched to vertex p of X.
     pub map: Vec<u32>,
-    /// Sign of each of the first k0 eigenvectors of Y relative to X's.
+    /// Sign of each of the first k0 eigenvectors of Y relative to X's under the map (the sign
+    /// of Σ_p φ_X(p)·φ_Y(π(p))).
     pub signs: Vec<f64>,
     /// Geodesic distortion of the map on the sample (relative to the mean distance of X).
     pub distortion: f64,
@@ -181,7 +182,7 @@ pub fn correspond(
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let (dist, signs, map) = refine_candidates(
+    let (dist, _, map) = refine_candidates(
         x,
         y,
         scored
@@ -196,6 +197,15 @@ pub fn correspond(
         },
         |map| distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize),
     );
+    // Signs under the final map (the refinements may have moved it off the searched pattern,
+    // e.g. to the mirror image): each eigenvector of Y against X's carried across the map.
+    let signs: Vec<f64> = (0..k0)
+        .map(|k| {
+            let (vx, vy) = (x.vector(k), y.vector(k));
+            let dot: f64 = (0..nx).map(|p| vx[p] * vy[map[p] as usize]).sum();
+            if dot < 0.0 { -1.0 } else { 1.0 }
+        })
+        .collect();
     // C_XY and the stability field with Φ̄ = √n φ.
     let (sx, sy) = ((nx as f64).sqrt(), (ny as f64).sqrt());
     let mut c_xy = 0.0;
