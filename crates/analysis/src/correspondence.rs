@@ -29,7 +29,7 @@ use crate::distortion::{
 };
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::{SearchOptions, refine_candidates, refine_map};
+use crate::refine::{MAP_SAMPLE_FACTOR, SearchOptions, refine_candidates, refine_map};
 
 /// Settings of [`correspond`].
 pub type CorrespondenceOptions = SearchOptions;
@@ -170,6 +170,8 @@ pub fn correspond(
         .collect();
     let free = free_eigenvectors(&skew, options.free);
     let pairs = sample_pairs(nx, options.sample_pairs.max(1));
+    // Whole maps are cheap to score: a larger sample separates close finalists.
+    let map_pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let sampled = sampled_vertices(&pairs);
     let sub = ex.subset(&sampled);
     let index_of = |p: usize| sampled.binary_search(&p).expect("sampled vertex");
@@ -195,7 +197,7 @@ pub fn correspond(
             let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);
             refine_map(x, y, map, x.k().min(y.k()), options.rounds)
         },
-        |map| distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize),
+        |map| distortion(dx, nx, dy, ny, &map_pairs, |p| map[p] as usize),
     );
     // Signs under the final map (the refinements may have moved it off the searched pattern,
     // e.g. to the mirror image): each eigenvector of Y against X's carried across the map.

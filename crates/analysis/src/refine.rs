@@ -96,6 +96,12 @@ impl Default for SearchOptions {
     }
 }
 
+/// Whole maps (the finalists) are scored on this many times `sample_pairs` vertex pairs: a sign
+/// pattern's score needs a nearest-neighbour search per sampled vertex, a map's only lookups.
+/// (25: on TOSCA cat0 → cat1, decimated, 400 pairs picked a finalist at 0.199 mean error,
+/// 10,000 the one at 0.068.)
+pub const MAP_SAMPLE_FACTOR: usize = 25;
+
 /// The last stage of the symmetry and correspondence searches: each sign pattern's
 /// nearest-neighbour map (`first(signs)`) gets one refinement round in the k0 basis, the
 /// `finalists` least distorted of those (by `score`) the whole [`refine_map`] and then `finish`;

@@ -25,7 +25,7 @@ use crate::distortion::{
 };
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::{SearchOptions, refine_candidates, refine_map};
+use crate::refine::{MAP_SAMPLE_FACTOR, SearchOptions, refine_candidates, refine_map};
 use isoscope_spectral::Spectrum;
 
 /// Settings of [`symmetry_map`].
@@ -60,6 +60,8 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
     let free = free_eigenvectors(&asym, options.free);
     let emb = Embedding::from_spectrum(spectrum, k0);
     let pairs = sample_pairs(n, options.sample_pairs.max(1));
+    // Whole maps are cheap to score: a larger sample separates close finalists.
+    let map_pairs = sample_pairs(n, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     // The sampled vertices, as a small embedding to map.
     let sampled = sampled_vertices(&pairs);
     let sub = emb.subset(&sampled);
@@ -102,7 +104,7 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
             let map = refine_by_distances(d, n, d, n, map, options.distances);
             refine_map(spectrum, spectrum, map, spectrum.k(), options.rounds)
         },
-        |map| distortion(d, n, d, n, &pairs, |p| map[p] as usize),
+        |map| distortion(d, n, d, n, &map_pairs, |p| map[p] as usize),
     );
     let sums: Vec<f64> = (0..n)
         .map(|p| (0..k0).map(|j| spectrum.vector(j)[p].abs()).sum())
