@@ -17,15 +17,15 @@
 //!    C = Φ_kᵀ Φ_k[s] that carries the eigenvectors across it (which also rotates nearly repeated
 //!    eigenvalues' subspaces correctly), then s(p) = nearest Φ_k(p) C, for k growing to the
 //!    spectrum's size.
-//! 4. Correct it by geodesic distances to anchors and their images ([`crate::distance_refine`]).
+//!    (The correspondence's refinement by distances to anchors is not applied: see step 3's
+//!    code for why.)
 
-use crate::distance_refine::refine_by_distances;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
 use crate::nearest::nearest;
-use crate::refine::{MAP_SAMPLE_FACTOR, SearchOptions, refine_candidates, refine_map};
+use crate::refine::{MAP_SAMPLE_FACTOR, SearchOptions, refine_candidates};
 use isoscope_spectral::Spectrum;
 
 /// Settings of [`symmetry_map`].
@@ -100,10 +100,10 @@ pub fn symmetry_map(d: &[f32], spectrum: &Spectrum, options: SymmetryOptions) ->
             .map(|(_, signs)| signs),
         |signs| nearest(&emb.flipped(signs), &emb),
         (k0, options.rounds, options.finalists),
-        |map| {
-            let map = refine_by_distances(d, n, d, n, map, options.distances);
-            refine_map(spectrum, spectrum, map, spectrum.k(), options.rounds)
-        },
+        // No refinement by distances to anchors here: on a self-map a part left in place is as
+        // consistent as the mirrored rest, and it made the maps worse (BCICP TOSCA centaur3
+        // 0.014 → 0.251, horse0 0.015 → 0.250).
+        |map| map,
         |map| distortion(d, n, d, n, &map_pairs, |p| map[p] as usize),
     );
     let sums: Vec<f64> = (0..n)

@@ -201,9 +201,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         let decimated = isoscope_mesh::decimate_shared(&refs, &names, target)
             .with_context(|| format!("decimating {class}"))?;
         // A class whose decimated poses (by content), k and method are unchanged is read back
-        // (v3: the searches end with the refinement by distances to anchors, C_XY signs re-fit).
+        // (v4: the correspondence ends with the refinement by distances to anchors, C_XY signs
+        // re-fit; symmetry finalists scored on more pairs).
         let key = {
-            let mut b = format!("reproduce v3 k={} ", args.k).into_bytes();
+            let mut b = format!("reproduce v4 k={} ", args.k).into_bytes();
             for d in &decimated {
                 b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
             }
