@@ -70,8 +70,28 @@ fn correspondence_of_two_poses() {
     let err = app
         .error_field()
         .expect("identity ground truth and Y's distances");
-    let mean = err.iter().map(|&e| e as f64).sum::<f64>() / err.len() as f64;
-    assert!(mean < 0.05, "pose-to-pose error {mean}");
+    assert_eq!(err.len(), c.map.len());
+    // The creature is mirror-symmetric, so the mirrored map is as right as the direct one:
+    // the error with the flip forgiven (the error field itself counts it).
+    let y = &app.shapes[1];
+    let dy = y.distances.as_ref().expect("Y's distances");
+    let mirror = isoscope_mesh::shapes::build("creature", 32, 0.5)
+        .unwrap()
+        .symmetry;
+    let identity: Vec<u32> = (0..c.map.len() as u32).collect();
+    let e = isoscope_analysis::map_error(
+        dy.as_slice(),
+        y.vertex_count(),
+        y.area(),
+        &c.map,
+        &identity,
+        Some(&mirror),
+    );
+    assert!(
+        e.mean < 0.05,
+        "pose-to-pose error {} (flip forgiven)",
+        e.mean
+    );
     h.get_by_label_contains("C_XY");
     h.snapshot_options("correspondence", &snapshot_options());
 }
