@@ -77,8 +77,8 @@ pub struct SearchOptions {
     /// The best of those refined to the end (functional maps, then distances to anchors); the
     /// least distorted result wins.
     pub finalists: usize,
-    /// The last step: refinement by geodesic distances to anchors
-    /// ([`crate::distance_refine`]).
+    /// The correspondence's last step: refinement by geodesic distances to anchors
+    /// ([`crate::distance_refine`]); symmetry maps do without it (see `symmetry.rs`).
     pub distances: DistanceRefineOptions,
 }
 
@@ -106,7 +106,6 @@ pub const MAP_SAMPLE_FACTOR: usize = 25;
 /// nearest-neighbour map (`first(signs)`) gets one refinement round in the k0 basis, the
 /// `finalists` least distorted of those (by `score`) the whole [`refine_map`] and then `finish`;
 /// returns (distortion, signs, map) of the least distorted. `patterns` must not be empty.
-#[allow(clippy::too_many_arguments)]
 pub fn refine_candidates(
     x: &Spectrum,
     y: &Spectrum,

@@ -75,7 +75,8 @@ pub struct SearchArgs {
     /// The best of those refined to the end (the least distorted result wins).
     #[arg(long, default_value_t = 4)]
     pub finalists: usize,
-    /// Anchors of the final refinement by geodesic distances (0: none).
+    /// Anchors of the correspondence's final refinement by geodesic distances (0: none;
+    /// symmetry maps do without it).
     #[arg(long, default_value_t = 64)]
     pub anchors: usize,
 }
