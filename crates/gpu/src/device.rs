@@ -26,6 +26,8 @@ pub struct GpuContext {
     pub info: wgpu::AdapterInfo,
     /// The limits it was opened with (the adapter's own, raised from the defaults).
     pub limits: wgpu::Limits,
+    /// The features the device was opened with (subgroup operations where the adapter has them).
+    pub features: wgpu::Features,
     /// Bytes the engine may allocate on the device for one batch.
     pub memory_budget: u64,
     failure: Arc<Mutex<Option<GpuError>>>,
@@ -86,9 +88,11 @@ impl GpuContext {
             })?;
         let info = adapter.get_info();
         let limits = adapter.limits();
+        // Subgroup operations, where the adapter has them, for the lanes kernel.
+        let features = adapter.features() & wgpu::Features::SUBGROUP;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("isoscope"),
-            required_features: wgpu::Features::empty(),
+            required_features: features,
             required_limits: limits.clone(),
             ..Default::default()
         }))
@@ -150,11 +154,13 @@ impl GpuContext {
             budget_mib = memory_budget >> 20,
             "GPU device opened"
         );
+        let features = device.features();
         GpuContext {
             device,
             queue,
             info,
             limits,
+            features,
             memory_budget,
             failure,
         }

@@ -1,4 +1,5 @@
-//! Batched multi-source FIM on the GPU (`shaders/fim.wgsl`), rows streamed to the host.
+//! Batched multi-source FIM on the GPU, rows streamed to the host: the driver shared by the two
+//! kernels.
 //!
 //! # Scheme
 //! The CPU engine's discrete problem ([`isoscope_geodesic::FimSolver::tables`]: the same stencils
@@ -7,39 +8,31 @@
 //! into groups of [`LANES`]; a *tile* is (group, vertex) and holds that vertex's 8 distances side
 //! by side, so 8 consecutive invocations share one vertex, its stencils and 32 contiguous bytes
 //! — the GPU form of the CPU engine's struct-of-arrays lanes (coalesced on a GPU, one 256-bit
-//! vector on lavapipe). The active set is a list of tiles with a mask of active lanes. One
-//! iteration is three dispatches:
+//! vector on lavapipe). Two kernels iterate on that layout ([`GpuKernel`]):
 //!
-//! 1. `solve` re-solves every active (tile, lane) from all the vertex's stencils, reading the
-//!    distances as they were when the iteration began, into a side array — a **Jacobi** step;
-//! 2. `commit` stores each value that fell and, where it fell by more than the tolerance,
-//!    activates the same lane of the tiles whose stencils read the vertex (mask bit by
-//!    `atomicOr`; the tile listed once per iteration by an `atomicMax` on its stamp);
-//! 3. `advance` turns the filled list into the current one and writes the indirect-dispatch
-//!    arguments for it, so the host never reads a list length to launch the next iteration.
+//! - [`crate::jacobi`] (`shaders/fim.wgsl`): every active (tile, lane) of the whole batch
+//!   re-solved in parallel from the values of the last iteration, the active list rebuilt on the
+//!   device, three dispatches per iteration — parallel over the whole batch, for GPUs;
+//! - [`crate::lanes`] (`shaders/fim_lanes.wgsl`): one subgroup per group of 8 sources runs the
+//!   CPU engine's Gauss–Seidel active-list sweeps in lock step — fewer solves, no atomics, for
+//!   software adapters (lavapipe), where it is 5× faster (measured in `benches/gpu.rs`).
 //!
-//! Why Jacobi rather than an in-place `atomicMin` on the distances (Gauss–Seidel): a lane's values
-//! then depend only on its own source, never on how the GPU schedules invocations or on the
-//! other lanes, so the result is bit-for-bit the same for every batch size, grouping and run, like
-//! the CPU engine's; the in-place scheme converges in fewer iterations but not reproducibly.
-//! Measured on lavapipe (5k creature, all pairs), the layouts tried: one (source, vertex) pair
-//! per invocation in random order, pulling, 67 s; the same pushing from changed pairs with
-//! `atomicMin` candidates, 108 s (more atomics, no fewer stencils); tiles of 8 lanes, see the
-//! README.
+//! In both a lane's values depend only on its own source, so results are the same for every batch
+//! size and grouping.
 //!
 //! Convergence is read back every few iterations only: the host submits chunks of iterations,
-//! keeps the next chunk queued while it reads the current list length of the previous one (a
-//! converged batch runs its queued chunk as empty dispatches), and adapts the chunk length so a
-//! submission stays far below a desktop watchdog (about 2 s).
+//! keeps the next chunk queued while it reads the control words of the previous one (a converged
+//! batch runs its queued chunk as empty dispatches), and adapts the chunk length so a submission
+//! stays far below a desktop watchdog (about 2 s).
 //!
 //! Streaming: when a batch has converged its distances are copied into one of two host-visible
 //! staging buffers, and the next batch starts on the GPU before the host maps the staging buffer
 //! and hands the rows to the caller. Host memory is two batches of rows.
 //!
-//! Memory: 10 bytes per pair on the device (distance and pending value; mask, stamp and two list
-//! entries per tile of 8) plus 8 of host-visible staging; batches are sized so that every buffer
-//! fits one storage binding (`max_storage_buffer_binding_size`: 128 MiB on lavapipe) and the
-//! device budget.
+//! Memory: per pair on the device, the distance and the kernel's bookkeeping (Jacobi: 10 bytes in
+//! all; lanes: 5), plus 8 of host-visible staging; batches are sized so that every buffer fits
+//! one storage binding (`max_storage_buffer_binding_size`: 128 MiB on lavapipe) and the device
+//! budget.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -49,28 +42,80 @@ use std::time::Instant;
 use isoscope_geodesic::{FimOptions, FimSolver, StencilTables, local_solver::UNREACHED};
 use isoscope_mesh::{Topology, TriMesh};
 
+use crate::buffers::buffer;
 use crate::device::GpuContext;
 use crate::error::{GpuError, Result};
+use crate::jacobi::{self, Jacobi};
+use crate::lanes::{self, Lanes};
 
-/// The WGSL source of the FIM kernels.
-pub const FIM_WGSL: &str = include_str!("../../../shaders/fim.wgsl");
+pub use crate::jacobi::FIM_WGSL;
+pub use crate::lanes::FIM_LANES_WGSL;
 
-/// Device bytes per (source, vertex) pair of a batch: distance, pending value, and a lane's share
-/// of its tile's mask, stamp and two list entries.
-pub const DEVICE_BYTES_PER_PAIR: u64 = 10;
 /// Sources per tile: the lanes that share a vertex.
 pub const LANES: usize = 8;
 /// Host-visible staging bytes per pair (two batches of rows).
 pub const STAGING_BYTES_PER_PAIR: u64 = 8;
 
-const WORKGROUP: u32 = 64;
-const MAX_GROUPS_X: u32 = 65535;
-/// Control words read back: see `CTRL_*` in the shader.
-const CTRL_WORDS: usize = 8;
-const CTRL_ITER: usize = 2;
-const CTRL_CURRENT: usize = 3;
-const CTRL_UPDATES_LO: usize = 4;
-const CTRL_UPDATES_HI: usize = 5;
+pub(crate) const WORKGROUP: u32 = 64;
+pub(crate) const MAX_GROUPS_X: u32 = 65535;
+/// Control words read back (see each kernel's `CTRL_*`).
+pub(crate) const CTRL_WORDS: usize = 8;
+
+/// Which kernel iterates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GpuKernel {
+    /// The lanes kernel on a software adapter where it is supported, the Jacobi kernel otherwise.
+    #[default]
+    Auto,
+    /// Whole-batch Jacobi iterations ([`crate::jacobi`]).
+    Jacobi,
+    /// A subgroup per group of sources, Gauss–Seidel sweeps ([`crate::lanes`]); an error where
+    /// the device lacks subgroup operations.
+    Lanes,
+}
+
+impl GpuKernel {
+    /// The kernel this choice runs on `ctx` for `n` vertices.
+    pub fn resolve(self, ctx: &GpuContext, n: usize) -> Result<GpuKernel> {
+        match self {
+            GpuKernel::Auto => Ok(if ctx.is_software() && lanes::supported(ctx, n) {
+                GpuKernel::Lanes
+            } else {
+                GpuKernel::Jacobi
+            }),
+            GpuKernel::Lanes if !lanes::supported(ctx, n) => Err(GpuError::Wgpu(format!(
+                "the lanes kernel needs subgroup operations with subgroups of at least {LANES} and 13 storage bindings; {} has {}subgroups of {}–{} and {} bindings",
+                ctx.info.name,
+                if ctx.features.contains(wgpu::Features::SUBGROUP) {
+                    ""
+                } else {
+                    "no "
+                },
+                ctx.info.subgroup_min_size,
+                ctx.info.subgroup_max_size,
+                ctx.limits.max_storage_buffers_per_shader_stage
+            ))),
+            k => Ok(k),
+        }
+    }
+
+    /// Device bytes per (source, vertex) pair of a batch.
+    pub fn device_bytes_per_pair(self) -> u64 {
+        4 + match self {
+            GpuKernel::Lanes => lanes::EXTRA_BYTES_PER_PAIR,
+            _ => jacobi::EXTRA_BYTES_PER_PAIR,
+        }
+    }
+
+    /// Its name, as the CLI and benchmarks print it.
+    pub fn name(self) -> &'static str {
+        match self {
+            GpuKernel::Auto => "auto",
+            GpuKernel::Jacobi => "jacobi",
+            GpuKernel::Lanes => "lanes",
+        }
+    }
+}
 
 /// Options of the GPU engine.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,6 +129,11 @@ pub struct GpuFimOptions {
     pub max_pairs: u64,
     /// Target wall time of one submission of iterations, in seconds.
     pub submit_target_s: f64,
+    /// Which kernel iterates.
+    pub kernel: GpuKernel,
+    /// Loop trips a group of the lanes kernel spends per dispatch before it pauses (`None`: the
+    /// most llvmpipe allows, with a margin; see [`crate::lanes::LOOP_TRIPS`]).
+    pub loop_budget: Option<u32>,
 }
 
 impl Default for GpuFimOptions {
@@ -93,6 +143,8 @@ impl Default for GpuFimOptions {
             max_batch: None,
             max_pairs: 1 << 27,
             submit_target_s: 0.1,
+            kernel: GpuKernel::Auto,
+            loop_budget: None,
         }
     }
 }
@@ -110,41 +162,10 @@ pub struct GpuStats {
     pub updates: u64,
 }
 
-#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-#[repr(C)]
-struct Params {
-    n: u32,
-    groups: u32,
-    tiles: u32,
-    _pad: u32,
-}
-
-struct Pipelines {
-    begin: wgpu::ComputePipeline,
-    fill: wgpu::ComputePipeline,
-    seed: wgpu::ComputePipeline,
-    solve: wgpu::ComputePipeline,
-    commit: wgpu::ComputePipeline,
-    advance: wgpu::ComputePipeline,
-}
-
-/// Per-batch device state, allocated once for the largest batch.
-struct BatchState {
-    params: wgpu::Buffer,
-    sources: wgpu::Buffer,
-    dist: wgpu::Buffer,
-    mask: wgpu::Buffer,
-    stamp: wgpu::Buffer,
-    ctrl: wgpu::Buffer,
-    args: wgpu::Buffer,
-    staging: [wgpu::Buffer; 2],
-    readback: [wgpu::Buffer; 2],
-    group0: wgpu::BindGroup,
-    group1: wgpu::BindGroup,
-    /// Parity bind groups: [0] reads list 0 and fills list 1, [1] the reverse.
-    group2: [wgpu::BindGroup; 2],
-    /// The indirect arguments, bound only for `advance`.
-    group3: wgpu::BindGroup,
+/// The kernel of an engine, with its pipelines and buffers.
+enum Kernel {
+    Jacobi(Jacobi),
+    Lanes(Lanes),
 }
 
 /// A submitted chunk of iterations: where its control words land and its submission.
@@ -181,8 +202,13 @@ pub struct GpuFim {
     /// Each vertex's rank in the CPU engine's locality order, to group nearby sources.
     rank: Vec<u32>,
     options: GpuFimOptions,
-    pipelines: Pipelines,
-    state: BatchState,
+    kernel: Kernel,
+    dist: wgpu::Buffer,
+    staging: [wgpu::Buffer; 2],
+    ctrl: wgpu::Buffer,
+    readback: [wgpu::Buffer; 2],
+    /// Source groups of the batch running.
+    groups: u32,
     batch: usize,
     iterations_per_submit: u32,
 }
@@ -190,13 +216,14 @@ pub struct GpuFim {
 /// Sources per batch for `n` vertices on `ctx` under `options`: every per-pair buffer within one
 /// storage binding and the largest buffer, all of them within the memory budget.
 pub fn batch_size(ctx: &GpuContext, n: usize, options: &GpuFimOptions) -> Result<usize> {
+    let per_pair = options.kernel.resolve(ctx, n)?.device_bytes_per_pair();
     let n64 = n.max(1) as u64;
     let binding = ctx
         .limits
         .max_storage_buffer_binding_size
         .min(ctx.limits.max_buffer_size);
     let by_binding = binding / (4 * n64);
-    let by_budget = ctx.memory_budget / ((DEVICE_BYTES_PER_PAIR + STAGING_BYTES_PER_PAIR) * n64);
+    let by_budget = ctx.memory_budget / ((per_pair + STAGING_BYTES_PER_PAIR) * n64);
     let by_pairs = options.max_pairs / n64;
     let by_index = (u32::MAX as u64) / n64;
     let by_dispatch = (MAX_GROUPS_X as u64) * (WORKGROUP as u64);
@@ -209,7 +236,7 @@ pub fn batch_size(ctx: &GpuContext, n: usize, options: &GpuFimOptions) -> Result
         return Err(GpuError::TooLarge(format!(
             "one tile of {LANES} rows of {n} vertices needs {} bytes per buffer and {} bytes in all; the device allows {} per binding and the budget is {} (set ISOSCOPE_GPU_MEMORY_MIB to raise it)",
             4 * LANES as u64 * n64,
-            (DEVICE_BYTES_PER_PAIR + STAGING_BYTES_PER_PAIR) * LANES as u64 * n64,
+            (per_pair + STAGING_BYTES_PER_PAIR) * LANES as u64 * n64,
             binding,
             ctx.memory_budget
         )));
@@ -222,81 +249,6 @@ pub fn batch_size(ctx: &GpuContext, n: usize, options: &GpuFimOptions) -> Result
     } else {
         s.max(1)
     } as usize)
-}
-
-fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
-}
-
-fn bind_group(
-    device: &wgpu::Device,
-    layout: &wgpu::BindGroupLayout,
-    label: &str,
-    buffers: &[&wgpu::Buffer],
-) -> wgpu::BindGroup {
-    let entries: Vec<wgpu::BindGroupEntry> = buffers
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
-        .collect();
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(label),
-        layout,
-        entries: &entries,
-    })
-}
-
-/// A storage buffer holding `data` (at least 4 bytes, so empty tables still bind).
-fn upload<T: bytemuck::Pod>(device: &wgpu::Device, label: &str, data: &[T]) -> wgpu::Buffer {
-    use wgpu::util::DeviceExt;
-    let mut bytes = bytemuck::cast_slice::<T, u8>(data).to_vec();
-    while bytes.len() < 16 || !bytes.len().is_multiple_of(4) {
-        bytes.push(0);
-    }
-    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents: &bytes,
-        usage: wgpu::BufferUsages::STORAGE,
-    })
-}
-
-fn buffer(
-    device: &wgpu::Device,
-    label: &str,
-    size: u64,
-    usage: wgpu::BufferUsages,
-) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: size.max(16).next_multiple_of(4),
-        usage,
-        mapped_at_creation: false,
-    })
 }
 
 impl GpuFim {
@@ -330,107 +282,22 @@ impl GpuFim {
         options: GpuFimOptions,
     ) -> Result<Self> {
         let n = tables.tolerance.len();
+        let kind = options.kernel.resolve(&ctx, n)?;
         let batch = batch_size(&ctx, n, &options)?;
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
 
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("fim.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(FIM_WGSL.into()),
-        });
-        let bgl0 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("fim mesh"),
-            entries: &[
-                uniform_entry(0),
-                storage_entry(1, true),
-                storage_entry(2, true),
-                storage_entry(3, true),
-                storage_entry(4, true),
-                storage_entry(5, true),
-                storage_entry(6, true),
-                storage_entry(7, true),
-            ],
-        });
-        let bgl1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("fim batch"),
-            entries: &(0..5).map(|i| storage_entry(i, false)).collect::<Vec<_>>(),
-        });
-        let bgl2 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("fim lists"),
-            entries: &[
-                storage_entry(0, true),
-                storage_entry(1, false),
-                uniform_entry(2),
-            ],
-        });
-        let bgl3 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("fim dispatch args"),
-            entries: &[storage_entry(0, false)],
-        });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("fim"),
-            bind_group_layouts: &[Some(&bgl0), Some(&bgl1), Some(&bgl2)],
-            immediate_size: 0,
-        });
-        let layout_advance = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("fim advance"),
-            bind_group_layouts: &[Some(&bgl0), Some(&bgl1), Some(&bgl2), Some(&bgl3)],
-            immediate_size: 0,
-        });
-        let pipeline = |entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(if entry == "advance" {
-                    &layout_advance
-                } else {
-                    &layout
-                }),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
-        let pipelines = Pipelines {
-            begin: pipeline("begin"),
-            fill: pipeline("fill"),
-            seed: pipeline("seed"),
-            solve: pipeline("solve"),
-            commit: pipeline("commit"),
-            advance: pipeline("advance"),
-        };
-
         use wgpu::BufferUsages as U;
         let lanes_total = (batch.div_ceil(LANES) * LANES) as u64;
-        let tiles = lanes_total / LANES as u64 * n as u64;
         let pairs = lanes_total * n as u64;
-        let params = buffer(device, "params", 16, U::UNIFORM | U::COPY_DST);
-        let sources = buffer(
-            device,
-            "batch sources",
-            4 * lanes_total,
-            U::STORAGE | U::COPY_DST,
-        );
-        let offsets = upload(device, "stencil offsets", &tables.stencil_offsets);
-        let inputs = upload(device, "stencil inputs", &tables.stencil_inputs);
-        let frames = upload(device, "stencil frames", &tables.stencil_frames);
-        let dep_offsets = upload(device, "dependent offsets", &tables.dependent_offsets);
-        let deps = upload(device, "dependents", &tables.dependents);
-        let tolerance = upload(device, "tolerance", &tables.tolerance);
         let dist = buffer(device, "distances", 4 * pairs, U::STORAGE | U::COPY_SRC);
-        let pending = buffer(device, "pending", 4 * pairs, U::STORAGE);
-        let mask = buffer(device, "masks", 4 * tiles, U::STORAGE | U::COPY_DST);
-        let stamp = buffer(device, "stamps", 4 * tiles, U::STORAGE | U::COPY_DST);
-        let list0 = buffer(device, "list 0", 4 * tiles, U::STORAGE);
-        let list1 = buffer(device, "list 1", 4 * tiles, U::STORAGE);
         let ctrl = buffer(
             device,
             "control",
             4 * CTRL_WORDS as u64,
-            U::STORAGE | U::COPY_SRC,
+            U::STORAGE | U::COPY_SRC | U::COPY_DST,
         );
-        let args = buffer(device, "dispatch args", 16, U::STORAGE | U::INDIRECT);
         let staging = [0, 1].map(|i| {
             buffer(
                 device,
@@ -447,84 +314,49 @@ impl GpuFim {
                 U::MAP_READ | U::COPY_DST,
             )
         });
-        let parity = [[0u32, 1, 0, 0], [1u32, 0, 0, 0]].map(|p| {
-            use wgpu::util::DeviceExt;
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("list parity"),
-                contents: bytemuck::cast_slice(&p),
-                usage: U::UNIFORM,
-            })
-        });
-        let group0 = bind_group(
-            device,
-            &bgl0,
-            "fim mesh",
-            &[
-                &params,
-                &offsets,
-                &inputs,
-                &frames,
-                &dep_offsets,
-                &deps,
-                &tolerance,
-                &sources,
-            ],
-        );
-        let group1 = bind_group(
-            device,
-            &bgl1,
-            "fim batch",
-            &[&dist, &pending, &mask, &stamp, &ctrl],
-        );
-        let group2 = [
-            bind_group(
+        let kernel = match kind {
+            GpuKernel::Lanes => Kernel::Lanes(Lanes::new(
                 device,
-                &bgl2,
-                "fim lists 0→1",
-                &[&list0, &list1, &parity[0]],
-            ),
-            bind_group(
-                device,
-                &bgl2,
-                "fim lists 1→0",
-                &[&list1, &list0, &parity[1]],
-            ),
-        ];
-        let group3 = bind_group(device, &bgl3, "fim dispatch args", &[&args]);
+                tables,
+                lanes_total,
+                &dist,
+                &ctrl,
+                options.loop_budget,
+            )),
+            _ => Kernel::Jacobi(Jacobi::new(device, tables, lanes_total, &dist, &ctrl)),
+        };
         if let Some(e) = pollster::block_on(validation.pop()) {
             return Err(GpuError::Wgpu(e.to_string()));
         }
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::OutOfMemory(format!(
                 "{e} (batch of {batch} sources × {n} vertices, {} MiB on the device)",
-                (pairs * DEVICE_BYTES_PER_PAIR) >> 20
+                (pairs * kind.device_bytes_per_pair()) >> 20
             )));
         }
-        tracing::debug!(vertices = n, batch, "GPU FIM ready");
+        tracing::debug!(vertices = n, batch, kernel = kind.name(), "GPU FIM ready");
         Ok(GpuFim {
             ctx,
             n,
             options,
-            pipelines,
             rank,
-            state: BatchState {
-                params,
-                sources,
-                dist,
-                mask,
-                stamp,
-                ctrl,
-                args,
-                staging,
-                readback,
-                group0,
-                group1,
-                group2,
-                group3,
-            },
+            kernel,
+            dist,
+            staging,
+            ctrl,
+            readback,
+            groups: 0,
             batch,
             iterations_per_submit: 4,
         })
+    }
+
+    /// The kernel that iterates.
+    pub fn kernel(&self) -> GpuKernel {
+        match self.kernel {
+            Kernel::Jacobi(_) => GpuKernel::Jacobi,
+            Kernel::Lanes(_) => GpuKernel::Lanes,
+        }
     }
 
     /// Sources per batch.
@@ -563,62 +395,17 @@ impl GpuFim {
         self.check()
     }
 
-    fn groups_2d(groups: u32) -> (u32, u32) {
-        let gx = groups.clamp(1, MAX_GROUPS_X);
-        (gx, groups.div_ceil(gx).max(1))
-    }
-
-    /// Records batch initialisation: control words, distances, masks, stamps, seeds, first list.
-    fn encode_start(&self, enc: &mut wgpu::CommandEncoder, groups: usize) {
-        let st = &self.state;
-        let tiles = (groups * self.n) as u64;
-        enc.clear_buffer(&st.stamp, 0, Some(4 * tiles.max(1)));
-        enc.clear_buffer(&st.mask, 0, Some(4 * tiles.max(1)));
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("fim start"),
-            timestamp_writes: None,
-        });
-        pass.set_bind_group(0, &st.group0, &[]);
-        pass.set_bind_group(1, &st.group1, &[]);
-        pass.set_bind_group(2, &st.group2[1], &[]);
-        pass.set_bind_group(3, &st.group3, &[]);
-        pass.set_pipeline(&self.pipelines.begin);
-        pass.dispatch_workgroups(1, 1, 1);
-        let (gx, gy) = Self::groups_2d((tiles * LANES as u64).div_ceil(WORKGROUP as u64) as u32);
-        pass.set_pipeline(&self.pipelines.fill);
-        pass.dispatch_workgroups(gx, gy, 1);
-        pass.set_pipeline(&self.pipelines.seed);
-        pass.dispatch_workgroups(((groups * LANES) as u32).div_ceil(WORKGROUP), 1, 1);
-        pass.set_pipeline(&self.pipelines.advance);
-        pass.dispatch_workgroups(1, 1, 1);
-    }
-
-    /// Records `count` iterations (an even number, starting from list 0 as every chunk does) and a
-    /// copy of the control words to `readback`.
+    /// Records `count` iterations of the running batch and a copy of the control words to
+    /// `readback`.
     fn encode_iterations(&self, enc: &mut wgpu::CommandEncoder, count: u32, readback: usize) {
-        let st = &self.state;
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("fim iterations"),
-                timestamp_writes: None,
-            });
-            pass.set_bind_group(0, &st.group0, &[]);
-            pass.set_bind_group(1, &st.group1, &[]);
-            for it in 0..count {
-                pass.set_bind_group(2, &st.group2[(it % 2) as usize], &[]);
-                pass.set_pipeline(&self.pipelines.solve);
-                pass.dispatch_workgroups_indirect(&st.args, 0);
-                pass.set_pipeline(&self.pipelines.commit);
-                pass.dispatch_workgroups_indirect(&st.args, 0);
-                pass.set_pipeline(&self.pipelines.advance);
-                pass.set_bind_group(3, &st.group3, &[]);
-                pass.dispatch_workgroups(1, 1, 1);
-            }
+        match &self.kernel {
+            Kernel::Jacobi(k) => k.encode_iterations(enc, count),
+            Kernel::Lanes(k) => k.encode_iterations(enc, self.groups, count),
         }
         enc.copy_buffer_to_buffer(
-            &st.ctrl,
+            &self.ctrl,
             0,
-            &st.readback[readback],
+            &self.readback[readback],
             0,
             4 * CTRL_WORDS as u64,
         );
@@ -631,7 +418,7 @@ impl GpuFim {
         if !chunk.mapped.load(Ordering::Acquire) {
             return Err(GpuError::Wgpu("could not map the control words".into()));
         }
-        let buf = &self.state.readback[chunk.readback];
+        let buf = &self.readback[chunk.readback];
         let words = {
             let view = buf
                 .get_mapped_range(..)
@@ -653,7 +440,7 @@ impl GpuFim {
             });
         self.encode_iterations(&mut enc, self.iterations_per_submit, readback);
         let index = self.ctx.queue.submit([enc.finish()]);
-        let mapped = map_flag(&self.state.readback[readback], ..);
+        let mapped = map_flag(&self.readback[readback], ..);
         Chunk {
             readback,
             index,
@@ -663,30 +450,21 @@ impl GpuFim {
 
     /// Starts a batch: uploads its sources (padded to whole tiles with unused lanes), submits its
     /// start and two chunks of iterations.
-    fn start_batch(&self, batch: &[u32]) -> VecDeque<Chunk> {
-        let st = &self.state;
+    fn start_batch(&mut self, batch: &[u32]) -> VecDeque<Chunk> {
         let groups = batch.len().div_ceil(LANES);
         let mut lanes = batch.to_vec();
         lanes.resize(groups * LANES, u32::MAX);
-        let params = Params {
-            n: self.n as u32,
-            groups: groups as u32,
-            tiles: (groups * self.n) as u32,
-            _pad: 0,
-        };
-        self.ctx
-            .queue
-            .write_buffer(&st.params, 0, bytemuck::bytes_of(&params));
-        self.ctx
-            .queue
-            .write_buffer(&st.sources, 0, bytemuck::cast_slice(&lanes));
+        self.groups = groups as u32;
         let mut enc = self
             .ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("fim start"),
             });
-        self.encode_start(&mut enc, groups);
+        match &self.kernel {
+            Kernel::Jacobi(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
+            Kernel::Lanes(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
+        }
         self.ctx.queue.submit([enc.finish()]);
         (0..2).map(|rb| self.submit_chunk(rb)).collect()
     }
@@ -700,15 +478,17 @@ impl GpuFim {
             let started = Instant::now();
             let words = self.read_ctrl(chunk)?;
             let waited = started.elapsed().as_secs_f64();
-            // Converged when the list for the next iteration is empty.
-            if words[CTRL_CURRENT] == 0 {
+            let done = match self.kernel {
+                Kernel::Jacobi(_) => Jacobi::converged(&words),
+                Kernel::Lanes(_) => Lanes::converged(&words),
+            };
+            if let Some(result) = done {
                 // The chunk queued behind runs as empty dispatches; collect it so its readback
                 // buffer is free again.
                 for rest in in_flight.drain(..) {
                     self.read_ctrl(rest)?;
                 }
-                let updates = words[CTRL_UPDATES_LO] as u64 | (words[CTRL_UPDATES_HI] as u64) << 32;
-                return Ok((words[CTRL_ITER].saturating_sub(1), updates));
+                return Ok(result);
             }
             // Keep a submission near the target time: the wait covered about one chunk of work.
             let target = self.options.submit_target_s;
@@ -764,9 +544,9 @@ impl GpuFim {
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("fim rows"),
                 });
-            enc.copy_buffer_to_buffer(&self.state.dist, 0, &self.state.staging[slot], 0, bytes);
+            enc.copy_buffer_to_buffer(&self.dist, 0, &self.staging[slot], 0, bytes);
             let index = self.ctx.queue.submit([enc.finish()]);
-            let mapped = map_flag(&self.state.staging[slot], ..bytes);
+            let mapped = map_flag(&self.staging[slot], ..bytes);
             waiting = Some(Rows {
                 positions: positions.to_vec(),
                 slot,
@@ -799,7 +579,7 @@ impl GpuFim {
             return Err(GpuError::Wgpu("could not map the distance rows".into()));
         }
         let n = self.n;
-        let buf = &self.state.staging[slot];
+        let buf = &self.staging[slot];
         {
             let view = buf
                 .get_mapped_range(..bytes)

@@ -4,11 +4,14 @@
 //! ([`device`]). It solves the CPU engine's discrete problem (`isoscope_geodesic::FimSolver`'s
 //! stencils, local solver and tolerances), so the two agree to the convergence tolerance.
 
+mod buffers;
 pub mod device;
 pub mod error;
 pub mod fim;
+pub mod jacobi;
+pub mod lanes;
 pub mod testing;
 
 pub use device::{AdapterChoice, GpuContext};
 pub use error::{GpuError, Result};
-pub use fim::{GpuFim, GpuFimOptions, GpuStats, batch_size};
+pub use fim::{GpuFim, GpuFimOptions, GpuKernel, GpuStats, batch_size};

@@ -1,26 +1,61 @@
 //! The GPU engine against the CPU engine on the same meshes: they solve the same discrete problem,
 //! so they agree to the convergence tolerance; and the GPU result does not depend on the batch.
+//! Every check runs both kernels (Jacobi, and lanes where the device has subgroups: lavapipe
+//! does, and the lanes kernel is required there).
 
 use isoscope_geodesic::{FimOptions, FimSolver};
-use isoscope_gpu::{GpuContext, GpuFim, GpuFimOptions, testing};
+use isoscope_gpu::{GpuContext, GpuFim, GpuFimOptions, GpuKernel, testing};
 use isoscope_mesh::{Topology, TriMesh, shapes};
 
-/// GPU rows for `sources` with at most `max_batch` sources per batch.
+/// The kernels to test on `ctx`: both where the lanes kernel runs; on a software adapter
+/// (lavapipe) it must.
+fn kernels(ctx: &GpuContext) -> Vec<GpuKernel> {
+    let lanes = GpuKernel::Lanes.resolve(ctx, 1000).is_ok();
+    assert!(
+        lanes || !ctx.is_software(),
+        "the lanes kernel should run on {}",
+        ctx.describe()
+    );
+    if lanes {
+        vec![GpuKernel::Jacobi, GpuKernel::Lanes]
+    } else {
+        vec![GpuKernel::Jacobi]
+    }
+}
+
+/// GPU rows for `sources` by `kernel` with at most `max_batch` sources per batch.
 fn gpu_rows(
     ctx: &GpuContext,
     mesh: &TriMesh,
     sources: &[u32],
+    kernel: GpuKernel,
     max_batch: Option<usize>,
 ) -> Vec<f32> {
+    gpu_rows_with(
+        ctx,
+        mesh,
+        sources,
+        GpuFimOptions {
+            max_batch,
+            kernel,
+            ..Default::default()
+        },
+    )
+}
+
+fn gpu_rows_with(
+    ctx: &GpuContext,
+    mesh: &TriMesh,
+    sources: &[u32],
+    options: GpuFimOptions,
+) -> Vec<f32> {
     let topo = Topology::build(mesh);
-    let options = GpuFimOptions {
-        max_batch,
-        ..Default::default()
-    };
     let mut gpu = GpuFim::for_mesh(ctx.clone(), mesh, &topo, options).expect("GPU engine");
+    assert_eq!(gpu.kernel(), options.kernel);
     let (rows, stats) = gpu.solve_rows(sources).expect("GPU solve");
     eprintln!(
-        "  GPU: {} vertices, {} sources, {} batches of {}, {} iterations, {:.1} updates per pair",
+        "  GPU {}: {} vertices, {} sources, {} batches of {}, {} iterations, {:.1} updates per pair",
+        options.kernel.name(),
         mesh.vertex_count(),
         sources.len(),
         stats.batches,
@@ -67,15 +102,21 @@ fn check_agreement(name: &str, mesh: &TriMesh, sources: &[u32]) {
         return;
     };
     let want = cpu_rows(mesh, sources);
-    let got = gpu_rows(&ctx, mesh, sources, None);
     let diam = diameter(&want);
-    let (max, mean) = difference(&got, &want, diam);
-    eprintln!("{name}: |GPU − CPU| max {max:.2e}, mean {mean:.2e} × diameter {diam:.3}");
-    assert!(max <= 1e-4, "{name}: max |GPU − CPU| = {max:e} × diameter");
-    assert!(
-        mean <= 1e-6,
-        "{name}: mean |GPU − CPU| = {mean:e} × diameter"
-    );
+    for kernel in kernels(&ctx) {
+        let got = gpu_rows(&ctx, mesh, sources, kernel, None);
+        let (max, mean) = difference(&got, &want, diam);
+        let k = kernel.name();
+        eprintln!("{name}, {k}: |GPU − CPU| max {max:.2e}, mean {mean:.2e} × diameter {diam:.3}");
+        assert!(
+            max <= 1e-4,
+            "{name}, {k}: max |GPU − CPU| = {max:e} × diameter"
+        );
+        assert!(
+            mean <= 1e-6,
+            "{name}, {k}: mean |GPU − CPU| = {mean:e} × diameter"
+        );
+    }
 }
 
 #[test]
@@ -125,14 +166,55 @@ fn results_do_not_depend_on_the_batch_size() {
     let shape = shapes::creature_with_vertices(1000, 0.0);
     let n = shape.mesh.vertex_count() as u32;
     let sources: Vec<u32> = (0..n).step_by(23).chain([n - 1, 0]).collect();
-    let all = gpu_rows(&ctx, &shape.mesh, &sources, None);
-    for batch in [1, 7, 16] {
-        let split = gpu_rows(&ctx, &shape.mesh, &sources, Some(batch));
+    for kernel in kernels(&ctx) {
+        let all = gpu_rows(&ctx, &shape.mesh, &sources, kernel, None);
+        for batch in [1, 7, 16] {
+            let split = gpu_rows(&ctx, &shape.mesh, &sources, kernel, Some(batch));
+            assert!(
+                all.iter()
+                    .zip(&split)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{}: batches of {batch} differ from one batch",
+                kernel.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn lanes_results_do_not_depend_on_where_groups_pause() {
+    // A group pauses when it has spent its loop budget and resumes in the next dispatch; a budget
+    // of a few hundred trips pauses it hundreds of times, mid-sweep and mid-readers.
+    let Some(ctx) = testing::context() else {
+        return;
+    };
+    if !kernels(&ctx).contains(&GpuKernel::Lanes) {
+        return;
+    }
+    let shape = shapes::creature_with_vertices(1000, 0.5);
+    let n = shape.mesh.vertex_count() as u32;
+    let sources: Vec<u32> = (0..n).step_by(37).collect();
+    let options = GpuFimOptions {
+        kernel: GpuKernel::Lanes,
+        ..Default::default()
+    };
+    let whole = gpu_rows_with(&ctx, &shape.mesh, &sources, options);
+    for budget in [300, 4000] {
+        let paused = gpu_rows_with(
+            &ctx,
+            &shape.mesh,
+            &sources,
+            GpuFimOptions {
+                loop_budget: Some(budget),
+                ..options
+            },
+        );
         assert!(
-            all.iter()
-                .zip(&split)
+            whole
+                .iter()
+                .zip(&paused)
                 .all(|(a, b)| a.to_bits() == b.to_bits()),
-            "batches of {batch} differ from one batch"
+            "a budget of {budget} loop trips changes the result"
         );
     }
 }

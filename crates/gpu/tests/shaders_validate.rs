@@ -18,7 +18,8 @@ fn every_wgsl_file_parses_and_validates() {
             .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
         let mut validator = naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
+            // The lanes kernel uses subgroup operations (the engine runs it only where the device has them).
+            naga::valid::Capabilities::default() | naga::valid::Capabilities::SUBGROUP,
         );
         validator
             .validate(&module)
@@ -32,10 +33,16 @@ fn every_wgsl_file_parses_and_validates() {
 }
 
 #[test]
-fn the_engine_embeds_the_file_in_shaders() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shaders/fim.wgsl");
-    assert_eq!(
-        std::fs::read_to_string(path).unwrap(),
-        isoscope_gpu::fim::FIM_WGSL
-    );
+fn the_engine_embeds_the_files_in_shaders() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shaders");
+    for (file, embedded) in [
+        ("fim.wgsl", isoscope_gpu::fim::FIM_WGSL),
+        ("fim_lanes.wgsl", isoscope_gpu::fim::FIM_LANES_WGSL),
+    ] {
+        assert_eq!(
+            std::fs::read_to_string(dir.join(file)).unwrap(),
+            embedded,
+            "{file}"
+        );
+    }
 }

@@ -1,0 +1,275 @@
+//! The lanes kernel (`shaders/fim_lanes.wgsl`): one subgroup per group of [`LANES`] sources runs
+//! the CPU engine's active-list algorithm in lock step, a lane per source, many groups at once.
+//!
+//! A workgroup is one group of 8 sources: its 8 invocations sweep the group's active vertices in
+//! increasing index order (a bitmap scan), re-solve them in place (Gauss–Seidel, as the CPU engine
+//! does) and activate the readers of the vertices where lanes converged; the lanes agree on the
+//! group's active masks and lists through `subgroupBallot`, so no barrier and no atomic is needed
+//! inside a group, and a dispatch runs [`ITERATIONS_PER_DISPATCH`] iterations of every group. A
+//! lane's updates are its own active vertices in increasing order reading its own values, so its
+//! results do not depend on the batch or on which sources share its group.
+//!
+//! Against the Jacobi kernel ([`crate::jacobi`]): a third of the tile solves (Gauss–Seidel sweeps
+//! converge in fewer iterations, and only the stencils that read a converged vertex are re-solved
+//! on activation), a dispatch per [`ITERATIONS_PER_DISPATCH`] iterations instead of three per
+//! iteration, and no atomics, which is what a CPU running the shader (lavapipe) wants. A GPU runs
+//! only one group per subgroup and the groups' sweeps are sequential, so the kernel is chosen
+//! where measured better: on software adapters (see [`crate::GpuKernel`]).
+
+use isoscope_geodesic::StencilTables;
+
+use crate::buffers::{bind_group, buffer, pipeline, storage_entry, uniform_entry, upload};
+use crate::fim::{CTRL_WORDS, LANES, MAX_GROUPS_X};
+
+/// The WGSL source of the lanes kernels.
+pub const FIM_LANES_WGSL: &str = include_str!("../../../shaders/fim_lanes.wgsl");
+
+/// Device bytes per (source, vertex) pair besides the distance: a lane's share of its tile's mask
+/// and converged-list entry.
+pub(crate) const EXTRA_BYTES_PER_PAIR: u64 = 1;
+
+/// Loop trips llvmpipe allows one invocation in all its loops before it ends them silently
+/// (Mesa's `LP_MAX_TGSI_LOOP_ITERATIONS`); a group pauses before it spends this many.
+pub const LOOP_TRIPS: u32 = 65535;
+
+/// Storage buffers the kernel binds in one stage.
+const STORAGE_BINDINGS: u32 = 13;
+
+const CTRL_RUNNING: usize = 0;
+const CTRL_ITER: usize = 1;
+const CTRL_UPDATES_LO: usize = 2;
+const CTRL_UPDATES_HI: usize = 3;
+
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+struct Params {
+    n: u32,
+    groups: u32,
+    words: u32,
+    budget: u32,
+}
+
+/// Whether the lanes kernel can run on `ctx`'s device: subgroup operations with subgroups of at
+/// least [`LANES`] invocations (a workgroup of 8 must be one subgroup), enough storage bindings,
+/// and vertex ids that fit the converged list's 24 bits.
+pub fn supported(ctx: &crate::GpuContext, n: usize) -> bool {
+    ctx.features.contains(wgpu::Features::SUBGROUP)
+        && ctx.info.subgroup_min_size >= LANES as u32
+        && ctx.limits.max_storage_buffers_per_shader_stage >= STORAGE_BINDINGS
+        && n < 1 << 24
+}
+
+/// The stencils that read each vertex: (offsets, (owner w, stencil id) grouped by w ascending).
+pub(crate) fn readers(tables: &StencilTables) -> (Vec<u32>, Vec<[u32; 2]>) {
+    let n = tables.tolerance.len();
+    let mut lists: Vec<Vec<[u32; 2]>> = vec![Vec::new(); n];
+    for w in 0..n {
+        let range = tables.stencil_offsets[w] as usize..tables.stencil_offsets[w + 1] as usize;
+        for sid in range {
+            let [a, b] = tables.stencil_inputs[sid];
+            lists[a as usize].push([w as u32, sid as u32]);
+            if b != a {
+                lists[b as usize].push([w as u32, sid as u32]);
+            }
+        }
+    }
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0u32);
+    let mut flat = Vec::new();
+    for mut l in lists {
+        l.sort_unstable();
+        flat.extend_from_slice(&l);
+        offsets.push(flat.len() as u32);
+    }
+    (offsets, flat)
+}
+
+/// The lanes kernel's pipelines, buffers and bind groups, for the largest batch.
+pub(crate) struct Lanes {
+    fill: wgpu::ComputePipeline,
+    seed: wgpu::ComputePipeline,
+    run: wgpu::ComputePipeline,
+    params: wgpu::Buffer,
+    sources: wgpu::Buffer,
+    ctrl: wgpu::Buffer,
+    /// Loop trips of a group per dispatch.
+    budget: u32,
+    group0: wgpu::BindGroup,
+    group1: wgpu::BindGroup,
+}
+
+impl Lanes {
+    /// Compiles the kernels and allocates the buffers for `lanes_total` sources of `n` vertices,
+    /// binding the driver's distance and control buffers.
+    pub(crate) fn new(
+        device: &wgpu::Device,
+        tables: &StencilTables,
+        lanes_total: u64,
+        dist: &wgpu::Buffer,
+        ctrl: &wgpu::Buffer,
+        loop_budget: Option<u32>,
+    ) -> Self {
+        let n = tables.tolerance.len() as u64;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("fim_lanes.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(FIM_LANES_WGSL.into()),
+        });
+        let bgl0 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("fim lanes mesh"),
+            entries: &[
+                uniform_entry(0),
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(3, true),
+                storage_entry(4, true),
+                storage_entry(5, true),
+                storage_entry(6, true),
+                storage_entry(7, true),
+            ],
+        });
+        let bgl1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("fim lanes batch"),
+            entries: &(0..6).map(|i| storage_entry(i, false)).collect::<Vec<_>>(),
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("fim lanes"),
+            bind_group_layouts: &[Some(&bgl0), Some(&bgl1)],
+            immediate_size: 0,
+        });
+        use wgpu::BufferUsages as U;
+        let groups = lanes_total / LANES as u64;
+        let tiles = groups * n;
+        let words = n.div_ceil(32);
+        let (reader_offsets, readers) = readers(tables);
+        // The most loop trips one step of a group can take (see `sweep_vertex` and
+        // `wake_readers` in the shader); a group pauses once it has spent the rest of the budget.
+        let step = (0..n as usize)
+            .map(|v| {
+                let stencils = tables.stencil_offsets[v + 1] - tables.stencil_offsets[v];
+                let readers = reader_offsets[v + 1] - reader_offsets[v];
+                (2 + stencils).max(2 + 3 * readers)
+            })
+            .max()
+            .unwrap_or(0);
+        // A quarter kept in reserve against a miscount of the trips llvmpipe charges.
+        let most = (LOOP_TRIPS.saturating_sub(step) / 4 * 3).max(1);
+        let budget = loop_budget.map_or(most, |b| b.clamp(1, most));
+        let params = buffer(device, "lanes params", 16, U::UNIFORM | U::COPY_DST);
+        let sources = buffer(
+            device,
+            "batch sources",
+            4 * lanes_total,
+            U::STORAGE | U::COPY_DST,
+        );
+        let offsets = upload(device, "stencil offsets", &tables.stencil_offsets);
+        let inputs = upload(device, "stencil inputs", &tables.stencil_inputs);
+        let frames = upload(device, "stencil frames", &tables.stencil_frames);
+        let reader_offsets = upload(device, "reader offsets", &reader_offsets);
+        let readers = upload(device, "readers", &readers);
+        let tolerance = upload(device, "tolerance", &tables.tolerance);
+        let mask = buffer(device, "masks", 4 * tiles, U::STORAGE);
+        let bits = buffer(device, "active bitmaps", 4 * groups * 2 * words, U::STORAGE);
+        let conv = buffer(device, "converged lists", 4 * tiles, U::STORAGE);
+        let state = buffer(device, "group states", 32 * groups, U::STORAGE);
+        let group0 = bind_group(
+            device,
+            &bgl0,
+            "fim lanes mesh",
+            &[
+                &params,
+                &offsets,
+                &inputs,
+                &frames,
+                &reader_offsets,
+                &readers,
+                &tolerance,
+                &sources,
+            ],
+        );
+        let group1 = bind_group(
+            device,
+            &bgl1,
+            "fim lanes batch",
+            &[dist, &mask, &bits, &conv, &state, ctrl],
+        );
+        Lanes {
+            fill: pipeline(device, &layout, &module, "fill"),
+            seed: pipeline(device, &layout, &module, "seed"),
+            run: pipeline(device, &layout, &module, "run"),
+            params,
+            sources,
+            ctrl: ctrl.clone(),
+            budget,
+            group0,
+            group1,
+        }
+    }
+
+    fn groups_2d(groups: u32) -> (u32, u32) {
+        let gx = groups.clamp(1, MAX_GROUPS_X);
+        (gx, groups.div_ceil(gx).max(1))
+    }
+
+    /// Uploads a batch's sources (`lanes`: whole tiles, unused lanes `u32::MAX`) and records its
+    /// initialisation.
+    pub(crate) fn start(
+        &self,
+        queue: &wgpu::Queue,
+        enc: &mut wgpu::CommandEncoder,
+        lanes: &[u32],
+        n: usize,
+    ) {
+        let groups = (lanes.len() / LANES) as u32;
+        let params = Params {
+            n: n as u32,
+            groups,
+            words: n.div_ceil(32) as u32,
+            budget: self.budget,
+        };
+        queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+        queue.write_buffer(&self.sources, 0, bytemuck::cast_slice(lanes));
+        enc.clear_buffer(&self.ctrl, 0, None);
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("fim lanes start"),
+            timestamp_writes: None,
+        });
+        pass.set_bind_group(0, &self.group0, &[]);
+        pass.set_bind_group(1, &self.group1, &[]);
+        let pairs = groups as u64 * (n * LANES) as u64;
+        let (gx, gy) = Self::groups_2d(pairs.div_ceil(64) as u32);
+        pass.set_pipeline(&self.fill);
+        pass.dispatch_workgroups(gx, gy, 1);
+        let (gx, gy) = Self::groups_2d(groups);
+        pass.set_pipeline(&self.seed);
+        pass.dispatch_workgroups(gx, gy, 1);
+    }
+
+    /// Records `count` dispatches of `run` for `groups` (each group spends its budget of loop
+    /// trips or converges).
+    pub(crate) fn encode_iterations(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        groups: u32,
+        count: u32,
+    ) {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("fim lanes iterations"),
+            timestamp_writes: None,
+        });
+        pass.set_bind_group(0, &self.group0, &[]);
+        pass.set_bind_group(1, &self.group1, &[]);
+        pass.set_pipeline(&self.run);
+        let (gx, gy) = Self::groups_2d(groups);
+        for _ in 0..count {
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+    }
+
+    /// (iterations, tile solves) once the control words say every group has converged.
+    pub(crate) fn converged(words: &[u32; CTRL_WORDS]) -> Option<(u32, u64)> {
+        (words[CTRL_RUNNING] == 0).then(|| {
+            let updates = words[CTRL_UPDATES_LO] as u64 | (words[CTRL_UPDATES_HI] as u64) << 32;
+            (words[CTRL_ITER], updates)
+        })
+    }
+}
