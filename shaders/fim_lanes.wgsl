@@ -60,18 +60,20 @@ const CTRL_UPDATES_HI: u32 = 3u;
 @group(0) @binding(0) var<uniform> params: Params;
 // Stencils of vertex v: stencil_offsets[v] .. stencil_offsets[v + 1].
 @group(0) @binding(1) var<storage, read> stencil_offsets: array<u32>;
-// The two vertices a stencil reads (x1, x2).
-@group(0) @binding(2) var<storage, read> stencil_inputs: array<vec2<u32>>;
-// The stencil's frame: edge length, along, height, 0 (see fim.wgsl).
-@group(0) @binding(3) var<storage, read> stencil_frames: array<vec4<f32>>;
+// Stencil k in 8 words, stencils[8k .. 8k + 8]: the two vertices it reads (x1, x2), then as f32
+// bits its frame (edge length, along, height) and the CPU engine's derived geometry (1 / edge,
+// |x3 − x1|, |x3 − x2|, as CornerGeometry::from_frame computes them). Lane j loads word j and
+// the lanes share them by subgroupBroadcast: one load of 32 contiguous bytes per stencil instead
+// of eight loads of the same words by every lane.
+@group(0) @binding(2) var<storage, read> stencils: array<u32>;
 // The stencils that read vertex u: readers[reader_offsets[u] .. reader_offsets[u + 1]], each
 // (vertex w owning the stencil, stencil id), grouped by w in ascending order.
-@group(0) @binding(4) var<storage, read> reader_offsets: array<u32>;
-@group(0) @binding(5) var<storage, read> readers: array<vec2<u32>>;
+@group(0) @binding(3) var<storage, read> reader_offsets: array<u32>;
+@group(0) @binding(4) var<storage, read> readers: array<vec2<u32>>;
 // Convergence tolerance of each vertex (absolute).
-@group(0) @binding(6) var<storage, read> tolerance: array<f32>;
+@group(0) @binding(5) var<storage, read> tolerance: array<f32>;
 // The source vertex of each lane of the batch (groups × LANES; 0xffffffff: an unused lane).
-@group(0) @binding(7) var<storage, read> batch_sources: array<u32>;
+@group(0) @binding(6) var<storage, read> batch_sources: array<u32>;
 
 // Distances: dist[(g·n + v)·LANES + lane].
 @group(1) @binding(0) var<storage, read_write> dist: array<f32>;
@@ -86,15 +88,10 @@ const CTRL_UPDATES_HI: u32 = 3u;
 // Control words read back by the host.
 @group(1) @binding(5) var<storage, read_write> ctrl: array<atomic<u32>, 4>;
 
-// The virtual-source update with the two edge updates as fallback (as in fim.wgsl).
-fn local_update(f: vec4<f32>, t1: f32, t2: f32) -> f32 {
-    let edge = f.x;
-    let along = f.y;
-    let height = f.z;
-    let inv_edge = 1.0 / edge;
-    let a1 = along - edge;
-    let d1 = sqrt(a1 * a1 + height * height);
-    let d2 = sqrt(along * along + height * height);
+// The virtual-source update with the two edge updates as fallback (as in fim.wgsl), from the
+// stencil's frame and derived geometry.
+fn local_update(edge: f32, along: f32, height: f32, inv_edge: f32, d1: f32, d2: f32, t1: f32,
+                t2: f32) -> f32 {
     let by_edge = min(t1 + d1, t2 + d2);
     if (t1 >= UNREACHED || t2 >= UNREACHED) {
         return by_edge;
@@ -110,12 +107,21 @@ fn local_update(f: vec4<f32>, t1: f32, t2: f32) -> f32 {
     return select(by_edge, min(point, by_edge), ok);
 }
 
-// Stencil k's update of this lane (row: the group's first tile).
+// Stencil k's update of this lane (row: the group's first tile). Every lane of the subgroup must
+// call it together (the lanes share the stencil's words).
 fn stencil(k: u32, row: u32, lane: u32) -> f32 {
-    let ab = stencil_inputs[k];
-    let t1 = dist[(row + ab.x) * LANES + lane];
-    let t2 = dist[(row + ab.y) * LANES + lane];
-    return local_update(stencil_frames[k], t1, t2);
+    let word = stencils[k * LANES + lane];
+    let a = subgroupBroadcast(word, 0u);
+    let b = subgroupBroadcast(word, 1u);
+    let edge = bitcast<f32>(subgroupBroadcast(word, 2u));
+    let along = bitcast<f32>(subgroupBroadcast(word, 3u));
+    let height = bitcast<f32>(subgroupBroadcast(word, 4u));
+    let inv_edge = bitcast<f32>(subgroupBroadcast(word, 5u));
+    let d1 = bitcast<f32>(subgroupBroadcast(word, 6u));
+    let d2 = bitcast<f32>(subgroupBroadcast(word, 7u));
+    let t1 = dist[(row + a) * LANES + lane];
+    let t2 = dist[(row + b) * LANES + lane];
+    return local_update(edge, along, height, inv_edge, d1, d2, t1, t2);
 }
 
 fn group_id(wid: vec3<u32>, nwg: vec3<u32>) -> u32 {
@@ -193,14 +199,15 @@ fn sweep_vertex(row: u32, next: u32, v: u32, lane: u32, converged: ptr<function,
     let m = mask[t];
     let first = stencil_offsets[v];
     let last = stencil_offsets[v + 1u];
+    // Every lane solves (the stencils' words are shared); the active ones keep the result.
+    var q = UNREACHED;
+    for (var k = first; k < last; k++) {
+        q = min(q, stencil(k, row, lane));
+    }
     var done_here = false;
     if ((m & (1u << lane)) != 0u) {
         let at = t * LANES + lane;
         let old = dist[at];
-        var q = UNREACHED;
-        for (var k = first; k < last; k++) {
-            q = min(q, stencil(k, row, lane));
-        }
         if (q < old) {
             dist[at] = q;
         }
@@ -246,7 +253,8 @@ fn wake_readers(row: u32, next: u32, e: u32, lane: u32, any: ptr<function, u32>)
             if (entry.x != w) {
                 break;
             }
-            if ((lanes & bit) != 0u) {
+            // Subgroup-uniform: every lane solves, the inactive ones drop the result.
+            if (lanes != 0u) {
                 q = min(q, stencil(entry.y, row, lane));
             }
             r += 1u;

@@ -84,7 +84,7 @@ impl GpuKernel {
                 GpuKernel::Jacobi
             }),
             GpuKernel::Lanes if !lanes::supported(ctx, n) => Err(GpuError::Wgpu(format!(
-                "the lanes kernel needs subgroup operations with subgroups of at least {LANES} and 13 storage bindings; {} has {}subgroups of {}–{} and {} bindings",
+                "the lanes kernel needs subgroup operations with subgroups of at least {LANES} and 12 storage bindings; {} has {}subgroups of {}–{} and {} bindings",
                 ctx.info.name,
                 if ctx.features.contains(wgpu::Features::SUBGROUP) {
                     ""

@@ -17,6 +17,7 @@
 //! where measured better: on software adapters (see [`crate::GpuKernel`]).
 
 use isoscope_geodesic::StencilTables;
+use isoscope_geodesic::local_solver::CornerGeometry;
 
 use crate::buffers::{bind_group, buffer, pipeline, storage_entry, uniform_entry, upload};
 use crate::fim::{CTRL_WORDS, LANES, MAX_GROUPS_X};
@@ -33,7 +34,7 @@ pub(crate) const EXTRA_BYTES_PER_PAIR: u64 = 1;
 pub const LOOP_TRIPS: u32 = 65535;
 
 /// Storage buffers the kernel binds in one stage.
-const STORAGE_BINDINGS: u32 = 13;
+const STORAGE_BINDINGS: u32 = 12;
 
 const CTRL_RUNNING: usize = 0;
 const CTRL_ITER: usize = 1;
@@ -84,6 +85,29 @@ pub(crate) fn readers(tables: &StencilTables) -> (Vec<u32>, Vec<[u32; 2]>) {
     (offsets, flat)
 }
 
+/// Each stencil in the shader's 8 words: the vertices it reads, its frame and the CPU engine's
+/// derived geometry (the same f32 values, so both solve with the same numbers).
+pub(crate) fn stencil_records(tables: &StencilTables) -> Vec<[u32; 8]> {
+    tables
+        .stencil_inputs
+        .iter()
+        .zip(&tables.stencil_frames)
+        .map(|(&[a, b], &[edge, along, height, _])| {
+            let g = CornerGeometry::from_frame(edge, along, height);
+            [
+                a,
+                b,
+                g.edge.to_bits(),
+                g.along.to_bits(),
+                g.height.to_bits(),
+                g.inv_edge.to_bits(),
+                g.d1.to_bits(),
+                g.d2.to_bits(),
+            ]
+        })
+        .collect()
+}
+
 /// The lanes kernel's pipelines, buffers and bind groups, for the largest batch.
 pub(crate) struct Lanes {
     fill: wgpu::ComputePipeline,
@@ -124,7 +148,6 @@ impl Lanes {
                 storage_entry(4, true),
                 storage_entry(5, true),
                 storage_entry(6, true),
-                storage_entry(7, true),
             ],
         });
         let bgl1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -162,8 +185,7 @@ impl Lanes {
             U::STORAGE | U::COPY_DST,
         );
         let offsets = upload(device, "stencil offsets", &tables.stencil_offsets);
-        let inputs = upload(device, "stencil inputs", &tables.stencil_inputs);
-        let frames = upload(device, "stencil frames", &tables.stencil_frames);
+        let records = upload(device, "stencils", &stencil_records(tables));
         let reader_offsets = upload(device, "reader offsets", &reader_offsets);
         let readers = upload(device, "readers", &readers);
         let tolerance = upload(device, "tolerance", &tables.tolerance);
@@ -178,8 +200,7 @@ impl Lanes {
             &[
                 &params,
                 &offsets,
-                &inputs,
-                &frames,
+                &records,
                 &reader_offsets,
                 &readers,
                 &tolerance,
