@@ -557,6 +557,32 @@ fn gpu_and_auto_backends_agree_with_the_cpu_engine() {
         std::fs::read(p("gpu.npy")).unwrap(),
         std::fs::read(p("gpu_st.npy")).unwrap()
     );
+    // The other kernel (the default on lavapipe is `lanes`) solves the same problem.
+    let jacobi = isoscope(&[
+        "distances",
+        mesh,
+        "--backend",
+        "gpu",
+        "--gpu-kernel",
+        "jacobi",
+        "--json",
+        "-o",
+        &p("gpu_jacobi.npy"),
+    ]);
+    assert_eq!(
+        jacobi.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&jacobi.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&jacobi.stdout).unwrap();
+    assert!(
+        json["engine"]
+            .as_str()
+            .unwrap()
+            .ends_with("(jacobi kernel)"),
+        "{json}"
+    );
     // `auto` uses a hardware GPU or falls back to the CPU engine (fmm).
     let auto = isoscope(&[
         "distances",
@@ -586,7 +612,11 @@ fn gpu_and_auto_backends_agree_with_the_cpu_engine() {
     } else {
         "cpu.npy"
     };
-    for (name, reference) in [("gpu.npy", "cpu.npy"), ("auto.npy", auto_reference)] {
+    for (name, reference) in [
+        ("gpu.npy", "cpu.npy"),
+        ("gpu_jacobi.npy", "cpu.npy"),
+        ("auto.npy", auto_reference),
+    ] {
         let want = read(reference);
         let got = read(name);
         let max = got

@@ -8,12 +8,14 @@
 //! matrix is 10 GB: rows are checked against the CPU sample and dropped, never held); the CPU
 //! engine computes all pairs up to CPU_ROWS vertices (default 6000) and otherwise CPU_ROWS rows
 //! spread over the mesh, its all-pairs time extrapolated linearly (which the output says).
-//! `ISOSCOPE_GPU_MEMORY_MIB` sets the device budget per batch (default 2 GiB on a GPU).
+//! `ISOSCOPE_GPU_MEMORY_MIB` sets the device budget per batch (default 2 GiB on a GPU). Each
+//! kernel the device runs (Jacobi; lanes where it has subgroups) is timed, so a run on a real GPU
+//! says which `GpuKernel::Auto` should pick there.
 
 use std::time::Instant;
 
 use isoscope_geodesic::{FimOptions, FimSolver};
-use isoscope_gpu::{AdapterChoice, GpuContext, GpuFim, GpuFimOptions};
+use isoscope_gpu::{AdapterChoice, GpuContext, GpuFim, GpuFimOptions, GpuKernel};
 use isoscope_mesh::{Topology, shapes};
 
 fn main() {
@@ -41,9 +43,9 @@ fn main() {
     );
     println!();
     println!(
-        "| mesh | vertices | GPU batch | GPU s (all pairs) | GPU pairs/s | CPU FIM s (all pairs) | CPU rows timed | GPU / CPU FIM time | CPU fmm s (default engine, all pairs) | GPU / CPU fmm time | max abs diff / diameter | mean abs diff / diameter |"
+        "| mesh | vertices | kernel | GPU batch | GPU s (all pairs) | GPU pairs/s | CPU FIM s (all pairs) | CPU rows timed | GPU / CPU FIM time | CPU fmm s (default engine, all pairs) | GPU / CPU fmm time | max abs diff / diameter | mean abs diff / diameter |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for target in sizes {
         let shape = shapes::creature_with_vertices(target, 0.5);
         let topo = Topology::build(&shape.mesh);
@@ -71,55 +73,66 @@ fn main() {
         for (r, &s) in sample.iter().enumerate() {
             in_sample[s as usize] = r;
         }
-        let mut gpu = match GpuFim::new(ctx.clone(), &solver, GpuFimOptions::default()) {
-            Ok(g) => g,
-            Err(e) => {
-                println!("| creature | {n} | – | error: {e} | | | | | | | | |");
-                continue;
-            }
-        };
-        let all: Vec<u32> = (0..n as u32).collect();
-        let (mut max, mut sum, mut count, mut diam) = (0.0f64, 0.0f64, 0usize, 0.0f32);
-        let t = Instant::now();
-        let stats = gpu.solve_rows_with(&all, |positions, rows| {
-            for (&p, row) in positions.iter().zip(rows.chunks_exact(n)) {
-                let r = in_sample[p];
-                if r == usize::MAX {
+        let kernels: Vec<GpuKernel> = [GpuKernel::Jacobi, GpuKernel::Lanes]
+            .into_iter()
+            .filter(|k| k.resolve(&ctx, n).is_ok())
+            .collect();
+        for kernel in kernels {
+            let k = kernel.name();
+            let options = GpuFimOptions {
+                kernel,
+                ..Default::default()
+            };
+            let mut gpu = match GpuFim::new(ctx.clone(), &solver, options) {
+                Ok(g) => g,
+                Err(e) => {
+                    println!("| creature | {n} | {k} | – | error: {e} | | | | | | | | |");
                     continue;
                 }
-                let want = &cpu[r * n..(r + 1) * n];
-                for (g, c) in row.iter().zip(want) {
-                    if c.is_finite() {
-                        let d = (*g as f64 - *c as f64).abs();
-                        max = max.max(d);
-                        sum += d;
-                        count += 1;
-                        diam = diam.max(*c);
+            };
+            let all: Vec<u32> = (0..n as u32).collect();
+            let (mut max, mut sum, mut count, mut diam) = (0.0f64, 0.0f64, 0usize, 0.0f32);
+            let t = Instant::now();
+            let stats = gpu.solve_rows_with(&all, |positions, rows| {
+                for (&p, row) in positions.iter().zip(rows.chunks_exact(n)) {
+                    let r = in_sample[p];
+                    if r == usize::MAX {
+                        continue;
+                    }
+                    let want = &cpu[r * n..(r + 1) * n];
+                    for (g, c) in row.iter().zip(want) {
+                        if c.is_finite() {
+                            let d = (*g as f64 - *c as f64).abs();
+                            max = max.max(d);
+                            sum += d;
+                            count += 1;
+                            diam = diam.max(*c);
+                        }
                     }
                 }
+                Ok(())
+            });
+            let gpu_s = t.elapsed().as_secs_f64();
+            match stats {
+                Ok(stats) => println!(
+                    "| creature | {n} | {k} | {} × {} | {gpu_s:.2} | {:.3e} | {cpu_s:.2} | {}{} | {:.2}× | {} | {} | {:.2e} | {:.2e} |",
+                    stats.batches,
+                    stats.batch_size,
+                    (n * n) as f64 / gpu_s,
+                    sample.len(),
+                    if sample.len() < n {
+                        " (extrapolated)"
+                    } else {
+                        ""
+                    },
+                    gpu_s / cpu_s,
+                    fmm_s.map_or("–".to_string(), |f| format!("{f:.2}")),
+                    fmm_s.map_or("–".to_string(), |f| format!("{:.2}×", gpu_s / f)),
+                    max / diam as f64,
+                    sum / count.max(1) as f64 / diam as f64,
+                ),
+                Err(e) => println!("| creature | {n} | {k} | – | error: {e} | | | | | | | | |"),
             }
-            Ok(())
-        });
-        let gpu_s = t.elapsed().as_secs_f64();
-        match stats {
-            Ok(stats) => println!(
-                "| creature | {n} | {} × {} | {gpu_s:.2} | {:.3e} | {cpu_s:.2} | {}{} | {:.2}× | {} | {} | {:.2e} | {:.2e} |",
-                stats.batches,
-                stats.batch_size,
-                (n * n) as f64 / gpu_s,
-                sample.len(),
-                if sample.len() < n {
-                    " (extrapolated)"
-                } else {
-                    ""
-                },
-                gpu_s / cpu_s,
-                fmm_s.map_or("–".to_string(), |f| format!("{f:.2}")),
-                fmm_s.map_or("–".to_string(), |f| format!("{:.2}×", gpu_s / f)),
-                max / diam as f64,
-                sum / count.max(1) as f64 / diam as f64,
-            ),
-            Err(e) => println!("| creature | {n} | – | error: {e} | | | | | | | | |"),
         }
     }
 }

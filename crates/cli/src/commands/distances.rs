@@ -10,13 +10,34 @@ use isoscope_geodesic::{
     DistanceMatrix, FimOptions, FimSolver, LANES, check_fits, dijkstra_rows, geodesic_fps,
     matrix_bytes,
 };
-use isoscope_gpu::{AdapterChoice, GpuContext, GpuFim, GpuFimOptions};
+use isoscope_gpu::{AdapterChoice, GpuContext, GpuFim, GpuFimOptions, GpuKernel};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{LoadedMesh, SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, UsageError};
 use crate::input;
+
+/// The GPU engine's kernel.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GpuKernelArg {
+    /// `lanes` on a software adapter, `jacobi` otherwise.
+    Auto,
+    /// Whole-batch Jacobi iterations, parallel over every active (vertex, source).
+    Jacobi,
+    /// A subgroup per 8 sources running the CPU engine's Gauss–Seidel sweeps.
+    Lanes,
+}
+
+impl From<GpuKernelArg> for GpuKernel {
+    fn from(k: GpuKernelArg) -> Self {
+        match k {
+            GpuKernelArg::Auto => GpuKernel::Auto,
+            GpuKernelArg::Jacobi => GpuKernel::Jacobi,
+            GpuKernelArg::Lanes => GpuKernel::Lanes,
+        }
+    }
+}
 
 /// The geodesic engine.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -68,6 +89,10 @@ pub struct Args {
     /// binding size and memory budget allow).
     #[arg(long)]
     gpu_batch: Option<usize>,
+    /// GPU backends: the kernel (`auto`: `lanes` on a software adapter such as lavapipe, where it
+    /// is about twice as fast, `jacobi` on a GPU).
+    #[arg(long, value_enum, default_value_t = GpuKernelArg::Auto)]
+    gpu_kernel: GpuKernelArg,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -354,6 +379,7 @@ impl<'a> Engine<'a> {
             }
             let options = GpuFimOptions {
                 max_batch: args.gpu_batch,
+                kernel: args.gpu_kernel.into(),
                 ..Default::default()
             };
             GpuFim::new(gctx, solver, options)
@@ -361,8 +387,9 @@ impl<'a> Engine<'a> {
         match opened {
             Ok(gpu) => {
                 tracing::info!(
-                    "GPU engine on {} ({} sources per batch)",
+                    "GPU engine on {} ({} kernel, {} sources per batch)",
                     gpu.context().describe(),
+                    gpu.kernel().name(),
                     gpu.batch_size()
                 );
                 Ok(Engine::Gpu {
@@ -392,7 +419,11 @@ impl<'a> Engine<'a> {
     fn describe(&self) -> String {
         match self {
             Engine::Cpu(b, ..) => format!("{b:?}").to_lowercase(),
-            Engine::Gpu { gpu, .. } => format!("gpu: {}", gpu.context().info.name),
+            Engine::Gpu { gpu, .. } => format!(
+                "gpu: {} ({} kernel)",
+                gpu.context().info.name,
+                gpu.kernel().name()
+            ),
         }
     }
 
