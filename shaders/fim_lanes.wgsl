@@ -66,10 +66,10 @@ const CTRL_UPDATES_HI: u32 = 3u;
 // the lanes share them by subgroupBroadcast: one load of 32 contiguous bytes per stencil instead
 // of eight loads of the same words by every lane.
 @group(0) @binding(2) var<storage, read> stencils: array<u32>;
-// The stencils that read vertex u: readers[reader_offsets[u] .. reader_offsets[u + 1]], each
-// (vertex w owning the stencil, stencil id), grouped by w in ascending order.
+// The stencils that read vertex u: readers[reader_offsets[u] .. reader_offsets[u + 1]], a run per
+// vertex w owning such stencils, in ascending w: w, the run's count c, its c stencil ids.
 @group(0) @binding(3) var<storage, read> reader_offsets: array<u32>;
-@group(0) @binding(4) var<storage, read> readers: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> readers: array<u32>;
 // Convergence tolerance of each vertex (absolute).
 @group(0) @binding(5) var<storage, read> tolerance: array<f32>;
 // The source vertex of each lane of the batch (groups × LANES; 0xffffffff: an unused lane).
@@ -175,10 +175,16 @@ fn seed(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
             continue;
         }
         running = 1u;
-        for (var r = reader_offsets[src]; r < reader_offsets[src + 1u]; r++) {
-            let w = readers[r].x;
+        var r = reader_offsets[src];
+        let end = reader_offsets[src + 1u];
+        loop {
+            if (r >= end) {
+                break;
+            }
+            let w = readers[r];
             mask[row + w] = mask[row + w] | (1u << k);
             mark(base, w);
+            r += 2u + readers[r + 1u];
         }
     }
     let sw = g * STATE_WORDS;
@@ -240,43 +246,37 @@ fn wake_readers(row: u32, next: u32, e: u32, lane: u32, any: ptr<function, u32>)
         if (r >= end) {
             break;
         }
-        let w = readers[r].x;
+        let w = readers[r];
+        let count = readers[r + 1u];
+        let first = r + 2u;
+        r = first + count;
         let tw = row + w;
         let mw = mask[tw];
         let lanes = done & ~mw;
-        var q = UNREACHED;
-        loop {
-            if (r >= end) {
-                break;
-            }
-            let entry = readers[r];
-            if (entry.x != w) {
-                break;
-            }
-            // Subgroup-uniform: every lane solves, the inactive ones drop the result.
-            if (lanes != 0u) {
-                q = min(q, stencil(entry.y, row, lane));
-            }
-            r += 1u;
+        if (lanes == 0u) {
+            continue;
         }
-        if (lanes != 0u) {
-            var falls = false;
-            if ((lanes & bit) != 0u) {
-                let at = tw * LANES + lane;
-                falls = q < dist[at];
-                if (falls) {
-                    dist[at] = q;
-                }
+        // Subgroup-uniform: every lane solves, the lanes not in `lanes` drop the result.
+        var q = UNREACHED;
+        for (var j = first; j < r; j++) {
+            q = min(q, stencil(readers[j], row, lane));
+        }
+        var falls = false;
+        if ((lanes & bit) != 0u) {
+            let at = tw * LANES + lane;
+            falls = q < dist[at];
+            if (falls) {
+                dist[at] = q;
             }
-            let improve = subgroupBallot(falls).x;
-            if (improve != 0u) {
-                mask[tw] = mw | improve;
-                mark(next, w);
-                *any = 1u;
-            }
+        }
+        let improve = subgroupBallot(falls).x;
+        if (improve != 0u) {
+            mask[tw] = mw | improve;
+            mark(next, w);
+            *any = 1u;
         }
     }
-    return 2u + 3u * (end - start);
+    return 2u + end - start;
 }
 
 // Runs every running group for up to params.budget loop trips, pausing between two steps.

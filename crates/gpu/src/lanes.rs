@@ -60,8 +60,10 @@ pub fn supported(ctx: &crate::GpuContext, n: usize) -> bool {
         && n < 1 << 24
 }
 
-/// The stencils that read each vertex: (offsets, (owner w, stencil id) grouped by w ascending).
-pub(crate) fn readers(tables: &StencilTables) -> (Vec<u32>, Vec<[u32; 2]>) {
+/// The stencils that read each vertex, as the shader walks them: (offsets into the records,
+/// records). The records of vertex u are runs, one per vertex w with a stencil reading u, in
+/// ascending w: `w, count, count stencil ids`.
+pub(crate) fn readers(tables: &StencilTables) -> (Vec<u32>, Vec<u32>) {
     let n = tables.tolerance.len();
     let mut lists: Vec<Vec<[u32; 2]>> = vec![Vec::new(); n];
     for w in 0..n {
@@ -76,13 +78,17 @@ pub(crate) fn readers(tables: &StencilTables) -> (Vec<u32>, Vec<[u32; 2]>) {
     }
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0u32);
-    let mut flat = Vec::new();
+    let mut records = Vec::new();
     for mut l in lists {
         l.sort_unstable();
-        flat.extend_from_slice(&l);
-        offsets.push(flat.len() as u32);
+        for run in l.chunk_by(|x, y| x[0] == y[0]) {
+            records.push(run[0][0]);
+            records.push(run.len() as u32);
+            records.extend(run.iter().map(|e| e[1]));
+        }
+        offsets.push(records.len() as u32);
     }
-    (offsets, flat)
+    (offsets, records)
 }
 
 /// Each stencil in the shader's 8 words: the vertices it reads, its frame and the CPU engine's
@@ -169,8 +175,8 @@ impl Lanes {
         let step = (0..n as usize)
             .map(|v| {
                 let stencils = tables.stencil_offsets[v + 1] - tables.stencil_offsets[v];
-                let readers = reader_offsets[v + 1] - reader_offsets[v];
-                (2 + stencils).max(2 + 3 * readers)
+                let records = reader_offsets[v + 1] - reader_offsets[v];
+                (2 + stencils).max(2 + records)
             })
             .max()
             .unwrap_or(0);
