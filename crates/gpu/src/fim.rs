@@ -15,7 +15,7 @@
 //!   device, three dispatches per iteration — parallel over the whole batch, for GPUs;
 //! - [`crate::lanes`] (`shaders/fim_lanes.wgsl`): one subgroup per group of 8 sources runs the
 //!   CPU engine's Gauss–Seidel active-list sweeps in lock step — fewer solves, no atomics, for
-//!   software adapters (lavapipe), where it is 5× faster (measured in `benches/gpu.rs`).
+//!   software adapters (lavapipe), where it is twice as fast (measured in `benches/gpu.rs`).
 //!
 //! In both a lane's values depend only on its own source, so results are the same for every batch
 //! size and grouping.

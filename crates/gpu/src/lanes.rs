@@ -4,17 +4,25 @@
 //! A workgroup is one group of 8 sources: its 8 invocations sweep the group's active vertices in
 //! increasing index order (a bitmap scan), re-solve them in place (Gauss–Seidel, as the CPU engine
 //! does) and activate the readers of the vertices where lanes converged; the lanes agree on the
-//! group's active masks and lists through `subgroupBallot`, so no barrier and no atomic is needed
-//! inside a group, and a dispatch runs [`ITERATIONS_PER_DISPATCH`] iterations of every group. A
-//! lane's updates are its own active vertices in increasing order reading its own values, so its
-//! results do not depend on the batch or on which sources share its group.
+//! group's active masks and lists through `subgroupBallot`, and share each stencil's words through
+//! `subgroupBroadcast`, so no barrier and no atomic is needed inside a group. A lane's updates are
+//! its own active vertices in increasing order reading its own values, so its results do not
+//! depend on the batch or on which sources share its group.
 //!
-//! Against the Jacobi kernel ([`crate::jacobi`]): a third of the tile solves (Gauss–Seidel sweeps
-//! converge in fewer iterations, and only the stencils that read a converged vertex are re-solved
-//! on activation), a dispatch per [`ITERATIONS_PER_DISPATCH`] iterations instead of three per
-//! iteration, and no atomics, which is what a CPU running the shader (lavapipe) wants. A GPU runs
-//! only one group per subgroup and the groups' sweeps are sequential, so the kernel is chosen
-//! where measured better: on software adapters (see [`crate::GpuKernel`]).
+//! A dispatch of `run` lets every group spend a budget of loop trips and pause between two steps
+//! (its position in the sweep or in the readers kept in its state words), and the host
+//! re-dispatches until every group has converged. The budget is there because Mesa's llvmpipe
+//! silently ends all loops of an invocation once they have run [`LOOP_TRIPS`] times in all (found
+//! when rows came back unreached: a whole batch in one dispatch stopped after about 17 iterations);
+//! on a GPU it bounds the time of a dispatch under a desktop watchdog as well.
+//!
+//! Against the Jacobi kernel ([`crate::jacobi`]), measured on lavapipe (`benches/gpu.rs`, 5k
+//! creature, all pairs): 27 s against 53 s. It does the CPU engine's work in the CPU engine's order
+//! (in-place sweeps, which converge in fewer passes than Jacobi steps; an activation re-solves only
+//! the stencils that read the converged vertex), one dispatch per budget instead of three per
+//! iteration, and no atomics. On a GPU
+//! a group's sweep is sequential and only [`LANES`] invocations share a subgroup, so the Jacobi
+//! kernel stays the default there until measured (see [`crate::GpuKernel`]).
 
 use isoscope_geodesic::StencilTables;
 use isoscope_geodesic::local_solver::CornerGeometry;
