@@ -99,3 +99,9 @@ pub(crate) fn pipeline(
         cache: None,
     })
 }
+
+/// A dispatch of `groups` workgroups as (x, y): x within the per-dimension limit.
+pub(crate) fn groups_2d(groups: u32) -> (u32, u32) {
+    let gx = groups.clamp(1, crate::fim::MAX_GROUPS_X);
+    (gx, groups.div_ceil(gx).max(1))
+}

@@ -21,8 +21,10 @@
 
 use isoscope_geodesic::StencilTables;
 
-use crate::buffers::{bind_group, buffer, pipeline, storage_entry, uniform_entry, upload};
-use crate::fim::{CTRL_WORDS, LANES, MAX_GROUPS_X, WORKGROUP};
+use crate::buffers::{
+    bind_group, buffer, groups_2d, pipeline, storage_entry, uniform_entry, upload,
+};
+use crate::fim::{CTRL_WORDS, LANES, WORKGROUP};
 
 /// The WGSL source of the Jacobi kernels.
 pub const FIM_WGSL: &str = include_str!("../../../shaders/fim.wgsl");
@@ -207,11 +209,6 @@ impl Jacobi {
         }
     }
 
-    fn groups_2d(groups: u32) -> (u32, u32) {
-        let gx = groups.clamp(1, MAX_GROUPS_X);
-        (gx, groups.div_ceil(gx).max(1))
-    }
-
     /// Uploads a batch's sources (`lanes`: whole tiles, unused lanes `u32::MAX`) and records its
     /// initialisation: control words, distances, masks, stamps, seeds, first list.
     pub(crate) fn start(
@@ -243,7 +240,7 @@ impl Jacobi {
         pass.set_bind_group(3, &self.group3, &[]);
         pass.set_pipeline(&self.begin);
         pass.dispatch_workgroups(1, 1, 1);
-        let (gx, gy) = Self::groups_2d((tiles * LANES as u64).div_ceil(WORKGROUP as u64) as u32);
+        let (gx, gy) = groups_2d((tiles * LANES as u64).div_ceil(WORKGROUP as u64) as u32);
         pass.set_pipeline(&self.fill);
         pass.dispatch_workgroups(gx, gy, 1);
         pass.set_pipeline(&self.seed);

@@ -27,8 +27,10 @@
 use isoscope_geodesic::StencilTables;
 use isoscope_geodesic::local_solver::CornerGeometry;
 
-use crate::buffers::{bind_group, buffer, pipeline, storage_entry, uniform_entry, upload};
-use crate::fim::{CTRL_WORDS, LANES, MAX_GROUPS_X};
+use crate::buffers::{
+    bind_group, buffer, groups_2d, pipeline, storage_entry, uniform_entry, upload,
+};
+use crate::fim::{CTRL_WORDS, LANES};
 
 /// The WGSL source of the lanes kernels.
 pub const FIM_LANES_WGSL: &str = include_str!("../../../shaders/fim_lanes.wgsl");
@@ -240,11 +242,6 @@ impl Lanes {
         }
     }
 
-    fn groups_2d(groups: u32) -> (u32, u32) {
-        let gx = groups.clamp(1, MAX_GROUPS_X);
-        (gx, groups.div_ceil(gx).max(1))
-    }
-
     /// Uploads a batch's sources (`lanes`: whole tiles, unused lanes `u32::MAX`) and records its
     /// initialisation.
     pub(crate) fn start(
@@ -271,10 +268,10 @@ impl Lanes {
         pass.set_bind_group(0, &self.group0, &[]);
         pass.set_bind_group(1, &self.group1, &[]);
         let pairs = groups as u64 * (n * LANES) as u64;
-        let (gx, gy) = Self::groups_2d(pairs.div_ceil(64) as u32);
+        let (gx, gy) = groups_2d(pairs.div_ceil(64) as u32);
         pass.set_pipeline(&self.fill);
         pass.dispatch_workgroups(gx, gy, 1);
-        let (gx, gy) = Self::groups_2d(groups);
+        let (gx, gy) = groups_2d(groups);
         pass.set_pipeline(&self.seed);
         pass.dispatch_workgroups(gx, gy, 1);
     }
@@ -294,7 +291,7 @@ impl Lanes {
         pass.set_bind_group(0, &self.group0, &[]);
         pass.set_bind_group(1, &self.group1, &[]);
         pass.set_pipeline(&self.run);
-        let (gx, gy) = Self::groups_2d(groups);
+        let (gx, gy) = groups_2d(groups);
         for _ in 0..count {
             pass.dispatch_workgroups(gx, gy, 1);
         }
