@@ -66,8 +66,9 @@ const CTRL_UPDATES_HI: u32 = 3u;
 // the lanes share them by subgroupBroadcast: one load of 32 contiguous bytes per stencil instead
 // of eight loads of the same words by every lane.
 @group(0) @binding(2) var<storage, read> stencils: array<u32>;
-// The stencils that read vertex u: readers[reader_offsets[u] .. reader_offsets[u + 1]], a run per
-// vertex w owning such stencils, in ascending w: w, the run's count c, its c stencil ids.
+// The stencils that read vertex u, as runs: one per vertex w owning such stencils, runs
+// reader_offsets[u] .. reader_offsets[u + 1], in ascending w. Run h is readers[2h] = w and
+// readers[2h + 1] = where its stencil ids start in `readers`; they end where run h + 1's start.
 @group(0) @binding(3) var<storage, read> reader_offsets: array<u32>;
 @group(0) @binding(4) var<storage, read> readers: array<u32>;
 // Convergence tolerance of each vertex (absolute).
@@ -175,16 +176,10 @@ fn seed(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
             continue;
         }
         running = 1u;
-        var r = reader_offsets[src];
-        let end = reader_offsets[src + 1u];
-        loop {
-            if (r >= end) {
-                break;
-            }
-            let w = readers[r];
+        for (var h = reader_offsets[src]; h < reader_offsets[src + 1u]; h++) {
+            let w = readers[2u * h];
             mask[row + w] = mask[row + w] | (1u << k);
             mark(base, w);
-            r += 2u + readers[r + 1u];
         }
     }
     let sw = g * STATE_WORDS;
@@ -239,44 +234,61 @@ fn wake_readers(row: u32, next: u32, e: u32, lane: u32, any: ptr<function, u32>)
     let bit = 1u << lane;
     let u = e / 256u;
     let done = e % 256u;
-    let start = reader_offsets[u];
-    let end = reader_offsets[u + 1u];
-    var r = start;
-    loop {
-        if (r >= end) {
-            break;
+    let h0 = reader_offsets[u];
+    let runs = reader_offsets[u + 1u] - h0;
+    // Lane j looks at run j of each chunk of 8: whether any converged lane is inactive at its w.
+    for (var c = 0u; c < runs; c += LANES) {
+        let j = c + lane;
+        var w_j = 0u;
+        var mw_j = 0u;
+        var first_j = 0u;
+        var last_j = 0u;
+        var lanes_j = 0u;
+        if (j < runs) {
+            let h = h0 + j;
+            w_j = readers[2u * h];
+            first_j = readers[2u * h + 1u];
+            last_j = readers[2u * h + 3u];
+            mw_j = mask[row + w_j];
+            lanes_j = done & ~mw_j;
         }
-        let w = readers[r];
-        let count = readers[r + 1u];
-        let first = r + 2u;
-        r = first + count;
-        let tw = row + w;
-        let mw = mask[tw];
-        let lanes = done & ~mw;
-        if (lanes == 0u) {
-            continue;
-        }
-        // Subgroup-uniform: every lane solves, the lanes not in `lanes` drop the result.
-        var q = UNREACHED;
-        for (var j = first; j < r; j++) {
-            q = min(q, stencil(readers[j], row, lane));
-        }
-        var falls = false;
-        if ((lanes & bit) != 0u) {
-            let at = tw * LANES + lane;
-            falls = q < dist[at];
-            if (falls) {
-                dist[at] = q;
+        // The runs with work, one at a time, their words shared from the lane that read them.
+        var need = subgroupBallot(lanes_j != 0u).x;
+        loop {
+            if (need == 0u) {
+                break;
+            }
+            let src = firstTrailingBit(need);
+            need = need & (need - 1u);
+            let w = subgroupShuffle(w_j, src);
+            let mw = subgroupShuffle(mw_j, src);
+            let lanes = subgroupShuffle(lanes_j, src);
+            let first = subgroupShuffle(first_j, src);
+            let last = subgroupShuffle(last_j, src);
+            let tw = row + w;
+            // Subgroup-uniform: every lane solves, the lanes not in `lanes` drop the result.
+            var q = UNREACHED;
+            for (var k = first; k < last; k++) {
+                q = min(q, stencil(readers[k], row, lane));
+            }
+            var falls = false;
+            if ((lanes & bit) != 0u) {
+                let at = tw * LANES + lane;
+                falls = q < dist[at];
+                if (falls) {
+                    dist[at] = q;
+                }
+            }
+            let improve = subgroupBallot(falls).x;
+            if (improve != 0u) {
+                mask[tw] = mw | improve;
+                mark(next, w);
+                *any = 1u;
             }
         }
-        let improve = subgroupBallot(falls).x;
-        if (improve != 0u) {
-            mask[tw] = mw | improve;
-            mark(next, w);
-            *any = 1u;
-        }
     }
-    return 2u + end - start;
+    let ids = readers[2u * (h0 + runs) + 1u] - readers[2u * h0 + 1u];
+    return 3u + 2u * runs + ids;
 }
 
 // Runs every running group for up to params.budget loop trips, pausing between two steps.

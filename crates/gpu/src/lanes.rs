@@ -70,9 +70,11 @@ pub fn supported(ctx: &crate::GpuContext, n: usize) -> bool {
         && n < 1 << 24
 }
 
-/// The stencils that read each vertex, as the shader walks them: (offsets into the records,
-/// records). The records of vertex u are runs, one per vertex w with a stencil reading u, in
-/// ascending w: `w, count, count stencil ids`.
+/// The stencils that read each vertex, as the shader walks them: (run offsets, readers). A run is
+/// a vertex w with stencils that read u; the runs of u are `reader_offsets[u]..reader_offsets[u +
+/// 1]`, in ascending w. `readers` holds every run h as two words, w and where its stencil ids
+/// start in `readers` (they end where run h + 1's start: a last, empty run closes the table),
+/// then the stencil ids.
 pub(crate) fn readers(tables: &StencilTables) -> (Vec<u32>, Vec<u32>) {
     let n = tables.tolerance.len();
     let mut lists: Vec<Vec<[u32; 2]>> = vec![Vec::new(); n];
@@ -88,17 +90,25 @@ pub(crate) fn readers(tables: &StencilTables) -> (Vec<u32>, Vec<u32>) {
     }
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0u32);
-    let mut records = Vec::new();
+    let mut heads: Vec<(u32, u32)> = Vec::new();
+    let mut ids: Vec<u32> = Vec::new();
     for mut l in lists {
         l.sort_unstable();
         for run in l.chunk_by(|x, y| x[0] == y[0]) {
-            records.push(run[0][0]);
-            records.push(run.len() as u32);
-            records.extend(run.iter().map(|e| e[1]));
+            heads.push((run[0][0], ids.len() as u32));
+            ids.extend(run.iter().map(|e| e[1]));
         }
-        offsets.push(records.len() as u32);
+        offsets.push(heads.len() as u32);
     }
-    (offsets, records)
+    heads.push((0, ids.len() as u32));
+    let base = 2 * heads.len() as u32;
+    let mut table = Vec::with_capacity(2 * heads.len() + ids.len());
+    for (w, start) in heads {
+        table.push(w);
+        table.push(base + start);
+    }
+    table.extend(ids);
+    (offsets, table)
 }
 
 /// Each stencil in the shader's 8 words: the vertices it reads, its frame and the CPU engine's
@@ -185,8 +195,10 @@ impl Lanes {
         let step = (0..n as usize)
             .map(|v| {
                 let stencils = tables.stencil_offsets[v + 1] - tables.stencil_offsets[v];
-                let records = reader_offsets[v + 1] - reader_offsets[v];
-                (2 + stencils).max(2 + records)
+                let (h0, h1) = (reader_offsets[v] as usize, reader_offsets[v + 1] as usize);
+                let runs = (h1 - h0) as u32;
+                let ids = readers[2 * h1 + 1] - readers[2 * h0 + 1];
+                (2 + stencils).max(3 + 2 * runs + ids)
             })
             .max()
             .unwrap_or(0);
