@@ -33,12 +33,17 @@ struct Params {
     // Loop trips a group may spend in one dispatch before it pauses (the host re-dispatches
     // until all groups converge). Mesa's llvmpipe ends every loop of an invocation silently after
     // 65535 trips in all (LP_MAX_TGSI_LOOP_ITERATIONS), so the driver keeps this below that, less
-    // the largest step; on any device it bounds the time of a dispatch.
+    // the largest step; on any device it bounds the time of a dispatch. llvmpipe runs both sides
+    // of every branch under a lane mask, so a loop in code that no lane runs still costs a trip:
+    // the counts below are upper bounds that include those (see SPARE).
     budget: u32,
 }
 
 const UNREACHED: f32 = 1e30;
 const LANES: u32 = 8u;
+// Loop trips charged for the loops of the branches not taken (llvmpipe runs them masked, a trip
+// each): per trip of `run`'s loop, per vertex swept, per readers step.
+const SPARE: u32 = 12u;
 
 // Per-group state words, so that a group can pause anywhere between two steps and resume.
 const STATE_WORDS: u32 = 8u;
@@ -51,11 +56,12 @@ const S_CONVERGED: u32 = 5u;  // entries in the converged list
 const S_NEXT: u32 = 6u;       // the readers' next converged entry
 const S_ANY: u32 = 7u;        // 1 once the next bitmap has a vertex
 // Control words: [0] groups still running, [1] most iterations of a group, [2], [3] tile solves
-// (low and high words).
+// (low and high words), [4] group dispatches cut short.
 const CTRL_RUNNING: u32 = 0u;
 const CTRL_ITER: u32 = 1u;
 const CTRL_UPDATES_LO: u32 = 2u;
 const CTRL_UPDATES_HI: u32 = 3u;
+const CTRL_CUT: u32 = 4u;         // dispatches of a group that the loop limit cut short
 
 @group(0) @binding(0) var<uniform> params: Params;
 // Stencils of vertex v: stencil_offsets[v] .. stencil_offsets[v + 1].
@@ -87,7 +93,7 @@ const CTRL_UPDATES_HI: u32 = 3u;
 // Per-group state (STATE_WORDS each).
 @group(1) @binding(4) var<storage, read_write> state: array<u32>;
 // Control words read back by the host.
-@group(1) @binding(5) var<storage, read_write> ctrl: array<atomic<u32>, 4>;
+@group(1) @binding(5) var<storage, read_write> ctrl: array<atomic<u32>, 8>;
 
 // The virtual-source update with the two edge updates as fallback (as in fim.wgsl), from the
 // stencil's frame and derived geometry.
@@ -225,7 +231,7 @@ fn sweep_vertex(row: u32, next: u32, v: u32, lane: u32, converged: ptr<function,
         mark(next, v);
         *any = 1u;
     }
-    return 2u + last - first;
+    return 2u + SPARE + last - first;
 }
 
 // Step 2 for converged entry e: the readers of its vertex where its converged lanes are inactive,
@@ -288,7 +294,7 @@ fn wake_readers(row: u32, next: u32, e: u32, lane: u32, any: ptr<function, u32>)
         }
     }
     let ids = readers[2u * (h0 + runs) + 1u] - readers[2u * h0 + 1u];
-    return 3u + 2u * runs + ids;
+    return 3u + SPARE + 3u * runs + ids;
 }
 
 // Runs every running group for up to params.budget loop trips, pausing between two steps.
@@ -316,11 +322,15 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
     var spent = 0u;
     var solves = 0u;
     var running = 1u;
+    // Set where the loop ends by itself: still false after it, llvmpipe's loop limit cut it short
+    // (a miscounted budget) and the group's results would be wrong; the host reports it.
+    var clean = false;
     loop {
         if (spent >= params.budget) {
+            clean = true;
             break;
         }
-        spent += 1u;
+        spent += 1u + SPARE;
         let next = (g * 2u + 1u - half) * words;
         if (phase == 0u) {
             // 1. The sweep, a bitmap word at a time; a paused word keeps its unswept bits.
@@ -360,6 +370,7 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
             converged = 0u;
             if (any == 0u) {
                 running = 0u;
+                clean = true;
                 break;
             }
             any = 0u;
@@ -374,6 +385,9 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
     state[sw + S_ANY] = any;
     state[sw + S_RUNNING] = running;
     if (lane == 0u) {
+        if (!clean) {
+            atomicAdd(&ctrl[CTRL_CUT], 1u);
+        }
         atomicMax(&ctrl[CTRL_ITER], iter);
         let lo = atomicAdd(&ctrl[CTRL_UPDATES_LO], solves);
         if (lo + solves < lo) {

@@ -132,7 +132,8 @@ pub struct GpuFimOptions {
     /// Which kernel iterates.
     pub kernel: GpuKernel,
     /// Loop trips a group of the lanes kernel spends per dispatch before it pauses (`None`: the
-    /// most llvmpipe allows, with a margin; see [`crate::lanes::LOOP_TRIPS`]).
+    /// most llvmpipe allows, with a margin; see [`crate::lanes::LOOP_TRIPS`]). A larger budget
+    /// fits devices without llvmpipe's limit; on llvmpipe it ends in an error, not wrong rows.
     pub loop_budget: Option<u32>,
 }
 
@@ -480,7 +481,7 @@ impl GpuFim {
             let waited = started.elapsed().as_secs_f64();
             let done = match self.kernel {
                 Kernel::Jacobi(_) => Jacobi::converged(&words),
-                Kernel::Lanes(_) => Lanes::converged(&words),
+                Kernel::Lanes(_) => Lanes::converged(&words)?,
             };
             if let Some(result) = done {
                 // The chunk queued behind runs as empty dispatches; collect it so its readback

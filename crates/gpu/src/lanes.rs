@@ -14,7 +14,11 @@
 //! re-dispatches until every group has converged. The budget is there because Mesa's llvmpipe
 //! silently ends all loops of an invocation once they have run [`LOOP_TRIPS`] times in all (found
 //! when rows came back unreached: a whole batch in one dispatch stopped after about 17 iterations);
-//! on a GPU it bounds the time of a dispatch under a desktop watchdog as well.
+//! on a GPU it bounds the time of a dispatch under a desktop watchdog as well. llvmpipe runs both
+//! sides of every branch under a lane mask, so the shader charges a trip for each loop in code no
+//! lane runs, and half the limit is kept in reserve. Should the limit still cut a dispatch short,
+//! the loop ends without having set its exit flag and the solve fails with an error instead of
+//! returning wrong rows (tested with a budget beyond the limit).
 //!
 //! Against the Jacobi kernel ([`crate::jacobi`]), measured on lavapipe (`benches/gpu.rs`, 5k
 //! creature, all pairs): 27 s against 53 s. It does the CPU engine's work in the CPU engine's order
@@ -30,6 +34,7 @@ use isoscope_geodesic::local_solver::CornerGeometry;
 use crate::buffers::{
     bind_group, buffer, groups_2d, pipeline, storage_entry, uniform_entry, upload,
 };
+use crate::error::{GpuError, Result};
 use crate::fim::{CTRL_WORDS, LANES};
 
 /// The WGSL source of the lanes kernels.
@@ -43,6 +48,10 @@ pub(crate) const EXTRA_BYTES_PER_PAIR: u64 = 1;
 /// (Mesa's `LP_MAX_TGSI_LOOP_ITERATIONS`); a group pauses before it spends this many.
 pub const LOOP_TRIPS: u32 = 65535;
 
+/// Loop trips the shader charges for the loops of branches not taken (its `SPARE`): llvmpipe
+/// runs both sides of every branch under a lane mask, and a loop no lane enters still costs a trip.
+const SPARE: u32 = 12;
+
 /// Storage buffers the kernel binds in one stage.
 const STORAGE_BINDINGS: u32 = 12;
 
@@ -50,6 +59,7 @@ const CTRL_RUNNING: usize = 0;
 const CTRL_ITER: usize = 1;
 const CTRL_UPDATES_LO: usize = 2;
 const CTRL_UPDATES_HI: usize = 3;
+const CTRL_CUT: usize = 4;
 
 #[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
@@ -198,13 +208,14 @@ impl Lanes {
                 let (h0, h1) = (reader_offsets[v] as usize, reader_offsets[v + 1] as usize);
                 let runs = (h1 - h0) as u32;
                 let ids = readers[2 * h1 + 1] - readers[2 * h0 + 1];
-                (2 + stencils).max(3 + 2 * runs + ids)
+                (2 + SPARE + stencils).max(3 + SPARE + 3 * runs + ids) + 1 + SPARE
             })
             .max()
             .unwrap_or(0);
-        // A quarter kept in reserve against a miscount of the trips llvmpipe charges.
-        let most = (LOOP_TRIPS.saturating_sub(step) / 4 * 3).max(1);
-        let budget = loop_budget.map_or(most, |b| b.clamp(1, most));
+        // Half kept in reserve against a miscount of the trips llvmpipe charges (a version that
+        // counted no trips for masked loops and kept a quarter lost rows at 5k).
+        let most = (LOOP_TRIPS.saturating_sub(step) / 2).max(1);
+        let budget = loop_budget.map_or(most, |b| b.max(1));
         let params = buffer(device, "lanes params", 16, U::UNIFORM | U::COPY_DST);
         let sources = buffer(
             device,
@@ -309,11 +320,18 @@ impl Lanes {
         }
     }
 
-    /// (iterations, tile solves) once the control words say every group has converged.
-    pub(crate) fn converged(words: &[u32; CTRL_WORDS]) -> Option<(u32, u64)> {
-        (words[CTRL_RUNNING] == 0).then(|| {
+    /// (iterations, tile solves) once the control words say every group has converged; an error
+    /// where the device's loop limit cut a dispatch short (the rows would be wrong).
+    pub(crate) fn converged(words: &[u32; CTRL_WORDS]) -> Result<Option<(u32, u64)>> {
+        if words[CTRL_CUT] != 0 {
+            return Err(GpuError::Wgpu(format!(
+                "the lanes kernel's loops were cut short {} times (the driver's limit on loop trips per invocation; lower GpuFimOptions::loop_budget or use the Jacobi kernel)",
+                words[CTRL_CUT]
+            )));
+        }
+        Ok((words[CTRL_RUNNING] == 0).then(|| {
             let updates = words[CTRL_UPDATES_LO] as u64 | (words[CTRL_UPDATES_HI] as u64) << 32;
             (words[CTRL_ITER], updates)
-        })
+        }))
     }
 }

@@ -220,6 +220,31 @@ fn lanes_results_do_not_depend_on_where_groups_pause() {
 }
 
 #[test]
+fn lanes_loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows() {
+    let Some(ctx) = testing::context() else {
+        return;
+    };
+    if !ctx.info.driver.contains("llvmpipe") || !kernels(&ctx).contains(&GpuKernel::Lanes) {
+        return;
+    }
+    // llvmpipe ends an invocation's loops after 65,535 trips in all; a budget far beyond that
+    // lets a 5k group run into the limit, which the kernel must report.
+    let shape = shapes::creature_with_vertices(5000, 0.5);
+    let topo = Topology::build(&shape.mesh);
+    let options = GpuFimOptions {
+        kernel: GpuKernel::Lanes,
+        loop_budget: Some(10_000_000),
+        ..Default::default()
+    };
+    let mut gpu = GpuFim::for_mesh(ctx, &shape.mesh, &topo, options).unwrap();
+    let err = gpu
+        .solve_rows(&[0, 1000, 2000, 3000])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("cut short"), "{err}");
+}
+
+#[test]
 fn disconnected_components_are_infinite_in_both_engines() {
     // Two spheres side by side in one mesh: distances across them are +inf in both engines.
     let a = shapes::icosphere(1.0, 6).mesh;
