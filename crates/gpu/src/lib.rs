@@ -1,7 +1,8 @@
 //! The GPU engine of isoscope: all-pairs (or many-source) geodesic distances by the Fast
-//! Iterative Method in WGSL compute shaders ([`fim`], `shaders/fim.wgsl`) through wgpu on any
-//! Vulkan device — a real GPU, or Mesa's lavapipe in CI — with the device set up in one place
-//! ([`device`]). It solves the CPU engine's discrete problem (`isoscope_geodesic::FimSolver`'s
+//! Iterative Method in WGSL compute shaders through wgpu on any Vulkan device — a real GPU, or
+//! Mesa's lavapipe in CI — with the device set up in one place ([`device`]), the batching and
+//! streaming driver in [`fim`] and two kernels: [`jacobi`] (`shaders/fim.wgsl`, parallel over the
+//! whole batch) and [`lanes`] (`shaders/fim_lanes.wgsl`, a subgroup per 8 sources). It solves the CPU engine's discrete problem (`isoscope_geodesic::FimSolver`'s
 //! stencils, local solver and tolerances), so the two agree to the convergence tolerance.
 
 mod buffers;
