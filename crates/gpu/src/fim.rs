@@ -83,18 +83,12 @@ impl GpuKernel {
             } else {
                 GpuKernel::Jacobi
             }),
-            GpuKernel::Lanes if !lanes::supported(ctx, n) => Err(GpuError::Wgpu(format!(
-                "the lanes kernel needs subgroup operations with subgroups of at least {LANES} and 12 storage bindings; {} has {}subgroups of {}–{} and {} bindings",
-                ctx.info.name,
-                if ctx.features.contains(wgpu::Features::SUBGROUP) {
-                    ""
-                } else {
-                    "no "
-                },
-                ctx.info.subgroup_min_size,
-                ctx.info.subgroup_max_size,
-                ctx.limits.max_storage_buffers_per_shader_stage
-            ))),
+            GpuKernel::Lanes => match lanes::unsupported(ctx, n) {
+                Some(why) => Err(GpuError::Wgpu(format!(
+                    "the lanes kernel cannot run: {why}"
+                ))),
+                None => Ok(GpuKernel::Lanes),
+            },
             k => Ok(k),
         }
     }

@@ -74,10 +74,31 @@ struct Params {
 /// least [`LANES`] invocations (a workgroup of 8 must be one subgroup), enough storage bindings,
 /// and vertex ids that fit the converged list's 24 bits.
 pub fn supported(ctx: &crate::GpuContext, n: usize) -> bool {
-    ctx.features.contains(wgpu::Features::SUBGROUP)
-        && ctx.info.subgroup_min_size >= LANES as u32
-        && ctx.limits.max_storage_buffers_per_shader_stage >= STORAGE_BINDINGS
-        && n < 1 << 24
+    unsupported(ctx, n).is_none()
+}
+
+/// Why the lanes kernel cannot run on `ctx` for `n` vertices (see [`supported`]), if it cannot.
+pub fn unsupported(ctx: &crate::GpuContext, n: usize) -> Option<String> {
+    let name = &ctx.info.name;
+    if !ctx.features.contains(wgpu::Features::SUBGROUP) {
+        Some(format!("{name} has no subgroup operations"))
+    } else if ctx.info.subgroup_min_size < LANES as u32 {
+        Some(format!(
+            "{name} has subgroups of {}, fewer than the {LANES} lanes of a group",
+            ctx.info.subgroup_min_size
+        ))
+    } else if ctx.limits.max_storage_buffers_per_shader_stage < STORAGE_BINDINGS {
+        Some(format!(
+            "{name} allows {} storage buffers per shader stage, the kernel binds {STORAGE_BINDINGS}",
+            ctx.limits.max_storage_buffers_per_shader_stage
+        ))
+    } else if n >= 1 << 24 {
+        Some(format!(
+            "{n} vertices: the converged list keeps vertex ids in 24 bits"
+        ))
+    } else {
+        None
+    }
 }
 
 /// The stencils that read each vertex, as the shader walks them: (run offsets, readers). A run is
