@@ -9,8 +9,9 @@
 //! engine computes all pairs up to CPU_ROWS vertices (default 6000) and otherwise CPU_ROWS rows
 //! spread over the mesh, its all-pairs time extrapolated linearly (which the output says).
 //! `ISOSCOPE_GPU_MEMORY_MIB` sets the device budget per batch (default 2 GiB on a GPU). Each
-//! kernel the device runs (Jacobi; lanes where it has subgroups) is timed, so a run on a real GPU
-//! says which `GpuKernel::Auto` should pick there.
+//! kernel the device runs (Jacobi; lanes and sweep where it has subgroups) is timed, so a run on a
+//! real GPU says which `GpuKernel::Auto` should pick there; `ISOSCOPE_GPU_KERNELS=sweep,lanes`
+//! times only those.
 
 use std::time::Instant;
 
@@ -36,6 +37,8 @@ fn main() {
         std::process::exit(1)
     });
     let threads = rayon::current_num_threads();
+    // ISOSCOPE_GPU_KERNELS=sweep,lanes: time only those kernels.
+    let only = std::env::var("ISOSCOPE_GPU_KERNELS").ok();
     println!("adapter: {}", ctx.describe());
     println!(
         "device budget per batch: {} MiB; CPU engine: {threads} threads",
@@ -73,9 +76,10 @@ fn main() {
         for (r, &s) in sample.iter().enumerate() {
             in_sample[s as usize] = r;
         }
-        let kernels: Vec<GpuKernel> = [GpuKernel::Jacobi, GpuKernel::Lanes]
+        let kernels: Vec<GpuKernel> = [GpuKernel::Jacobi, GpuKernel::Lanes, GpuKernel::Sweep]
             .into_iter()
             .filter(|k| k.resolve(&ctx, n).is_ok())
+            .filter(|k| only.as_ref().is_none_or(|o| o.split(',').any(|x| x == k.name())))
             .collect();
         for kernel in kernels {
             let k = kernel.name();

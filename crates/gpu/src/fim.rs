@@ -47,6 +47,7 @@ use crate::device::GpuContext;
 use crate::error::{GpuError, Result};
 use crate::jacobi::{self, Jacobi};
 use crate::lanes::{self, Lanes};
+use crate::sweep::{self, Sweep};
 
 pub use crate::jacobi::FIM_WGSL;
 pub use crate::lanes::FIM_LANES_WGSL;
@@ -72,6 +73,9 @@ pub enum GpuKernel {
     /// A subgroup per group of sources, Gauss–Seidel sweeps ([`crate::lanes`]); an error where
     /// the device lacks subgroup operations.
     Lanes,
+    /// A subgroup per group of sources, ordered sweeps over every vertex ([`crate::sweep`]); an
+    /// error where the device lacks subgroup operations.
+    Sweep,
 }
 
 impl GpuKernel {
@@ -89,6 +93,12 @@ impl GpuKernel {
                 ))),
                 None => Ok(GpuKernel::Lanes),
             },
+            GpuKernel::Sweep => match sweep::unsupported(ctx, 0) {
+                Some(why) => Err(GpuError::Wgpu(format!(
+                    "the sweep kernel cannot run: {why}"
+                ))),
+                None => Ok(GpuKernel::Sweep),
+            },
             k => Ok(k),
         }
     }
@@ -97,6 +107,7 @@ impl GpuKernel {
     pub fn device_bytes_per_pair(self) -> u64 {
         4 + match self {
             GpuKernel::Lanes => lanes::EXTRA_BYTES_PER_PAIR,
+            GpuKernel::Sweep => sweep::EXTRA_BYTES_PER_PAIR,
             _ => jacobi::EXTRA_BYTES_PER_PAIR,
         }
     }
@@ -107,6 +118,7 @@ impl GpuKernel {
             GpuKernel::Auto => "auto",
             GpuKernel::Jacobi => "jacobi",
             GpuKernel::Lanes => "lanes",
+            GpuKernel::Sweep => "sweep",
         }
     }
 }
@@ -161,6 +173,7 @@ pub struct GpuStats {
 enum Kernel {
     Jacobi(Jacobi),
     Lanes(Lanes),
+    Sweep(Sweep),
 }
 
 /// A submitted chunk of iterations: where its control words land and its submission.
@@ -267,11 +280,12 @@ impl GpuFim {
         for (r, i) in solver.locality_order(&all).into_iter().enumerate() {
             rank[i] = r as u32;
         }
-        Self::build(ctx, &tables, rank, options)
+        Self::build(ctx, solver, &tables, rank, options)
     }
 
     fn build(
         ctx: GpuContext,
+        solver: &FimSolver,
         tables: &StencilTables,
         rank: Vec<u32>,
         options: GpuFimOptions,
@@ -318,6 +332,16 @@ impl GpuFim {
                 &ctrl,
                 options.loop_budget,
             )),
+            GpuKernel::Sweep => Kernel::Sweep(Sweep::new(
+                device,
+                &ctx.queue,
+                &ctx.limits,
+                solver,
+                tables,
+                lanes_total,
+                &ctrl,
+                options.loop_budget,
+            )?),
             _ => Kernel::Jacobi(Jacobi::new(device, tables, lanes_total, &dist, &ctrl)),
         };
         if let Some(e) = pollster::block_on(validation.pop()) {
@@ -351,6 +375,7 @@ impl GpuFim {
         match self.kernel {
             Kernel::Jacobi(_) => GpuKernel::Jacobi,
             Kernel::Lanes(_) => GpuKernel::Lanes,
+            Kernel::Sweep(_) => GpuKernel::Sweep,
         }
     }
 
@@ -396,6 +421,7 @@ impl GpuFim {
         match &self.kernel {
             Kernel::Jacobi(k) => k.encode_iterations(enc, count),
             Kernel::Lanes(k) => k.encode_iterations(enc, self.groups, count),
+            Kernel::Sweep(k) => k.encode_iterations(enc, self.groups, count),
         }
         enc.copy_buffer_to_buffer(
             &self.ctrl,
@@ -459,6 +485,7 @@ impl GpuFim {
         match &self.kernel {
             Kernel::Jacobi(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
             Kernel::Lanes(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
+            Kernel::Sweep(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
         }
         self.ctx.queue.submit([enc.finish()]);
         (0..2).map(|rb| self.submit_chunk(rb)).collect()
@@ -476,6 +503,7 @@ impl GpuFim {
             let done = match self.kernel {
                 Kernel::Jacobi(_) => Jacobi::converged(&words),
                 Kernel::Lanes(_) => Lanes::converged(&words)?,
+                Kernel::Sweep(_) => Sweep::converged(&words)?,
             };
             if let Some(result) = done {
                 // The chunk queued behind runs as empty dispatches; collect it so its readback
@@ -539,7 +567,10 @@ impl GpuFim {
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("fim rows"),
                 });
-            enc.copy_buffer_to_buffer(&self.dist, 0, &self.staging[slot], 0, bytes);
+            match &self.kernel {
+                Kernel::Sweep(k) => k.copy_out(&mut enc, &self.staging[slot], bytes / 4),
+                _ => enc.copy_buffer_to_buffer(&self.dist, 0, &self.staging[slot], 0, bytes),
+            }
             let index = self.ctx.queue.submit([enc.finish()]);
             let mapped = map_flag(&self.staging[slot], ..bytes);
             waiting = Some(Rows {

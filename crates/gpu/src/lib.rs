@@ -11,6 +11,7 @@ pub mod error;
 pub mod fim;
 pub mod jacobi;
 pub mod lanes;
+pub mod sweep;
 pub mod testing;
 
 pub use device::{AdapterChoice, GpuContext};
