@@ -64,7 +64,7 @@ const CTRL_CUT: u32 = 4u;
 // two it reads (x1, x2), then as f32 bits the frame (edge length, along, height) and |x3 − x1|,
 // |x3 − x2| (CornerGeometry::from_frame's values). Lane j loads word j and the lanes share them
 // by subgroupBroadcast.
-@group(0) @binding(1) var records: texture_2d<u32>;
+@group(0) @binding(1) var records: texture_storage_2d<rgba32uint, read>;
 // The source vertex of each lane of the batch (groups × LANES; NONE: an unused lane).
 @group(0) @binding(2) var<storage, read> batch_sources: array<u32>;
 
@@ -176,7 +176,7 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
                 break;
             }
             // The vertex's head: its first chain's start, the vertex, its tolerance, its records.
-            let head = textureLoad(records, texel(first + pos), 0);
+            let head = textureLoad(records, texel(first + pos));
             let v = head.y;
             let tol = bitcast<f32>(head.z);
             let count = head.w;
@@ -187,7 +187,7 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
             for (var k = 1u; k < count; k++) {
                 // The chain's next vertex and the stencil from the one before it, or (START) a
                 // new chain's first vertex.
-                let word = textureLoad(records, texel(first + pos + k), 0);
+                let word = textureLoad(records, texel(first + pos + k));
                 let t = load_dist((row + (word.x & ~START)) * LANES + lane);
                 let edge = bitcast<f32>(word.y);
                 let along = bitcast<f32>(word.z);
