@@ -71,6 +71,7 @@ fn main() {
     let lock = std::env::args().nth(3).is_some();
     let groups = 10;
     let (mut tot_sweeps, mut tot_evals, mut tot_checks) = (0usize, 0usize, 0usize);
+    let (mut nchanged, mut nmarks, mut nvisits) = (0usize, 0usize, 0usize);
     for gi in 0..groups {
         let srcs: Vec<u32> = (0..8).map(|i| ((gi * 8 + i) * n / (groups * 8)) as u32).collect();
         let mut d = vec![[1e30f32; 8]; n];
@@ -84,6 +85,7 @@ fn main() {
                 let v = v as usize;
                 tot_checks += 1;
                 if lock && !dirty[v] { continue; }
+                nvisits += 1;
                 dirty[v] = false;
                 let mut best = d[v];
                 for k in t.stencil_offsets[v] as usize..t.stencil_offsets[v+1] as usize {
@@ -93,13 +95,14 @@ fn main() {
                 }
                 let mut ch = false;
                 for l in 0..8 { if best[l] < d[v][l] { if d[v][l] - best[l] > t.tolerance[v] { ch = true; } d[v][l] = best[l]; } }
-                if ch { changed = true; for &w in &deps[v] { dirty[w as usize] = true; } }
+                if ch { changed = true; nchanged += 1; nmarks += deps[v].len(); for &w in &deps[v] { dirty[w as usize] = true; } }
             }
             sweeps += 1;
             if !changed { break; }
         }
         tot_sweeps += sweeps;
     }
+    println!("per group per n: evaluated {:.2} changed {:.2} marks {:.2}", nvisits as f64 / groups as f64 / n as f64, nchanged as f64 / groups as f64 / n as f64, nmarks as f64 / groups as f64 / n as f64);
     println!("n {n} stencils {} group sweeps {:.1} evals/group {:.0} ({:.1} sweeps-equiv) checks/group {:.0}", t.stencil_inputs.len(), tot_sweeps as f64 / groups as f64, tot_evals as f64 / groups as f64, tot_evals as f64 / groups as f64 / t.stencil_inputs.len() as f64, tot_checks as f64 / groups as f64);
     let _ = fim_check(&solver);
     let (row, _) = solver.solve_rows(&[7]);
