@@ -1,57 +1,57 @@
 // Batched multi-source eikonal solve by ordered Gauss–Seidel sweeps, one subgroup per group of 8
-// sources. Driven by crates/gpu/src/sweep.rs (kernel `Sweep`), which says when it is used.
+// sources. Driven by crates/gpu/src/sweep.rs (kernel `Sweep`), which explains the scheme, the
+// orderings and when the kernel is used.
 //
-// Layout as in fim.wgsl: a tile is (group g, vertex v) and holds the 8 distances of v from the
-// group's sources, dist[(g·n + v)·8 + lane]. A workgroup is one group: 8 invocations, one per
-// lane, which must fall in one subgroup (the driver checks the adapter's subgroup sizes).
+// A workgroup is one group: 8 invocations, one per lane (source), which must fall in one subgroup.
+// A sweep re-solves every vertex in place from all its stencils (the CPU engine's stencils and
+// local solver), the vertices in one ordering: the group's own ordering (the fast-marching order
+// from its sources) for the first own_sweeps sweeps, then that for even sweeps and the mesh's
+// fixed orderings in turn for odd ones. A group
+// stops after a sweep in which no lane's value fell by more than its vertex's tolerance. Every
+// lane runs the same loops over the same stencils; nothing is shared but the stop.
 //
-// The scheme: the same stencils and local solver as the CPU engine, but no active list. A sweep
-// re-solves every vertex in place from all its stencils, the vertices in the order of their
-// projection on one of a few directions, forwards or backwards (sweep s: direction (s / 2) mod D,
-// backwards when s is odd). Information travels along a whole ordering in one sweep, so a group
-// converges in a few dozen sweeps; a group stops after a sweep in which no lane's value fell by
-// more than its vertex's tolerance. Every lane runs the same loop over the same stencils (the
-// control flow is uniform across the subgroup: nothing to agree on but the stop), which is what
-// a software rasteriser's SIMD runs fastest; the price is re-solving converged vertices.
+// Memory is in textures, not storage buffers: llvmpipe (Mesa's software Vulkan) turns an image
+// load into one vector gather, a storage-buffer load into a loop over the lanes. A texture of
+// 2^width_log2 texels per row is indexed linearly (`texel`).
 //
-// The stencils of one direction are stored in sweep order (forwards), 8 words each: the vertex
-// they update, the two vertices they read and the frame and derived geometry. A sweep walks them
-// keeping the vertex being solved in registers and writes it when the next vertex begins.
+// llvmpipe also runs every branch whether or not a lane takes it, so what is done once per sweep
+// or per vertex sits in its own loop level, never behind a branch of the innermost loop.
 
 struct Params {
     // Vertices of the mesh.
     n: u32,
     // Source groups (of LANES) in this batch.
     groups: u32,
-    // Stencils of the mesh (one direction's records).
-    records: u32,
-    // Directions (orderings).
-    directions: u32,
-    // Loop trips a group may spend in one dispatch before it pauses at a vertex boundary (the
-    // host re-dispatches until all groups converge). Mesa's llvmpipe ends every loop of an
-    // invocation silently after 65535 trips in all (LP_MAX_TGSI_LOOP_ITERATIONS): the main loop
-    // is the kernel's only loop, one trip per stencil, so the driver keeps this below that; on
-    // any device it bounds the time of a dispatch.
+    // Fixed orderings of the mesh.
+    lists: u32,
+    // Texel where the groups' own orderings begin in `orders`.
+    own_base: u32,
+    // Loop trips (one per vertex and one per record) a group may spend in one dispatch before it
+    // pauses at a vertex boundary; the host re-dispatches until all groups converge. Mesa's
+    // llvmpipe ends all loops of an invocation silently after 65535 trips in all
+    // (LP_MAX_TGSI_LOOP_ITERATIONS), so the driver keeps this well below that; on any device it
+    // bounds the time of a dispatch.
     budget: u32,
-    // log2 of the width of the distance and record textures.
+    // log2 of the row width of every texture.
     width_log2: u32,
-    pad1: u32,
-    pad2: u32,
+    // Sweeps in the group's own ordering before odd sweeps take the fixed orderings.
+    own_sweeps: u32,
+    pad0: u32,
 }
 
 const UNREACHED: f32 = 1e30;
 const LANES: u32 = 8u;
 const NONE: u32 = 0xffffffffu;
-// Set in a record's first word where a chain starts.
+// Set in a record's first word where a chain of stencils starts.
 const START: u32 = 0x80000000u;
 
 // Per-group state words, so that a group can pause at a vertex boundary and resume.
 const STATE_WORDS: u32 = 4u;
 const S_RUNNING: u32 = 0u;   // 1 while the group runs
 const S_SWEEP: u32 = 1u;     // sweeps finished
-const S_POS: u32 = 2u;       // records of the current sweep done
+const S_POS: u32 = 2u;       // vertices of the current sweep done
 const S_CHANGED: u32 = 3u;   // lanes whose values fell by more than the tolerance in this sweep
-// Control words: [0] groups still running, [1] most sweeps of a group, [2], [3] tile solves
+// Control words: [0] groups still running, [1] most sweeps of a group, [2], [3] vertex solves
 // (low and high words), [4] dispatches cut short.
 const CTRL_RUNNING: u32 = 0u;
 const CTRL_SWEEPS: u32 = 1u;
@@ -60,15 +60,18 @@ const CTRL_UPDATES_HI: u32 = 3u;
 const CTRL_CUT: u32 = 4u;
 
 @group(0) @binding(0) var<uniform> params: Params;
-// Record r of direction d in 8 words, records[(d·records + r)·8 ..]: the vertex it updates, the
-// two it reads (x1, x2), then as f32 bits the frame (edge length, along, height) and |x3 − x1|,
-// |x3 − x2| (CornerGeometry::from_frame's values). Lane j loads word j and the lanes share them
-// by subgroupBroadcast.
+// Each vertex's records, 4 words each, from its head: the head is [its first chain's first vertex
+// | START, the vertex, its tolerance (f32 bits), the vertex's number of records]; then per stencil
+// the chain's next vertex x and the frame (edge, along, height; f32 bits) of the stencil from the
+// chain's vertex before x to x, or [a new chain's first vertex | START, …].
 @group(0) @binding(1) var records: texture_storage_2d<rgba32uint, read>;
+// Head texels in sweep order: fixed ordering l at texels l·n .. l·n + n; group g's own ordering
+// at own_base + g·n.
+@group(0) @binding(2) var orders: texture_storage_2d<r32uint, read>;
 // The source vertex of each lane of the batch (groups × LANES; NONE: an unused lane).
-@group(0) @binding(2) var<storage, read> batch_sources: array<u32>;
+@group(0) @binding(3) var<storage, read> batch_sources: array<u32>;
 
-// Distances: dist[(g·n + v)·LANES + lane].
+// Distances: texel (g·n + v)·LANES + lane.
 @group(1) @binding(0) var dist: texture_storage_2d<r32float, read_write>;
 // Per-group state (STATE_WORDS each).
 @group(1) @binding(1) var<storage, read_write> state: array<u32>;
@@ -141,8 +144,8 @@ fn seed(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec
     }
 }
 
-// Runs every running group for up to params.budget loop trips (a trip per stencil), pausing at
-// the first vertex boundary after that.
+// Runs every running group for up to params.budget loop trips, pausing at the first vertex
+// boundary after that.
 @compute @workgroup_size(8)
 fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
        @builtin(local_invocation_index) lane: u32) {
@@ -154,8 +157,8 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
     if (state[sw + S_RUNNING] == 0u) {
         return;
     }
-    let row = g * params.n;
-    let total = params.records;
+    let n = params.n;
+    let row = g * n;
     var sweep = state[sw + S_SWEEP];
     var pos = state[sw + S_POS];
     var changed = (state[sw + S_CHANGED] & (1u << lane)) != 0u;
@@ -165,18 +168,17 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
     // Set where the loop ends by itself: still false after it, llvmpipe's loop limit cut it short
     // and the group's results would be wrong; the host reports it.
     var clean = false;
-    // Sweeps; each a loop over vertices, each a loop over the vertex's records. llvmpipe runs
-    // every branch whether or not a lane takes it, so what is done once per vertex or per sweep
-    // sits in its own loop level, not behind a branch of the innermost loop.
+    // Sweeps; each a loop over vertices, each a loop over the vertex's records.
     loop {
-        let d = sweep % params.directions;
-        let first = d * total;
+        // The group's own ordering; after own_sweeps, odd sweeps take the fixed orderings in turn.
+        let own = sweep < params.own_sweeps || (sweep & 1u) == 0u;
+        let first = select((sweep / 2u) % params.lists * n, params.own_base + row, own);
         loop {
-            if (pos >= total || spent >= params.budget) {
+            if (pos >= n || spent >= params.budget) {
                 break;
             }
-            // The vertex's head: its first chain's start, the vertex, its tolerance, its records.
-            let head = textureLoad(records, texel(first + pos));
+            let at_head = textureLoad(orders, texel(first + pos)).x;
+            let head = textureLoad(records, texel(at_head));
             let v = head.y;
             let tol = bitcast<f32>(head.z);
             let count = head.w;
@@ -187,7 +189,7 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
             for (var k = 1u; k < count; k++) {
                 // The chain's next vertex and the stencil from the one before it, or (START) a
                 // new chain's first vertex.
-                let word = textureLoad(records, texel(first + pos + k));
+                let word = textureLoad(records, texel(at_head + k));
                 let t = load_dist((row + (word.x & ~START)) * LANES + lane);
                 let edge = bitcast<f32>(word.y);
                 let along = bitcast<f32>(word.z);
@@ -203,9 +205,9 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
             changed = changed || old - best > tol;
             solves += 1u;
             spent += count + 1u;
-            pos += count;
+            pos += 1u;
         }
-        if (pos < total) {
+        if (pos < n) {
             // Paused within the sweep.
             clean = true;
             break;

@@ -36,29 +36,60 @@ impl FimSolver {
     /// local solver as FIM: each stencil is evaluated when one of its inputs is accepted, so every
     /// value comes from final inputs. One pass, no convergence test; one source at a time.
     pub fn solve_marching(&self, source: u32, out: &mut [f32]) {
-        self.march(source, out, None);
+        self.march(&[source], out, None, None);
+    }
+
+    /// Every vertex in the order a march from all of `sources` at once accepts it (by increasing
+    /// distance from the nearest source), then the vertices it does not reach in increasing index.
+    /// An ordering that follows the fronts from those sources: the GPU sweep kernel sweeps a
+    /// group of nearby sources in it.
+    pub fn marching_order(&self, sources: &[u32]) -> Vec<u32> {
+        let mut order = Vec::with_capacity(self.n);
+        let mut out = vec![0.0; self.n];
+        self.march(sources, &mut out, None, Some(&mut order));
+        order.extend((0..self.n as u32).filter(|&v| !out[v as usize].is_finite()));
+        order
     }
 
     /// The march, AVX2 build where the CPU has it; returns the number of vertices accepted.
-    fn march(&self, source: u32, out: &mut [f32], stop: Option<StopRule>) -> usize {
+    fn march(
+        &self,
+        sources: &[u32],
+        out: &mut [f32],
+        stop: Option<StopRule>,
+        visited: Option<&mut Vec<u32>>,
+    ) -> usize {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2, checked just above.
-            return unsafe { self.march_avx2(source, out, stop) };
+            return unsafe { self.march_avx2(sources, out, stop, visited) };
         }
-        self.march_body(source, out, stop)
+        self.march_body(sources, out, stop, visited)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn march_avx2(&self, source: u32, out: &mut [f32], stop: Option<StopRule>) -> usize {
-        self.march_body(source, out, stop)
+    unsafe fn march_avx2(
+        &self,
+        sources: &[u32],
+        out: &mut [f32],
+        stop: Option<StopRule>,
+        visited: Option<&mut Vec<u32>>,
+    ) -> usize {
+        self.march_body(sources, out, stop, visited)
     }
 
-    /// Marches from `source` into `out` (every vertex: final values where accepted, trial or
-    /// +inf elsewhere); with a stop rule, stops once the vertices it names are accepted.
+    /// Marches from `sources` (each at 0) into `out` (every vertex: final values where accepted,
+    /// trial or +inf elsewhere); with a stop rule, stops once the vertices it names are accepted;
+    /// `visited` receives the vertices in the order they are accepted.
     #[inline(always)]
-    fn march_body(&self, source: u32, out: &mut [f32], stop: Option<StopRule>) -> usize {
+    fn march_body(
+        &self,
+        sources: &[u32],
+        out: &mut [f32],
+        stop: Option<StopRule>,
+        mut visited: Option<&mut Vec<u32>>,
+    ) -> usize {
         let n = self.n;
         // An accepted vertex holds its value negated (its sign bit is the "done" flag), so a
         // comparison `q < t[w]` with q ≥ 0 also says that w is not accepted yet. Slot n is the
@@ -71,9 +102,11 @@ impl FimSolver {
             None => usize::MAX,
         };
         let mut accepted = 0;
-        t[source as usize] = 0.0;
-        if remaining > 0 {
-            heap.push(0.0, source);
+        for &source in sources {
+            t[source as usize] = 0.0;
+            if remaining > 0 {
+                heap.push(0.0, source);
+            }
         }
         while let Some((_, v)) = heap.pop() {
             let v = v as usize;
@@ -83,6 +116,9 @@ impl FimSolver {
             }
             t[v] = -t[v];
             accepted += 1;
+            if let Some(order) = visited.as_deref_mut() {
+                order.push(v as u32);
+            }
             if let Some(s) = stop
                 && s.rank[v] > s.above
             {
@@ -199,7 +235,7 @@ impl FimSolver {
                             rank: &rank,
                             above: r as u32,
                         };
-                        self.march(order[r], &mut field, Some(stop)) as u64
+                        self.march(&[order[r]], &mut field, Some(stop), None) as u64
                     })
                     .sum();
                 tracing::debug!(cost, "sweep order candidate");
@@ -280,7 +316,7 @@ impl FimSolver {
                     rank,
                     above: rank[s as usize],
                 };
-                let a = self.march(s, row, Some(stop));
+                let a = self.march(&[s], row, Some(stop), None);
                 progress(1);
                 a as u64
             })

@@ -117,6 +117,14 @@ fn main() {
                 Ok(())
             });
             let gpu_s = t.elapsed().as_secs_f64();
+            if let Ok(st) = &stats {
+                // Vertex (tile) solves per group and vertex: the mean iterations or sweeps.
+                eprintln!(
+                    "{k}: longest batch {} iterations, {:.1} tile solves per tile",
+                    st.iterations,
+                    st.updates as f64 / (n.div_ceil(8) * n) as f64
+                );
+            }
             match stats {
                 Ok(stats) => println!(
                     "| creature | {n} | {k} | {} × {} | {gpu_s:.2} | {:.3e} | {cpu_s:.2} | {}{} | {:.2}× | {} | {} | {:.2e} | {:.2e} |",

@@ -46,6 +46,7 @@ use crate::buffers::buffer;
 use crate::device::GpuContext;
 use crate::error::{GpuError, Result};
 use crate::jacobi::{self, Jacobi};
+use crate::grouping::StencilGraph;
 use crate::lanes::{self, Lanes};
 use crate::sweep::{self, Sweep};
 
@@ -93,7 +94,7 @@ impl GpuKernel {
                 ))),
                 None => Ok(GpuKernel::Lanes),
             },
-            GpuKernel::Sweep => match sweep::unsupported(ctx, 0) {
+            GpuKernel::Sweep => match sweep::unsupported(ctx, n) {
                 Some(why) => Err(GpuError::Wgpu(format!(
                     "the sweep kernel cannot run: {why}"
                 ))),
@@ -209,6 +210,8 @@ pub struct GpuFim {
     n: usize,
     /// Each vertex's rank in the CPU engine's locality order, to group nearby sources.
     rank: Vec<u32>,
+    /// The stencil graph, to group nearby sources and order a group's sweeps.
+    graph: StencilGraph,
     options: GpuFimOptions,
     kernel: Kernel,
     dist: wgpu::Buffer,
@@ -359,6 +362,7 @@ impl GpuFim {
             n,
             options,
             rank,
+            graph: StencilGraph::new(tables),
             kernel,
             dist,
             staging,
@@ -485,7 +489,7 @@ impl GpuFim {
         match &self.kernel {
             Kernel::Jacobi(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
             Kernel::Lanes(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
-            Kernel::Sweep(k) => k.start(&self.ctx.queue, &mut enc, &lanes, self.n),
+            Kernel::Sweep(k) => k.start(&self.ctx.queue, &mut enc, &lanes),
         }
         self.ctx.queue.submit([enc.finish()]);
         (0..2).map(|rb| self.submit_chunk(rb)).collect()
@@ -543,8 +547,7 @@ impl GpuFim {
             batch_size: self.batch.min(sources.len()),
             ..Default::default()
         };
-        let mut order: Vec<usize> = (0..sources.len()).collect();
-        order.sort_by_key(|&i| (self.rank[sources[i] as usize], i));
+        let order = self.graph.group_order(sources, &self.rank);
         // The batch whose rows wait in a staging buffer.
         let mut waiting: Option<Rows> = None;
         let mut rows = Vec::new();

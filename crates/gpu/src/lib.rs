@@ -9,6 +9,7 @@ mod buffers;
 pub mod device;
 pub mod error;
 pub mod fim;
+mod grouping;
 pub mod jacobi;
 pub mod lanes;
 pub mod sweep;

@@ -1,34 +1,43 @@
 //! The sweep kernel (`shaders/fim_sweep.wgsl`): one subgroup per group of [`LANES`] sources
-//! re-solves every vertex in place, in a few fixed orderings of the mesh, until a sweep changes
-//! nothing — ordered Gauss–Seidel sweeps (the fast sweeping method on triangle meshes, Qian,
+//! re-solves every vertex in place, one ordering of the mesh after another, until a sweep changes
+//! nothing — ordered Gauss–Seidel sweeps (the fast sweeping method on triangulated surfaces: Qian,
 //! Zhang & Zhao, SIAM J. Numer. Anal. 45(1), 2007) with the CPU engine's stencils and local
 //! solver, and no active list.
 //!
-//! The orderings are intrinsic: the vertices by their geodesic distance from one of
-//! [`DIRECTIONS`] reference vertices spread over the mesh by farthest-point sampling (the CPU
-//! engine's single-source rows), each walked forwards and backwards. A front that runs along an
-//! ordering crosses the whole mesh in one sweep; on the generated 5k creature a group of 8 nearby
-//! sources converges in about 25 sweeps (a CPU model of the kernel, every pair compared with the
-//! CPU engine, max difference 2e-6).
+//! **Orderings.** The driver groups sources that are close on the mesh ([`crate::grouping`]), and
+//! each group gets its own ordering: the order in which the CPU engine's fast marching from all
+//! of the group's sources at once accepts the vertices ([`FimSolver::marching_order`]), so a sweep
+//! in it carries every front outwards as fast marching would, and what is left to correct is
+//! where the group's sources disagree. The first [`OWN_SWEEPS`] sweeps follow it; after that, odd
+//! sweeps take the mesh's fixed orderings in turn (the vertices by geodesic distance from one of
+//! [`DIRECTIONS`] reference vertices spread by farthest-point sampling, forwards and backwards),
+//! which bound the sweeps of a group whose sources lie far apart. Measured on a CPU model of the
+//! kernel (5k creature, every 6th group): fixed orderings alone 21.1 sweeps per group (max 26); a
+//! breadth-first ordering from the group's first source, alternating with them, 14.5; the
+//! marching order as above 6.2 (max 8). For 8 sources spread evenly over a 2k creature: 23.7
+//! (fixed orderings alone 18.7).
 //!
-//! Why on a software adapter: lavapipe runs a subgroup as one SIMD vector and runs the bookkeeping
-//! of an active list (per-lane masked loads and stores of values every lane shares, both sides of
-//! each branch) far slower than the solver's arithmetic — doubling the lanes kernel's stencil
-//! solves cost 5 %, doubling its activation step 56 %. Here every lane runs the same loop over the
-//! same stencils and nothing is shared but the stop: more solves, almost no bookkeeping.
+//! **Why on a software adapter.** lavapipe runs a subgroup as one SIMD vector; it runs the
+//! bookkeeping of an active list (per-lane masked loads and stores of values every lane shares,
+//! both sides of each branch) far slower than the solver's arithmetic: doubling the lanes
+//! kernel's stencil solves cost 5 %, doubling its activation step 56 %. Here every lane runs the
+//! same loops over the same stencils: more solves, almost no bookkeeping. Three things made it
+//! fast on llvmpipe, each measured: every table in a texture (an image load is one vector gather,
+//! a storage-buffer load a loop over the lanes: 2× on the whole kernel); a vertex's stencils as
+//! chains around its fan, so a stencil loads one new distance, not two; and the work done once per
+//! vertex or per sweep in its own loop level (llvmpipe runs every branch whether a lane takes it
+//! or not).
 //!
-//! A group pauses at a vertex boundary once it has spent its budget of loop trips (one per
-//! stencil) and the host re-dispatches until every group has converged: Mesa's llvmpipe silently
+//! **Loop budget.** A group pauses at a vertex boundary once it has spent its budget of loop
+//! trips and the host re-dispatches until every group has converged: Mesa's llvmpipe silently
 //! ends all loops of an invocation after [`crate::lanes::LOOP_TRIPS`] trips (see
 //! [`crate::lanes`]). Should the limit still cut a dispatch short, the solve fails with an error
 //! instead of returning wrong rows.
 
-use isoscope_geodesic::local_solver::CornerGeometry;
 use isoscope_geodesic::{FimSolver, StencilTables};
+use rayon::prelude::*;
 
-use crate::buffers::{
-    bind_group, buffer, groups_2d, pipeline, storage_entry, uniform_entry, upload,
-};
+use crate::buffers::{buffer, groups_2d, pipeline, storage_entry, uniform_entry};
 use crate::error::{GpuError, Result};
 use crate::fim::{CTRL_WORDS, LANES};
 use crate::lanes::LOOP_TRIPS;
@@ -36,17 +45,24 @@ use crate::lanes::LOOP_TRIPS;
 /// The WGSL source of the sweep kernels.
 pub const FIM_SWEEP_WGSL: &str = include_str!("../../../shaders/fim_sweep.wgsl");
 
-/// Orderings of the vertices (each swept forwards and backwards).
+/// Reference vertices of the fixed orderings (each swept forwards and backwards).
 pub const DIRECTIONS: usize = 4;
 
-/// Device bytes per (source, vertex) pair besides the distance: none.
-pub(crate) const EXTRA_BYTES_PER_PAIR: u64 = 0;
+/// Sweeps of a group in its own ordering before it alternates with the fixed orderings.
+pub const OWN_SWEEPS: u32 = 6;
 
-/// Storage buffers the kernel binds in one stage.
-const STORAGE_BINDINGS: u32 = 6;
+/// Device bytes per (source, vertex) pair besides the distance: a lane's share of its group's
+/// own ordering (4 bytes per group and vertex), rounded up.
+pub(crate) const EXTRA_BYTES_PER_PAIR: u64 = 1;
 
-/// Bytes of one stencil record.
-const RECORD_BYTES: u64 = 32;
+/// Storage buffers the kernel binds in one stage (its tables are textures).
+const STORAGE_BINDINGS: u32 = 3;
+
+/// Storage textures the kernel binds in one stage.
+const STORAGE_TEXTURES: u32 = 3;
+
+/// Widest texture row used (texels).
+const MAX_WIDTH: u32 = 1 << 14;
 
 const CTRL_RUNNING: usize = 0;
 const CTRL_SWEEPS: usize = 1;
@@ -54,28 +70,32 @@ const CTRL_UPDATES_LO: usize = 2;
 const CTRL_UPDATES_HI: usize = 3;
 const CTRL_CUT: usize = 4;
 
+/// Marks a record as a chain's start (see the shader's `records`).
+const START: u32 = 1 << 31;
+
 #[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 struct Params {
     n: u32,
     groups: u32,
-    records: u32,
-    directions: u32,
+    lists: u32,
+    own_base: u32,
     budget: u32,
     width_log2: u32,
-    _pad: [u32; 2],
+    own_sweeps: u32,
+    _pad: u32,
 }
 
-/// Why the sweep kernel cannot run on `ctx` for `stencils` stencils, if it cannot: subgroup
-/// operations with subgroups of at least [`LANES`] invocations, enough storage bindings, and the
-/// records of all orderings within one binding.
-pub fn unsupported(ctx: &crate::GpuContext, stencils: u64) -> Option<String> {
+/// Why the sweep kernel cannot run on `ctx` for `n` vertices, if it cannot: subgroup operations
+/// with subgroups of at least [`LANES`] invocations, enough storage buffers and textures, vertex
+/// ids below the chain-start bit, and the tables within one texture.
+pub fn unsupported(ctx: &crate::GpuContext, n: usize) -> Option<String> {
     let name = &ctx.info.name;
-    let records = stencils * DIRECTIONS as u64 * RECORD_BYTES;
-    let binding = ctx
-        .limits
-        .max_storage_buffer_binding_size
-        .min(ctx.limits.max_buffer_size);
+    let limits = &ctx.limits;
+    let width = texture_width(limits) as u64;
+    // The largest table: the fixed orderings and one group's own ordering, or the records (about
+    // 7 per vertex on a closed mesh; checked exactly when they are built).
+    let rows = ((2 * DIRECTIONS as u64 + 1) * n as u64).div_ceil(width);
     if !ctx.features.contains(wgpu::Features::SUBGROUP) {
         Some(format!("{name} has no subgroup operations"))
     } else if ctx.info.subgroup_min_size < LANES as u32 {
@@ -83,27 +103,39 @@ pub fn unsupported(ctx: &crate::GpuContext, stencils: u64) -> Option<String> {
             "{name} has subgroups of {}, fewer than the {LANES} lanes of a group",
             ctx.info.subgroup_min_size
         ))
-    } else if ctx.limits.max_storage_buffers_per_shader_stage < STORAGE_BINDINGS {
+    } else if limits.max_storage_buffers_per_shader_stage < STORAGE_BINDINGS
+        || limits.max_storage_textures_per_shader_stage < STORAGE_TEXTURES
+    {
         Some(format!(
-            "{name} allows {} storage buffers per shader stage, the kernel binds {STORAGE_BINDINGS}",
-            ctx.limits.max_storage_buffers_per_shader_stage
+            "{name} allows {} storage buffers and {} storage textures per shader stage, the kernel binds {STORAGE_BINDINGS} and {STORAGE_TEXTURES}",
+            limits.max_storage_buffers_per_shader_stage,
+            limits.max_storage_textures_per_shader_stage
         ))
-    } else if records > binding {
+    } else if n as u64 >= START as u64 {
+        Some(format!("{n} vertices: records keep vertex ids in 31 bits"))
+    } else if rows > limits.max_texture_dimension_2d as u64 {
         Some(format!(
-            "the stencil records of {DIRECTIONS} orderings take {records} bytes, more than one binding of {name} ({binding})"
+            "the orderings of {n} vertices need {rows} rows of {width} texels, {name} allows {}",
+            limits.max_texture_dimension_2d
         ))
     } else {
         None
     }
 }
 
-/// The sweep orderings of `solver`'s mesh: for each of [`DIRECTIONS`] reference vertices (the
+/// Texels per texture row: the widest power of two the device allows, at most [`MAX_WIDTH`].
+fn texture_width(limits: &wgpu::Limits) -> u32 {
+    let w = limits.max_texture_dimension_2d.clamp(1, MAX_WIDTH);
+    1 << (31 - w.leading_zeros())
+}
+
+/// The fixed orderings of `solver`'s mesh: for each of [`DIRECTIONS`] reference vertices (the
 /// first the farthest from vertex 0, each next the farthest from those before), the vertices by
-/// geodesic distance from it (unreached ones last), ties by index.
+/// geodesic distance from it (unreached ones last, ties by index), then the same backwards.
 pub fn orderings(solver: &FimSolver) -> Vec<Vec<u32>> {
     let n = solver.vertex_count();
     if n == 0 {
-        return vec![Vec::new(); DIRECTIONS];
+        return vec![Vec::new(); 2 * DIRECTIONS];
     }
     let farthest = |d: &[f32]| -> u32 {
         (0..n)
@@ -135,33 +167,31 @@ pub fn orderings(solver: &FimSolver) -> Vec<Vec<u32>> {
 /// distance per stencil. Each chain is its first vertex, then per step the next vertex and the
 /// frame (edge, along, height) of the stencil from the one before it, oriented so that x1 is the
 /// one before.
-fn chains(tables: &StencilTables, v: usize) -> Vec<(u32, Vec<(u32, [f32; 3])>)> {
+pub fn chains(tables: &StencilTables, v: usize) -> Vec<(u32, Vec<(u32, [f32; 3])>)> {
     let range = tables.stencil_offsets[v] as usize..tables.stencil_offsets[v + 1] as usize;
     let mut unused: Vec<usize> = range.collect();
     let mut out = Vec::new();
-    let degree = |unused: &[usize], x: u32| {
+    let odd = |unused: &[usize], x: u32| {
         unused
             .iter()
-            .map(|&s| {
-                let [a, b] = tables.stencil_inputs[s];
-                (a == x) as usize + (b == x) as usize
-            })
+            .map(|&s| tables.stencil_inputs[s].iter().filter(|&&y| y == x).count())
             .sum::<usize>()
+            % 2
+            == 1
     };
-    while !unused.is_empty() {
-        // Start where a chain must end (an odd number of stencils left), else anywhere.
-        let ends: Vec<u32> = unused
+    while let Some(&any) = unused.first() {
+        // Start where a chain must end (an odd number of stencils left there), else anywhere.
+        let first = unused
             .iter()
             .flat_map(|&s| tables.stencil_inputs[s])
-            .collect();
-        let first = ends
-            .iter()
-            .copied()
-            .find(|&x| degree(&unused, x) % 2 == 1)
-            .unwrap_or(ends[0]);
+            .find(|&x| odd(&unused, x))
+            .unwrap_or(tables.stencil_inputs[any][0]);
         let mut at = first;
         let mut steps = Vec::new();
-        while let Some(i) = unused.iter().position(|&s| tables.stencil_inputs[s].contains(&at)) {
+        while let Some(i) = unused
+            .iter()
+            .position(|&s| tables.stencil_inputs[s].contains(&at))
+        {
             let s = unused.swap_remove(i);
             let [a, b] = tables.stencil_inputs[s];
             let [edge, along, height, _] = tables.stencil_frames[s];
@@ -178,43 +208,76 @@ fn chains(tables: &StencilTables, v: usize) -> Vec<(u32, Vec<(u32, [f32; 3])>)> 
     out
 }
 
-/// Marks a record as a chain's start: its first word is the chain's first vertex with this bit,
-/// the second the vertex updated, the third its tolerance.
-const START: u32 = 1 << 31;
-
-/// The stencil records of every ordering, in sweep order, 4 words each: per vertex, per chain
-/// ([`chains`]) a start record, then per step the next vertex and the frame as f32 bits. Every
-/// ordering has the same number of records.
-pub fn sweep_records(tables: &StencilTables, orders: &[Vec<u32>]) -> Vec<[u32; 4]> {
+/// Every vertex's records, 4 words each (the shader's `records`), and where each vertex's head
+/// is: per chain ([`chains`]) a start, then per step the next vertex and the frame as f32 bits;
+/// the vertex's first start is its head (vertex, tolerance, number of records). A vertex no
+/// stencil updates gets a head that reads itself.
+pub fn vertex_records(tables: &StencilTables) -> (Vec<[u32; 4]>, Vec<u32>) {
     let n = tables.tolerance.len();
-    let per_vertex: Vec<Vec<[u32; 4]>> = (0..n)
-        .map(|v| {
-            let mut recs = Vec::new();
-            for (first, steps) in chains(tables, v) {
-                recs.push([first | START, v as u32, tables.tolerance[v].to_bits(), 0]);
-                for (x, [edge, along, height]) in steps {
-                    recs.push([x, edge.to_bits(), along.to_bits(), height.to_bits()]);
-                }
+    let mut records = Vec::new();
+    let mut heads = Vec::with_capacity(n);
+    for v in 0..n {
+        let head = records.len();
+        heads.push(head as u32);
+        let (vid, tol) = (v as u32, tables.tolerance[v].to_bits());
+        for (first, steps) in chains(tables, v) {
+            records.push([first | START, vid, tol, 0]);
+            for (x, [edge, along, height]) in steps {
+                records.push([x, edge.to_bits(), along.to_bits(), height.to_bits()]);
             }
-            if recs.is_empty() {
-                // A vertex no stencil updates (isolated): a head reading itself.
-                recs.push([v as u32 | START, v as u32, 0, 0]);
-            }
-            let count = recs.len() as u32;
-            recs[0][3] = count;
-            recs
-        })
-        .collect();
-    let mut out = Vec::new();
-    for order in orders {
-        for &v in order {
-            out.extend_from_slice(&per_vertex[v as usize]);
         }
+        if records.len() == head {
+            records.push([vid | START, vid, tol, 0]);
+        }
+        records[head][3] = (records.len() - head) as u32;
     }
-    out
+    (records, heads)
 }
 
-/// The sweep kernel's pipelines, buffers and bind groups, for the largest batch.
+/// A 2D texture of `rows` rows of `width` texels.
+fn texture(
+    device: &wgpu::Device,
+    label: &str,
+    width: u32,
+    rows: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height: rows,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// A compute-stage storage-texture layout entry.
+fn storage_texture_entry(
+    binding: u32,
+    format: wgpu::TextureFormat,
+    access: wgpu::StorageTextureAccess,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::StorageTexture {
+            access,
+            format,
+            view_dimension: wgpu::TextureViewDimension::D2,
+        },
+        count: None,
+    }
+}
+
+/// The sweep kernel's pipelines, textures and bind groups, for the largest batch.
 pub(crate) struct Sweep {
     fill: wgpu::ComputePipeline,
     seed: wgpu::ComputePipeline,
@@ -222,19 +285,26 @@ pub(crate) struct Sweep {
     params: wgpu::Buffer,
     sources: wgpu::Buffer,
     ctrl: wgpu::Buffer,
-    records: u32,
+    /// The fixed orderings, then each group's own ordering, as head texels.
+    orders: wgpu::Texture,
+    /// The distances, texel (g·n + v)·8 + lane.
+    dist: wgpu::Texture,
+    /// Where each vertex's head is in the records.
+    heads: Vec<u32>,
+    /// The CPU engine's solver, whose fast marching orders each group's own sweeps.
+    solver: FimSolver,
+    /// First row of the groups' own orderings in `orders`.
+    own_row: u32,
+    width_log2: u32,
     /// Loop trips of a group per dispatch.
     budget: u32,
-    width_log2: u32,
-    /// The distances, texel (g·n + v)·8 + lane in rows of 2^width_log2.
-    dist: wgpu::Texture,
     group0: wgpu::BindGroup,
     group1: wgpu::BindGroup,
 }
 
 impl Sweep {
-    /// Compiles the kernels and allocates the buffers for `lanes_total` sources, binding the
-    /// driver's distance and control buffers.
+    /// Compiles the kernels and builds the tables and textures for `lanes_total` sources,
+    /// binding the driver's control buffer.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn new(
         device: &wgpu::Device,
@@ -246,7 +316,65 @@ impl Sweep {
         ctrl: &wgpu::Buffer,
         loop_budget: Option<u32>,
     ) -> Result<Self> {
+        use wgpu::StorageTextureAccess as A;
+        use wgpu::TextureFormat as F;
+        use wgpu::TextureUsages as T;
         let n = tables.tolerance.len();
+        let width = texture_width(limits);
+        let width_log2 = width.trailing_zeros();
+        let rows = |texels: u64, what: &str| -> Result<u32> {
+            let r = texels.div_ceil(width as u64).max(1);
+            if r > limits.max_texture_dimension_2d as u64 {
+                return Err(GpuError::TooLarge(format!(
+                    "the sweep kernel's {what} need {r} rows of {width} texels; the device allows {}",
+                    limits.max_texture_dimension_2d
+                )));
+            }
+            Ok(r as u32)
+        };
+        let (records, heads) = vertex_records(tables);
+        let record_rows = rows(records.len() as u64, "stencil records")?;
+        let groups = lanes_total / LANES as u64;
+        let lists = orderings(solver);
+        let own_row = rows((lists.len() * n) as u64, "orderings")?;
+        let order_rows = own_row + rows(groups * n as u64, "orderings")?;
+        rows(order_rows as u64 * width as u64, "orderings")?;
+        let dist_rows = rows(lanes_total * n as u64, "distances")?;
+
+        let mut words: Vec<u32> = records.iter().flatten().copied().collect();
+        words.resize(record_rows as usize * width as usize * 4, 0);
+        let record_tex = texture(
+            device,
+            "sweep records",
+            width,
+            record_rows,
+            F::Rgba32Uint,
+            T::STORAGE_BINDING | T::COPY_DST,
+        );
+        write_rows(queue, &record_tex, 0, width, 16, &words);
+        let orders = texture(
+            device,
+            "sweep orderings",
+            width,
+            order_rows,
+            F::R32Uint,
+            T::STORAGE_BINDING | T::COPY_DST,
+        );
+        let mut fixed: Vec<u32> = lists
+            .iter()
+            .flatten()
+            .map(|&v| heads[v as usize])
+            .collect();
+        fixed.resize(own_row as usize * width as usize, 0);
+        write_rows(queue, &orders, 0, width, 4, &fixed);
+        let dist = texture(
+            device,
+            "sweep distances",
+            width,
+            dist_rows,
+            F::R32Float,
+            T::STORAGE_BINDING | T::COPY_SRC,
+        );
 
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("fim_sweep.wgsl"),
@@ -256,32 +384,15 @@ impl Sweep {
             label: Some("fim sweep mesh"),
             entries: &[
                 uniform_entry(0),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::StorageTexture {
-                        access: wgpu::StorageTextureAccess::ReadOnly,
-                        format: wgpu::TextureFormat::Rgba32Uint,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                    },
-                    count: None,
-                },
-                storage_entry(2, true),
+                storage_texture_entry(1, F::Rgba32Uint, A::ReadOnly),
+                storage_texture_entry(2, F::R32Uint, A::ReadOnly),
+                storage_entry(3, true),
             ],
         });
         let bgl1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("fim sweep batch"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::StorageTexture {
-                        access: wgpu::StorageTextureAccess::ReadWrite,
-                        format: wgpu::TextureFormat::R32Float,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                    },
-                    count: None,
-                },
+                storage_texture_entry(0, F::R32Float, A::ReadWrite),
                 storage_entry(1, false),
                 storage_entry(2, false),
             ],
@@ -292,14 +403,15 @@ impl Sweep {
             immediate_size: 0,
         });
         use wgpu::BufferUsages as U;
-        let groups = lanes_total / LANES as u64;
-        // A group pauses at the first vertex boundary after its budget: at most a vertex's
-        // stencils and the end of a sweep beyond it.
-        let step = (0..n)
-            .map(|v| tables.stencil_offsets[v + 1] - tables.stencil_offsets[v])
+        // A group pauses at the first vertex boundary after its budget: one vertex's trips and
+        // the end of a sweep beyond it. Half the limit is kept in reserve.
+        let step = records
+            .iter()
+            .filter(|r| r[0] & START != 0 && r[3] != 0)
+            .map(|r| r[3] + 1)
             .max()
-            .unwrap_or(0)
-            + 2;
+            .unwrap_or(1)
+            + 1;
         let most = (LOOP_TRIPS.saturating_sub(step) / 2).max(1);
         let budget = loop_budget.map_or(most, |b| b.max(1));
         let params = buffer(device, "sweep params", 32, U::UNIFORM | U::COPY_DST);
@@ -309,63 +421,9 @@ impl Sweep {
             4 * lanes_total,
             U::STORAGE | U::COPY_DST,
         );
-        let width = limits.max_texture_dimension_2d.min(1 << 14);
-        let width_log2 = 31 - width.leading_zeros();
-        let width = 1u32 << width_log2;
-        let recs = sweep_records(tables, &orderings(solver));
-        let record_texels = recs.len() as u64;
-        let records = u32::try_from(recs.len() / (2 * DIRECTIONS)).map_err(|_| {
-            GpuError::TooLarge(format!("{} stencil records do not fit 32-bit indices", recs.len()))
-        })?;
-        let rows = |texels: u64| -> Result<u32> {
-            let h = texels.div_ceil(width as u64).max(1);
-            if h > limits.max_texture_dimension_2d as u64 {
-                return Err(GpuError::TooLarge(format!(
-                    "{texels} texels do not fit a texture of {width} × {}",
-                    limits.max_texture_dimension_2d
-                )));
-            }
-            Ok(h as u32)
-        };
-        let record_rows = rows(record_texels)?;
-        let mut words: Vec<u32> = recs.iter().flatten().copied().collect();
-        words.resize(record_rows as usize * width as usize * 4, 0);
-        use wgpu::util::DeviceExt;
-        let record_tex = device.create_texture_with_data(
-            queue,
-            &wgpu::TextureDescriptor {
-                label: Some("sweep records"),
-                size: wgpu::Extent3d {
-                    width,
-                    height: record_rows,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba32Uint,
-                usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            },
-            wgpu::util::TextureDataOrder::LayerMajor,
-            bytemuck::cast_slice(&words),
-        );
-        let dist = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("sweep distances"),
-            size: wgpu::Extent3d {
-                width,
-                height: rows(lanes_total * n as u64)?,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::R32Float,
-            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
         let state = buffer(device, "group states", 16 * groups, U::STORAGE);
         let record_view = record_tex.create_view(&Default::default());
+        let order_view = orders.create_view(&Default::default());
         let dist_view = dist.create_view(&Default::default());
         let group0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("fim sweep mesh"),
@@ -381,6 +439,10 @@ impl Sweep {
                 },
                 wgpu::BindGroupEntry {
                     binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&order_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
                     resource: sources.as_entire_binding(),
                 },
             ],
@@ -410,33 +472,54 @@ impl Sweep {
             params,
             sources,
             ctrl: ctrl.clone(),
-            records,
-            budget,
-            width_log2,
+            orders,
             dist,
+            heads,
+            solver: solver.clone(),
+            own_row,
+            width_log2,
+            budget,
             group0,
             group1,
         })
     }
 
-    /// Uploads a batch's sources (`lanes`: whole tiles, unused lanes `u32::MAX`) and records its
-    /// initialisation.
+    /// Uploads a batch's sources (`lanes`: whole tiles, unused lanes `u32::MAX`) and the groups'
+    /// own orderings, and records the batch's initialisation.
     pub(crate) fn start(
         &self,
         queue: &wgpu::Queue,
         enc: &mut wgpu::CommandEncoder,
         lanes: &[u32],
-        n: usize,
     ) {
+        let n = self.heads.len();
         let groups = (lanes.len() / LANES) as u32;
+        let width = 1usize << self.width_log2;
+        // Each group's own ordering: fast marching from all its sources at once.
+        let per_group: Vec<Vec<u32>> = lanes
+            .par_chunks(LANES)
+            .map(|tile| {
+                let used: Vec<u32> = tile.iter().copied().filter(|&s| s != u32::MAX).collect();
+                let order = if used.is_empty() {
+                    (0..n as u32).collect()
+                } else {
+                    self.solver.marching_order(&used)
+                };
+                order.into_iter().map(|v| self.heads[v as usize]).collect()
+            })
+            .collect();
+        let mut own: Vec<u32> = per_group.concat();
+        own.resize(own.len().div_ceil(width).max(1) * width, 0);
+        write_rows(queue, &self.orders, self.own_row, width as u32, 4, &own);
         let params = Params {
             n: n as u32,
             groups,
-            records: self.records,
-            directions: 2 * DIRECTIONS as u32,
+            lists: 2 * DIRECTIONS as u32,
+            own_base: self.own_row << self.width_log2,
             budget: self.budget,
             width_log2: self.width_log2,
-            _pad: [0; 2],
+            own_sweeps: OWN_SWEEPS,
+            _pad: 0,
         };
         queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&self.sources, 0, bytemuck::cast_slice(lanes));
@@ -477,12 +560,12 @@ impl Sweep {
         }
     }
 
-    /// Records the copy of the first `pairs` distances into `out` (as the driver's buffer lays
-    /// them out).
+    /// Records the copy of the first `pairs` distances into `out`, laid out as the driver's
+    /// distance buffer (tile-major, 8 lanes per vertex).
     pub(crate) fn copy_out(&self, enc: &mut wgpu::CommandEncoder, out: &wgpu::Buffer, pairs: u64) {
         let width = 1u64 << self.width_log2;
         let (full, rest) = (pairs / width, pairs % width);
-        let copy = |enc: &mut wgpu::CommandEncoder, y: u64, w: u64, h: u64| {
+        let mut copy = |y: u64, w: u64, h: u64| {
             enc.copy_texture_to_buffer(
                 wgpu::TexelCopyTextureInfo {
                     texture: &self.dist,
@@ -510,19 +593,19 @@ impl Sweep {
             );
         };
         if full > 0 {
-            copy(enc, 0, width, full);
+            copy(0, width, full);
         }
         if rest > 0 {
-            copy(enc, full, rest, 1);
+            copy(full, rest, 1);
         }
     }
 
-    /// (sweeps, stencil solves ÷ 8 … as tile solves) once the control words say every group has
-    /// converged; an error where the device's loop limit cut a dispatch short.
+    /// (sweeps, vertex solves) once the control words say every group has converged; an error
+    /// where the device's loop limit cut a dispatch short (the rows would be wrong).
     pub(crate) fn converged(words: &[u32; CTRL_WORDS]) -> Result<Option<(u32, u64)>> {
         if words[CTRL_CUT] != 0 {
             return Err(GpuError::Wgpu(format!(
-                "the sweep kernel's loop was cut short {} times (the driver's limit on loop trips per invocation; lower GpuFimOptions::loop_budget or use the Jacobi kernel)",
+                "the sweep kernel's loops were cut short {} times (the driver's limit on loop trips per invocation; lower GpuFimOptions::loop_budget or use the Jacobi kernel)",
                 words[CTRL_CUT]
             )));
         }
@@ -531,4 +614,36 @@ impl Sweep {
             (words[CTRL_SWEEPS], updates)
         }))
     }
+}
+
+/// Writes whole rows of `texels` (each `texel_bytes` wide) into `tex` from row `row`.
+fn write_rows<T: bytemuck::Pod>(
+    queue: &wgpu::Queue,
+    tex: &wgpu::Texture,
+    row: u32,
+    width: u32,
+    texel_bytes: u32,
+    texels: &[T],
+) {
+    let bytes: &[u8] = bytemuck::cast_slice(texels);
+    let rows = (bytes.len() / (width * texel_bytes) as usize) as u32;
+    queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: tex,
+            mip_level: 0,
+            origin: wgpu::Origin3d { x: 0, y: row, z: 0 },
+            aspect: wgpu::TextureAspect::All,
+        },
+        bytes,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(width * texel_bytes),
+            rows_per_image: None,
+        },
+        wgpu::Extent3d {
+            width,
+            height: rows,
+            depth_or_array_layers: 1,
+        },
+    );
 }
