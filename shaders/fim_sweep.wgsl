@@ -26,11 +26,12 @@ struct Params {
     lists: u32,
     // Texel where the groups' own orderings begin in `orders`.
     own_base: u32,
-    // Loop trips (one per vertex and one per record) a group may spend in one dispatch before it
-    // pauses at a vertex boundary; the host re-dispatches until all groups converge. Mesa's
-    // llvmpipe ends all loops of an invocation silently after 65535 trips in all
-    // (LP_MAX_TGSI_LOOP_ITERATIONS), so the driver keeps this well below that; on any device it
-    // bounds the time of a dispatch.
+    // Loop trips a group may spend in one dispatch before it pauses at a vertex boundary; the host
+    // re-dispatches until all groups converge. Mesa's llvmpipe ends all loops of an invocation
+    // silently once they have run 65535 trips in all (LP_MAX_TGSI_LOOP_ITERATIONS, one counter
+    // for every loop, a trip counted also where no lane runs the body), so the driver keeps this
+    // well below that; on any device it bounds the time of a dispatch. A vertex costs its record
+    // count plus one (the inner loop's trips, its exit trip included, and the vertex's own).
     budget: u32,
     // log2 of the row width of every texture.
     width_log2: u32,
@@ -165,9 +166,11 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
     var running = 1u;
     var spent = 0u;
     var solves = 0u;
-    // Set where the loop ends by itself: still false after it, llvmpipe's loop limit cut it short
-    // and the group's results would be wrong; the host reports it.
+    // llvmpipe's loop limit ends every loop of the invocation at its next trip once it is spent,
+    // as if it had exited: `clean` is set only where the outer loop exits by itself, `cut` where
+    // an inner loop ended without its exit condition. Either way the host reports it.
     var clean = false;
+    var cut = false;
     // Sweeps; each a loop over vertices, each a loop over the vertex's records.
     loop {
         // The group's own ordering; after own_sweeps, odd sweeps take the fixed orderings in turn.
@@ -186,7 +189,11 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
             let old = load_dist(at);
             var best = old;
             var prev = load_dist((row + (head.x & ~START)) * LANES + lane);
-            for (var k = 1u; k < count; k++) {
+            var k = 1u;
+            loop {
+                if (k >= count) {
+                    break;
+                }
                 // The chain's next vertex and the stencil from the one before it, or (START) a
                 // new chain's first vertex.
                 let word = textureLoad(records, texel(at_head + k));
@@ -200,13 +207,17 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
                 let q = local_update(edge, along, height, 1.0 / edge, d1, d2, prev, t);
                 best = select(min(best, q), best, (word.x & START) != 0u);
                 prev = t;
+                k += 1u;
             }
+            // The limit ends a loop without its exit condition.
+            cut = cut || k < count;
             store_dist(at, best);
             changed = changed || old - best > tol;
             solves += 1u;
             spent += count + 1u;
             pos += 1u;
         }
+        cut = cut || (pos < n && spent < params.budget);
         if (pos < n) {
             // Paused within the sweep.
             clean = true;
@@ -234,7 +245,7 @@ fn run(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3
         state[sw + S_SWEEP] = sweep;
         state[sw + S_POS] = pos;
         state[sw + S_CHANGED] = mine;
-        if (!clean) {
+        if (!clean || cut) {
             atomicAdd(&ctrl[CTRL_CUT], 1u);
         }
         atomicMax(&ctrl[CTRL_SWEEPS], sweep);

@@ -79,7 +79,10 @@ fn main() {
         let kernels: Vec<GpuKernel> = [GpuKernel::Jacobi, GpuKernel::Lanes, GpuKernel::Sweep]
             .into_iter()
             .filter(|k| k.resolve(&ctx, n).is_ok())
-            .filter(|k| only.as_ref().is_none_or(|o| o.split(',').any(|x| x == k.name())))
+            .filter(|k| {
+                only.as_ref()
+                    .is_none_or(|o| o.split(',').any(|x| x == k.name()))
+            })
             .collect();
         for kernel in kernels {
             let k = kernel.name();

@@ -45,13 +45,14 @@ use isoscope_mesh::{Topology, TriMesh};
 use crate::buffers::buffer;
 use crate::device::GpuContext;
 use crate::error::{GpuError, Result};
-use crate::jacobi::{self, Jacobi};
 use crate::grouping::StencilGraph;
+use crate::jacobi::{self, Jacobi};
 use crate::lanes::{self, Lanes};
 use crate::sweep::{self, Sweep};
 
 pub use crate::jacobi::FIM_WGSL;
 pub use crate::lanes::FIM_LANES_WGSL;
+pub use crate::sweep::FIM_SWEEP_WGSL;
 
 /// Sources per tile: the lanes that share a vertex.
 pub const LANES: usize = 8;
@@ -66,7 +67,7 @@ pub(crate) const CTRL_WORDS: usize = 8;
 /// Which kernel iterates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum GpuKernel {
-    /// The lanes kernel on a software adapter where it is supported, the Jacobi kernel otherwise.
+    /// The sweep kernel on a software adapter where it is supported, the Jacobi kernel otherwise.
     #[default]
     Auto,
     /// Whole-batch Jacobi iterations ([`crate::jacobi`]).
@@ -83,11 +84,13 @@ impl GpuKernel {
     /// The kernel this choice runs on `ctx` for `n` vertices.
     pub fn resolve(self, ctx: &GpuContext, n: usize) -> Result<GpuKernel> {
         match self {
-            GpuKernel::Auto => Ok(if ctx.is_software() && lanes::supported(ctx, n) {
-                GpuKernel::Lanes
-            } else {
-                GpuKernel::Jacobi
-            }),
+            GpuKernel::Auto => Ok(
+                if ctx.is_software() && sweep::unsupported(ctx, n).is_none() {
+                    GpuKernel::Sweep
+                } else {
+                    GpuKernel::Jacobi
+                },
+            ),
             GpuKernel::Lanes => match lanes::unsupported(ctx, n) {
                 Some(why) => Err(GpuError::Wgpu(format!(
                     "the lanes kernel cannot run: {why}"
@@ -227,7 +230,8 @@ pub struct GpuFim {
 /// Sources per batch for `n` vertices on `ctx` under `options`: every per-pair buffer within one
 /// storage binding and the largest buffer, all of them within the memory budget.
 pub fn batch_size(ctx: &GpuContext, n: usize, options: &GpuFimOptions) -> Result<usize> {
-    let per_pair = options.kernel.resolve(ctx, n)?.device_bytes_per_pair();
+    let kind = options.kernel.resolve(ctx, n)?;
+    let per_pair = kind.device_bytes_per_pair();
     let n64 = n.max(1) as u64;
     let binding = ctx
         .limits
@@ -253,8 +257,15 @@ pub fn batch_size(ctx: &GpuContext, n: usize, options: &GpuFimOptions) -> Result
         )));
     }
     let s = options.max_batch.map_or(s, |m| (m as u64).min(s));
-    // Whole tiles, unless fewer sources are asked for (the tile is then padded).
     let lanes = LANES as u64;
+    // The sweep kernel's rows depend on which sources share a group (within the tolerance):
+    // whole groups, whatever the batch, keep them independent of the batch size.
+    let s = if kind == GpuKernel::Sweep {
+        s.max(lanes)
+    } else {
+        s
+    };
+    // Whole tiles, unless fewer sources are asked for (the tile is then padded).
     Ok(if s >= lanes {
         s / lanes * lanes
     } else {
@@ -303,7 +314,13 @@ impl GpuFim {
         use wgpu::BufferUsages as U;
         let lanes_total = (batch.div_ceil(LANES) * LANES) as u64;
         let pairs = lanes_total * n as u64;
-        let dist = buffer(device, "distances", 4 * pairs, U::STORAGE | U::COPY_SRC);
+        // The sweep kernel keeps its distances in a texture of its own.
+        let dist_bytes = if kind == GpuKernel::Sweep {
+            16
+        } else {
+            4 * pairs
+        };
+        let dist = buffer(device, "distances", dist_bytes, U::STORAGE | U::COPY_SRC);
         let ctrl = buffer(
             device,
             "control",

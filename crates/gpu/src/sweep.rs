@@ -132,7 +132,7 @@ fn texture_width(limits: &wgpu::Limits) -> u32 {
 /// The fixed orderings of `solver`'s mesh: for each of [`DIRECTIONS`] reference vertices (the
 /// first the farthest from vertex 0, each next the farthest from those before), the vertices by
 /// geodesic distance from it (unreached ones last, ties by index), then the same backwards.
-pub fn orderings(solver: &FimSolver) -> Vec<Vec<u32>> {
+pub(crate) fn orderings(solver: &FimSolver) -> Vec<Vec<u32>> {
     let n = solver.vertex_count();
     if n == 0 {
         return vec![Vec::new(); 2 * DIRECTIONS];
@@ -167,7 +167,7 @@ pub fn orderings(solver: &FimSolver) -> Vec<Vec<u32>> {
 /// distance per stencil. Each chain is its first vertex, then per step the next vertex and the
 /// frame (edge, along, height) of the stencil from the one before it, oriented so that x1 is the
 /// one before.
-pub fn chains(tables: &StencilTables, v: usize) -> Vec<(u32, Vec<(u32, [f32; 3])>)> {
+pub(crate) fn chains(tables: &StencilTables, v: usize) -> Vec<(u32, Vec<(u32, [f32; 3])>)> {
     let range = tables.stencil_offsets[v] as usize..tables.stencil_offsets[v + 1] as usize;
     let mut unused: Vec<usize> = range.collect();
     let mut out = Vec::new();
@@ -212,7 +212,7 @@ pub fn chains(tables: &StencilTables, v: usize) -> Vec<(u32, Vec<(u32, [f32; 3])
 /// is: per chain ([`chains`]) a start, then per step the next vertex and the frame as f32 bits;
 /// the vertex's first start is its head (vertex, tolerance, number of records). A vertex no
 /// stencil updates gets a head that reads itself.
-pub fn vertex_records(tables: &StencilTables) -> (Vec<[u32; 4]>, Vec<u32>) {
+pub(crate) fn vertex_records(tables: &StencilTables) -> (Vec<[u32; 4]>, Vec<u32>) {
     let n = tables.tolerance.len();
     let mut records = Vec::new();
     let mut heads = Vec::with_capacity(n);
@@ -360,11 +360,7 @@ impl Sweep {
             F::R32Uint,
             T::STORAGE_BINDING | T::COPY_DST,
         );
-        let mut fixed: Vec<u32> = lists
-            .iter()
-            .flatten()
-            .map(|&v| heads[v as usize])
-            .collect();
+        let mut fixed: Vec<u32> = lists.iter().flatten().map(|&v| heads[v as usize]).collect();
         fixed.resize(own_row as usize * width as usize, 0);
         write_rows(queue, &orders, 0, width, 4, &fixed);
         let dist = texture(
@@ -486,12 +482,7 @@ impl Sweep {
 
     /// Uploads a batch's sources (`lanes`: whole tiles, unused lanes `u32::MAX`) and the groups'
     /// own orderings, and records the batch's initialisation.
-    pub(crate) fn start(
-        &self,
-        queue: &wgpu::Queue,
-        enc: &mut wgpu::CommandEncoder,
-        lanes: &[u32],
-    ) {
+    pub(crate) fn start(&self, queue: &wgpu::Queue, enc: &mut wgpu::CommandEncoder, lanes: &[u32]) {
         let n = self.heads.len();
         let groups = (lanes.len() / LANES) as u32;
         let width = 1usize << self.width_log2;

@@ -1,26 +1,29 @@
 //! The GPU engine against the CPU engine on the same meshes: they solve the same discrete problem,
 //! so they agree to the convergence tolerance; and the GPU result does not depend on the batch.
-//! Every check runs both kernels (Jacobi, and lanes where the device has subgroups: lavapipe
-//! does, and the lanes kernel is required there).
+//! Every check runs every kernel (Jacobi, and lanes and sweep where the device has subgroups:
+//! lavapipe does, and both are required there).
 
 use isoscope_geodesic::{FimOptions, FimSolver};
 use isoscope_gpu::{GpuContext, GpuFim, GpuFimOptions, GpuKernel, testing};
 use isoscope_mesh::{Topology, TriMesh, shapes};
 
-/// The kernels to test on `ctx`: both where the lanes kernel runs; on a software adapter
-/// (lavapipe) it must.
+/// The kernels to test on `ctx`: every one that runs there; on a software adapter (lavapipe) the
+/// subgroup kernels must.
 fn kernels(ctx: &GpuContext) -> Vec<GpuKernel> {
-    let lanes = GpuKernel::Lanes.resolve(ctx, 1000).is_ok();
-    assert!(
-        lanes || !ctx.is_software(),
-        "the lanes kernel should run on {}",
-        ctx.describe()
-    );
-    if lanes {
-        vec![GpuKernel::Jacobi, GpuKernel::Lanes]
-    } else {
-        vec![GpuKernel::Jacobi]
+    let mut out = vec![GpuKernel::Jacobi];
+    for k in [GpuKernel::Lanes, GpuKernel::Sweep] {
+        let runs = k.resolve(ctx, 5000).is_ok();
+        assert!(
+            runs || !ctx.is_software(),
+            "the {} kernel should run on {}",
+            k.name(),
+            ctx.describe()
+        );
+        if runs {
+            out.push(k);
+        }
     }
+    out
 }
 
 /// GPU rows for `sources` by `kernel` with at most `max_batch` sources per batch.
@@ -185,17 +188,27 @@ fn results_do_not_depend_on_the_batch_size() {
 fn lanes_results_do_not_depend_on_where_groups_pause() {
     // A group pauses when it has spent its loop budget and resumes in the next dispatch; a budget
     // of a few hundred trips pauses it hundreds of times, mid-sweep and mid-readers.
+    results_do_not_depend_on_where_groups_pause(GpuKernel::Lanes);
+}
+
+#[test]
+fn sweep_results_do_not_depend_on_where_groups_pause() {
+    // The sweep kernel pauses at vertex boundaries, mid-sweep.
+    results_do_not_depend_on_where_groups_pause(GpuKernel::Sweep);
+}
+
+fn results_do_not_depend_on_where_groups_pause(kernel: GpuKernel) {
     let Some(ctx) = testing::context() else {
         return;
     };
-    if !kernels(&ctx).contains(&GpuKernel::Lanes) {
+    if !kernels(&ctx).contains(&kernel) {
         return;
     }
     let shape = shapes::creature_with_vertices(1000, 0.5);
     let n = shape.mesh.vertex_count() as u32;
     let sources: Vec<u32> = (0..n).step_by(37).collect();
     let options = GpuFimOptions {
-        kernel: GpuKernel::Lanes,
+        kernel,
         ..Default::default()
     };
     let whole = gpu_rows_with(&ctx, &shape.mesh, &sources, options);
@@ -214,17 +227,27 @@ fn lanes_results_do_not_depend_on_where_groups_pause() {
                 .iter()
                 .zip(&paused)
                 .all(|(a, b)| a.to_bits() == b.to_bits()),
-            "a budget of {budget} loop trips changes the result"
+            "{}: a budget of {budget} loop trips changes the result",
+            kernel.name()
         );
     }
 }
 
 #[test]
 fn lanes_loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows() {
+    loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows(GpuKernel::Lanes);
+}
+
+#[test]
+fn sweep_loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows() {
+    loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows(GpuKernel::Sweep);
+}
+
+fn loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows(kernel: GpuKernel) {
     let Some(ctx) = testing::context() else {
         return;
     };
-    if !ctx.info.driver.contains("llvmpipe") || !kernels(&ctx).contains(&GpuKernel::Lanes) {
+    if !ctx.info.driver.contains("llvmpipe") || !kernels(&ctx).contains(&kernel) {
         return;
     }
     // llvmpipe ends an invocation's loops after 65,535 trips in all; a budget far beyond that
@@ -232,7 +255,7 @@ fn lanes_loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows() {
     let shape = shapes::creature_with_vertices(5000, 0.5);
     let topo = Topology::build(&shape.mesh);
     let options = GpuFimOptions {
-        kernel: GpuKernel::Lanes,
+        kernel,
         loop_budget: Some(10_000_000),
         ..Default::default()
     };
@@ -241,7 +264,7 @@ fn lanes_loops_cut_short_by_llvmpipe_are_an_error_not_wrong_rows() {
         .solve_rows(&[0, 1000, 2000, 3000])
         .unwrap_err()
         .to_string();
-    assert!(err.contains("cut short"), "{err}");
+    assert!(err.contains("cut short"), "{}: {err}", kernel.name());
 }
 
 #[test]
@@ -286,4 +309,32 @@ fn out_of_range_sources_are_an_error() {
     let n = shape.mesh.vertex_count() as u32;
     let err = gpu.solve_rows(&[0, n]).unwrap_err().to_string();
     assert!(err.contains(&n.to_string()), "{err}");
+}
+
+#[test]
+fn sweep_rows_depend_on_the_other_sources_only_within_the_tolerance() {
+    // A sweep group's lanes share its ordering and its stop, so a row can differ (by less than
+    // the convergence tolerance) with the sources it is solved beside; alone or among many, it
+    // agrees with the CPU engine all the same.
+    let Some(ctx) = testing::context() else {
+        return;
+    };
+    if !kernels(&ctx).contains(&GpuKernel::Sweep) {
+        return;
+    }
+    let shape = shapes::creature_with_vertices(1000, 0.5);
+    let n = shape.mesh.vertex_count() as u32;
+    let many: Vec<u32> = (0..n).step_by(3).collect();
+    let all = gpu_rows(&ctx, &shape.mesh, &many, GpuKernel::Sweep, None);
+    let diam = diameter(&all);
+    for (i, &s) in many.iter().enumerate().step_by(40) {
+        let alone = gpu_rows(&ctx, &shape.mesh, &[s], GpuKernel::Sweep, None);
+        let row = &all[i * n as usize..(i + 1) * n as usize];
+        let (max, _) = difference(&alone, row, diam);
+        assert!(
+            max <= 1e-5,
+            "source {s}: alone and among {} differ by {max:e} × diameter",
+            many.len()
+        );
+    }
 }

@@ -18,7 +18,8 @@ fn every_wgsl_file_parses_and_validates() {
             .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
         let mut validator = naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),
-            // The lanes kernel uses subgroup operations (the engine runs it only where the device has them).
+            // The lanes and sweep kernels use subgroup operations (the engine runs them only where
+            // the device has them).
             naga::valid::Capabilities::default() | naga::valid::Capabilities::SUBGROUP,
         );
         validator
@@ -38,6 +39,7 @@ fn the_engine_embeds_the_files_in_shaders() {
     for (file, embedded) in [
         ("fim.wgsl", isoscope_gpu::fim::FIM_WGSL),
         ("fim_lanes.wgsl", isoscope_gpu::fim::FIM_LANES_WGSL),
+        ("fim_sweep.wgsl", isoscope_gpu::fim::FIM_SWEEP_WGSL),
     ] {
         assert_eq!(
             std::fs::read_to_string(dir.join(file)).unwrap(),

@@ -21,12 +21,14 @@ use crate::input;
 /// The GPU engine's kernel.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GpuKernelArg {
-    /// `lanes` on a software adapter, `jacobi` otherwise.
+    /// `sweep` on a software adapter, `jacobi` otherwise.
     Auto,
     /// Whole-batch Jacobi iterations, parallel over every active (vertex, source).
     Jacobi,
     /// A subgroup per 8 sources running the CPU engine's Gauss–Seidel sweeps.
     Lanes,
+    /// A subgroup per 8 nearby sources sweeping every vertex in their fast-marching order.
+    Sweep,
 }
 
 impl From<GpuKernelArg> for GpuKernel {
@@ -35,6 +37,7 @@ impl From<GpuKernelArg> for GpuKernel {
             GpuKernelArg::Auto => GpuKernel::Auto,
             GpuKernelArg::Jacobi => GpuKernel::Jacobi,
             GpuKernelArg::Lanes => GpuKernel::Lanes,
+            GpuKernelArg::Sweep => GpuKernel::Sweep,
         }
     }
 }
@@ -89,8 +92,8 @@ pub struct Args {
     /// binding size and memory budget allow).
     #[arg(long)]
     gpu_batch: Option<usize>,
-    /// GPU backends: the kernel (`auto`: `lanes` on a software adapter such as lavapipe, where it
-    /// is about twice as fast, `jacobi` on a GPU).
+    /// GPU backends: the kernel (`auto`: `sweep` on a software adapter such as lavapipe, where it
+    /// is the fastest by far, `jacobi` on a GPU).
     #[arg(long, value_enum, default_value_t = GpuKernelArg::Auto)]
     gpu_kernel: GpuKernelArg,
     /// Worker threads (default: all cores).
