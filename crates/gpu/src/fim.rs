@@ -177,7 +177,7 @@ pub struct GpuStats {
 enum Kernel {
     Jacobi(Jacobi),
     Lanes(Lanes),
-    Sweep(Sweep),
+    Sweep(Box<Sweep>),
 }
 
 /// A submitted chunk of iterations: where its control words land and its submission.
@@ -352,7 +352,7 @@ impl GpuFim {
                 &ctrl,
                 options.loop_budget,
             )),
-            GpuKernel::Sweep => Kernel::Sweep(Sweep::new(
+            GpuKernel::Sweep => Kernel::Sweep(Box::new(Sweep::new(
                 device,
                 &ctx.queue,
                 &ctx.limits,
@@ -361,7 +361,7 @@ impl GpuFim {
                 lanes_total,
                 &ctrl,
                 options.loop_budget,
-            )?),
+            )?)),
             _ => Kernel::Jacobi(Jacobi::new(device, tables, lanes_total, &dist, &ctrl)),
         };
         if let Some(e) = pollster::block_on(validation.pop()) {

@@ -162,12 +162,15 @@ pub(crate) fn orderings(solver: &FimSolver) -> Vec<Vec<u32>> {
     orders
 }
 
+/// A chain of stencils: its first vertex, then per step the next vertex and the stencil's frame.
+pub(crate) type Chain = (u32, Vec<(u32, [f32; 3])>);
+
 /// A vertex's stencils as chains of the vertices they read: consecutive stencils of a chain
 /// share a vertex (around a fan of triangles, (n0, n1), (n1, n2), …), so a sweep loads one
 /// distance per stencil. Each chain is its first vertex, then per step the next vertex and the
 /// frame (edge, along, height) of the stencil from the one before it, oriented so that x1 is the
 /// one before.
-pub(crate) fn chains(tables: &StencilTables, v: usize) -> Vec<(u32, Vec<(u32, [f32; 3])>)> {
+pub(crate) fn chains(tables: &StencilTables, v: usize) -> Vec<Chain> {
     let range = tables.stencil_offsets[v] as usize..tables.stencil_offsets[v + 1] as usize;
     let mut unused: Vec<usize> = range.collect();
     let mut out = Vec::new();
