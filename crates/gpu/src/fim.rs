@@ -1,24 +1,31 @@
-//! Batched multi-source FIM on the GPU, rows streamed to the host: the driver shared by the two
+//! Batched multi-source FIM on the GPU, rows streamed to the host: the driver shared by the three
 //! kernels.
 //!
 //! # Scheme
 //! The CPU engine's discrete problem ([`isoscope_geodesic::FimSolver::tables`]: the same stencils
 //! with obtuse corners unfolded, the same local solver, the same per-vertex tolerance), solved
-//! for a batch of sources at once. Sources are sorted so that nearby ones come together and cut
-//! into groups of [`LANES`]; a *tile* is (group, vertex) and holds that vertex's 8 distances side
-//! by side, so 8 consecutive invocations share one vertex, its stencils and 32 contiguous bytes
-//! — the GPU form of the CPU engine's struct-of-arrays lanes (coalesced on a GPU, one 256-bit
-//! vector on lavapipe). Two kernels iterate on that layout ([`GpuKernel`]):
+//! for a batch of sources at once. Sources are ordered so that each run of [`LANES`] is close on
+//! the mesh (breadth-first searches over the stencil graph, seeded in the CPU engine's locality
+//! order) and cut into groups of [`LANES`]; a *tile* is (group, vertex) and holds that vertex's 8
+//! distances side by side, so 8 consecutive invocations share one vertex, its stencils and 32
+//! contiguous bytes — the GPU form of the CPU engine's struct-of-arrays lanes (coalesced on a GPU,
+//! one 256-bit vector on lavapipe). Three kernels iterate on that layout ([`GpuKernel`]):
 //!
 //! - [`crate::jacobi`] (`shaders/fim.wgsl`): every active (tile, lane) of the whole batch
 //!   re-solved in parallel from the values of the last iteration, the active list rebuilt on the
 //!   device, three dispatches per iteration — parallel over the whole batch, for GPUs;
 //! - [`crate::lanes`] (`shaders/fim_lanes.wgsl`): one subgroup per group of 8 sources runs the
-//!   CPU engine's Gauss–Seidel active-list sweeps in lock step — fewer solves, no atomics, for
-//!   software adapters (lavapipe), where it is twice as fast (measured in `benches/gpu.rs`).
+//!   CPU engine's Gauss–Seidel active-list sweeps in lock step — fewer solves, no atomics; twice
+//!   as fast as Jacobi on lavapipe;
+//! - [`crate::sweep`] (`shaders/fim_sweep.wgsl`): one subgroup per group of 8 nearby sources
+//!   re-solves every vertex, in the group's fast-marching order, until a sweep changes nothing —
+//!   no active list at all; on lavapipe (measured in `benches/gpu.rs`) 5× faster than `lanes` and
+//!   the default on software adapters.
 //!
-//! In both a lane's values depend only on its own source, so results are the same for every batch
-//! size and grouping.
+//! In Jacobi and lanes a lane's values depend only on its own source, so results are the same for
+//! every batch size and grouping. In the sweep kernel a lane shares its group's ordering and stop,
+//! so a row can differ, within the convergence tolerance, with the sources requested beside it;
+//! groups are whole whatever the batch size, so for one request the rows do not depend on it.
 //!
 //! Convergence is read back every few iterations only: the host submits chunks of iterations,
 //! keeps the next chunk queued while it reads the control words of the previous one (a converged
@@ -30,9 +37,9 @@
 //! and hands the rows to the caller. Host memory is two batches of rows.
 //!
 //! Memory: per pair on the device, the distance and the kernel's bookkeeping (Jacobi: 10 bytes in
-//! all; lanes: 5), plus 8 of host-visible staging; batches are sized so that every buffer fits
-//! one storage binding (`max_storage_buffer_binding_size`: 128 MiB on lavapipe) and the device
-//! budget.
+//! all; lanes: 5; sweep: 5, in textures), plus 8 of host-visible staging; batches are sized so
+//! that every buffer fits one storage binding (`max_storage_buffer_binding_size`: 128 MiB on
+//! lavapipe) and the device budget.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -75,8 +82,9 @@ pub enum GpuKernel {
     /// A subgroup per group of sources, Gauss–Seidel sweeps ([`crate::lanes`]); an error where
     /// the device lacks subgroup operations.
     Lanes,
-    /// A subgroup per group of sources, ordered sweeps over every vertex ([`crate::sweep`]); an
-    /// error where the device lacks subgroup operations.
+    /// A subgroup per group of nearby sources, sweeps over every vertex in the group's
+    /// fast-marching order ([`crate::sweep`]); an error where the device lacks subgroup
+    /// operations.
     Sweep,
 }
 

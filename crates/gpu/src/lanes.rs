@@ -26,7 +26,8 @@
 //! the stencils that read the converged vertex), one dispatch per budget instead of three per
 //! iteration, and no atomics. On a GPU
 //! a group's sweep is sequential and only [`LANES`] invocations share a subgroup, so the Jacobi
-//! kernel stays the default there until measured (see [`crate::GpuKernel`]).
+//! kernel stays the default there until measured (see [`crate::GpuKernel`]). On lavapipe the sweep
+//! kernel ([`crate::sweep`]), which keeps no active list at all, is faster still and the default.
 
 use isoscope_geodesic::StencilTables;
 use isoscope_geodesic::local_solver::CornerGeometry;

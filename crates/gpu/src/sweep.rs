@@ -4,7 +4,7 @@
 //! Zhang & Zhao, SIAM J. Numer. Anal. 45(1), 2007) with the CPU engine's stencils and local
 //! solver, and no active list.
 //!
-//! **Orderings.** The driver groups sources that are close on the mesh ([`crate::grouping`]), and
+//! **Orderings.** The driver groups sources that are close on the mesh (`grouping.rs`), and
 //! each group gets its own ordering: the order in which the CPU engine's fast marching from all
 //! of the group's sources at once accepts the vertices ([`FimSolver::marching_order`]), so a sweep
 //! in it carries every front outwards as fast marching would, and what is left to correct is
