@@ -183,6 +183,8 @@ pub struct NpyRowWriter {
     cols: usize,
     rows: usize,
     written: usize,
+    /// Rows written in place ([`NpyRowWriter::write_row`]), so each counts once.
+    placed: Vec<bool>,
 }
 
 impl NpyRowWriter {
@@ -214,6 +216,7 @@ impl NpyRowWriter {
             cols,
             rows,
             written: 0,
+            placed: Vec::new(),
         })
     }
 
@@ -228,6 +231,31 @@ impl NpyRowWriter {
         out.write_all(&buf)
             .map_err(io(&self.path, "cannot write"))?;
         self.written += block.len() / self.cols.max(1);
+        Ok(())
+    }
+
+    /// Writes row `row` in place (rows may come in any order; the file is sized for all of
+    /// them). Use either this or [`NpyRowWriter::write_rows`] for one file, not both.
+    pub fn write_row(&mut self, row: usize, values: &[f32]) -> Result<()> {
+        use std::io::{Seek, SeekFrom};
+        assert_eq!(values.len(), self.cols, "a whole row");
+        assert!(row < self.rows, "row {row} of {}", self.rows);
+        let offset = header(&[self.rows, self.cols]).len() as u64 + (row * self.cols * 4) as u64;
+        let out = self.out.as_mut().expect("not finished");
+        let mut buf = Vec::with_capacity(values.len() * 4);
+        for v in values {
+            buf.extend_from_slice(&v.to_le_bytes());
+        }
+        out.seek(SeekFrom::Start(offset))
+            .and_then(|_| out.write_all(&buf))
+            .map_err(io(&self.path, "cannot write"))?;
+        if !self.placed.get(row).copied().unwrap_or(false) {
+            if self.placed.len() < self.rows {
+                self.placed.resize(self.rows, false);
+            }
+            self.placed[row] = true;
+            self.written += 1;
+        }
         Ok(())
     }
 
@@ -430,6 +458,28 @@ mod tests {
         assert_eq!((r, c), (3, 4));
         assert_eq!(back, data);
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn rows_written_in_place_in_any_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("d.npy");
+        let (rows, cols) = (5, 3);
+        let data: Vec<f32> = (0..rows * cols).map(|i| i as f32 * 0.5).collect();
+        let mut w = NpyRowWriter::create(&p, rows, cols).unwrap();
+        for r in [3, 0, 4, 1, 3, 2] {
+            w.write_row(r, &data[r * cols..(r + 1) * cols]).unwrap();
+        }
+        w.finish().unwrap();
+        assert_eq!(read_matrix(&p).unwrap(), (rows, cols, data.clone()));
+        // A row never written: an error, and nothing at the destination.
+        let q = dir.path().join("e.npy");
+        let mut w = NpyRowWriter::create(&q, rows, cols).unwrap();
+        for r in [0, 1, 2, 4, 4] {
+            w.write_row(r, &data[r * cols..(r + 1) * cols]).unwrap();
+        }
+        assert!(w.finish().unwrap_err().to_string().contains("4 of 5 rows"));
+        assert!(!q.exists());
     }
 
     #[test]

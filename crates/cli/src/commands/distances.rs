@@ -295,10 +295,9 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
         }
     } else if args.stream {
         let mut w = NpyRowWriter::create(&args.output, rows, n)?;
-        for chunk in sources.chunks(block_rows.max(1)) {
-            let block = engine.rows(chunk, &tick)?;
-            w.write_rows(&block)?;
-        }
+        engine.stream(&sources, block_rows, &tick, &mut |row, values| {
+            w.write_row(row, values)
+        })?;
         if args.symmetrize {
             let out = args.output.clone();
             asym = Some(w.finish_with(|f, offset| {
@@ -435,6 +434,64 @@ impl<'a> Engine<'a> {
         match self {
             Engine::Cpu(Backend::Fmm, _, solver) => Some(solver),
             _ => None,
+        }
+    }
+
+    /// Distance rows from `sources`, each handed to `sink` with its position in `sources` as it
+    /// is ready: the GPU solves them in one run (batched by locality, so its rows are the ones an
+    /// in-memory run gives), the CPU in blocks of `block` rows. Under `auto`, a GPU failure
+    /// switches to the CPU engine (fmm), which then hands over every row again, with a warning.
+    fn stream(
+        &mut self,
+        sources: &[u32],
+        block: usize,
+        tick: &(dyn Fn(usize) + Sync),
+        sink: &mut dyn FnMut(usize, &[f32]) -> isoscope_geodesic::Result<()>,
+    ) -> Result<()> {
+        match self {
+            Engine::Cpu(backend, m, solver) => {
+                let n = solver.vertex_count();
+                for (b, chunk) in sources.chunks(block.max(1)).enumerate() {
+                    let rows = cpu_rows(*backend, m, solver, chunk, tick);
+                    for (i, row) in rows.chunks_exact(n.max(1)).enumerate() {
+                        sink(b * block.max(1) + i, row)?;
+                    }
+                }
+                Ok(())
+            }
+            Engine::Gpu {
+                gpu,
+                fallback,
+                m,
+                solver,
+            } => {
+                let n = gpu.vertex_count();
+                let mut failed = None;
+                let done = gpu.solve_rows_with(sources, |positions, rows| {
+                    for (&p, row) in positions.iter().zip(rows.chunks_exact(n)) {
+                        if let Err(e) = sink(p, row) {
+                            let message = e.to_string();
+                            failed = Some(e);
+                            return Err(isoscope_gpu::GpuError::Wgpu(message));
+                        }
+                    }
+                    tick(positions.len());
+                    Ok(())
+                });
+                if let Some(e) = failed {
+                    return Err(e.into());
+                }
+                match done {
+                    Ok(_) => Ok(()),
+                    Err(e) if *fallback => {
+                        tracing::warn!("the GPU failed ({e}); continuing on the CPU engine (fmm)");
+                        let (m, solver) = (*m, *solver);
+                        *self = Engine::Cpu(Backend::Fmm, m, solver);
+                        self.stream(sources, block, tick, sink)
+                    }
+                    Err(e) => Err(anyhow::anyhow!("GPU engine: {e}")),
+                }
+            }
         }
     }
 
