@@ -557,7 +557,7 @@ fn gpu_and_auto_backends_agree_with_the_cpu_engine() {
         std::fs::read(p("gpu.npy")).unwrap(),
         std::fs::read(p("gpu_st.npy")).unwrap()
     );
-    // The other kernel (the default on lavapipe is `lanes`) solves the same problem.
+    // Another kernel (the default on lavapipe is `sweep`) solves the same problem.
     let jacobi = isoscope(&[
         "distances",
         mesh,
