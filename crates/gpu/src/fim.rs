@@ -449,8 +449,8 @@ impl GpuFim {
     fn encode_iterations(&self, enc: &mut wgpu::CommandEncoder, count: u32, readback: usize) {
         match &self.kernel {
             Kernel::Jacobi(k) => k.encode_iterations(enc, count),
-            Kernel::Lanes(k) => k.encode_iterations(enc, self.groups, count),
-            Kernel::Sweep(k) => k.encode_iterations(enc, self.groups, count),
+            Kernel::Lanes(k) => k.kernel.encode_iterations(enc, self.groups, count),
+            Kernel::Sweep(k) => k.kernel.encode_iterations(enc, self.groups, count),
         }
         enc.copy_buffer_to_buffer(
             &self.ctrl,
@@ -531,8 +531,8 @@ impl GpuFim {
             let waited = started.elapsed().as_secs_f64();
             let done = match self.kernel {
                 Kernel::Jacobi(_) => Jacobi::converged(&words),
-                Kernel::Lanes(_) => Lanes::converged(&words)?,
-                Kernel::Sweep(_) => Sweep::converged(&words)?,
+                Kernel::Lanes(ref k) => k.kernel.converged(&words)?,
+                Kernel::Sweep(ref k) => k.kernel.converged(&words)?,
             };
             if let Some(result) = done {
                 // The chunk queued behind runs as empty dispatches; collect it so its readback

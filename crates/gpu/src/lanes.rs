@@ -32,11 +32,9 @@
 use isoscope_geodesic::StencilTables;
 use isoscope_geodesic::local_solver::CornerGeometry;
 
-use crate::buffers::{
-    bind_group, buffer, groups_2d, pipeline, storage_entry, uniform_entry, upload,
-};
-use crate::error::{GpuError, Result};
-use crate::fim::{CTRL_WORDS, LANES};
+use crate::buffers::{bind_group, buffer, storage_entry, uniform_entry, upload};
+use crate::fim::LANES;
+use crate::group_kernel::GroupKernel;
 
 /// The WGSL source of the lanes kernels.
 pub const FIM_LANES_WGSL: &str = include_str!("../../../shaders/fim_lanes.wgsl");
@@ -55,12 +53,6 @@ const SPARE: u32 = 12;
 
 /// Storage buffers the kernel binds in one stage.
 const STORAGE_BINDINGS: u32 = 12;
-
-const CTRL_RUNNING: usize = 0;
-const CTRL_ITER: usize = 1;
-const CTRL_UPDATES_LO: usize = 2;
-const CTRL_UPDATES_HI: usize = 3;
-const CTRL_CUT: usize = 4;
 
 #[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
@@ -168,16 +160,13 @@ pub(crate) fn stencil_records(tables: &StencilTables) -> Vec<[u32; 8]> {
 
 /// The lanes kernel's pipelines, buffers and bind groups, for the largest batch.
 pub(crate) struct Lanes {
-    fill: wgpu::ComputePipeline,
-    seed: wgpu::ComputePipeline,
-    run: wgpu::ComputePipeline,
+    /// Its pipelines and bind groups (the iterations are dispatched through them).
+    pub(crate) kernel: GroupKernel,
     params: wgpu::Buffer,
     sources: wgpu::Buffer,
     ctrl: wgpu::Buffer,
     /// Loop trips of a group per dispatch.
     budget: u32,
-    group0: wgpu::BindGroup,
-    group1: wgpu::BindGroup,
 }
 
 impl Lanes {
@@ -275,15 +264,11 @@ impl Lanes {
             &[dist, &mask, &bits, &conv, &state, ctrl],
         );
         Lanes {
-            fill: pipeline(device, &layout, &module, "fill"),
-            seed: pipeline(device, &layout, &module, "seed"),
-            run: pipeline(device, &layout, &module, "run"),
+            kernel: GroupKernel::new("lanes", device, &layout, &module, group0, group1),
             params,
             sources,
             ctrl: ctrl.clone(),
             budget,
-            group0,
-            group1,
         }
     }
 
@@ -306,54 +291,6 @@ impl Lanes {
         queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&self.sources, 0, bytemuck::cast_slice(lanes));
         enc.clear_buffer(&self.ctrl, 0, None);
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("fim lanes start"),
-            timestamp_writes: None,
-        });
-        pass.set_bind_group(0, &self.group0, &[]);
-        pass.set_bind_group(1, &self.group1, &[]);
-        let pairs = groups as u64 * (n * LANES) as u64;
-        let (gx, gy) = groups_2d(pairs.div_ceil(64) as u32);
-        pass.set_pipeline(&self.fill);
-        pass.dispatch_workgroups(gx, gy, 1);
-        let (gx, gy) = groups_2d(groups);
-        pass.set_pipeline(&self.seed);
-        pass.dispatch_workgroups(gx, gy, 1);
-    }
-
-    /// Records `count` dispatches of `run` for `groups` (each group spends its budget of loop
-    /// trips or converges).
-    pub(crate) fn encode_iterations(
-        &self,
-        enc: &mut wgpu::CommandEncoder,
-        groups: u32,
-        count: u32,
-    ) {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("fim lanes iterations"),
-            timestamp_writes: None,
-        });
-        pass.set_bind_group(0, &self.group0, &[]);
-        pass.set_bind_group(1, &self.group1, &[]);
-        pass.set_pipeline(&self.run);
-        let (gx, gy) = groups_2d(groups);
-        for _ in 0..count {
-            pass.dispatch_workgroups(gx, gy, 1);
-        }
-    }
-
-    /// (iterations, tile solves) once the control words say every group has converged; an error
-    /// where the device's loop limit cut a dispatch short (the rows would be wrong).
-    pub(crate) fn converged(words: &[u32; CTRL_WORDS]) -> Result<Option<(u32, u64)>> {
-        if words[CTRL_CUT] != 0 {
-            return Err(GpuError::Wgpu(format!(
-                "the lanes kernel's loops were cut short {} times (the driver's limit on loop trips per invocation; lower GpuFimOptions::loop_budget or use the Jacobi kernel)",
-                words[CTRL_CUT]
-            )));
-        }
-        Ok((words[CTRL_RUNNING] == 0).then(|| {
-            let updates = words[CTRL_UPDATES_LO] as u64 | (words[CTRL_UPDATES_HI] as u64) << 32;
-            (words[CTRL_ITER], updates)
-        }))
+        self.kernel.encode_start(enc, groups, n);
     }
 }

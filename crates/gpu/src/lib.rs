@@ -12,6 +12,7 @@ mod buffers;
 pub mod device;
 pub mod error;
 pub mod fim;
+mod group_kernel;
 mod grouping;
 pub mod jacobi;
 pub mod lanes;

@@ -37,9 +37,10 @@
 use isoscope_geodesic::{FimSolver, StencilTables};
 use rayon::prelude::*;
 
-use crate::buffers::{buffer, groups_2d, pipeline, storage_entry, uniform_entry};
+use crate::buffers::{buffer, storage_entry, uniform_entry};
 use crate::error::{GpuError, Result};
-use crate::fim::{CTRL_WORDS, LANES};
+use crate::fim::LANES;
+use crate::group_kernel::GroupKernel;
 use crate::lanes::LOOP_TRIPS;
 
 /// The WGSL source of the sweep kernels.
@@ -63,12 +64,6 @@ const STORAGE_TEXTURES: u32 = 3;
 
 /// Widest texture row used (texels).
 const MAX_WIDTH: u32 = 1 << 14;
-
-const CTRL_RUNNING: usize = 0;
-const CTRL_SWEEPS: usize = 1;
-const CTRL_UPDATES_LO: usize = 2;
-const CTRL_UPDATES_HI: usize = 3;
-const CTRL_CUT: usize = 4;
 
 /// Marks a record as a chain's start (see the shader's `records`).
 const START: u32 = 1 << 31;
@@ -282,9 +277,8 @@ fn storage_texture_entry(
 
 /// The sweep kernel's pipelines, textures and bind groups, for the largest batch.
 pub(crate) struct Sweep {
-    fill: wgpu::ComputePipeline,
-    seed: wgpu::ComputePipeline,
-    run: wgpu::ComputePipeline,
+    /// Its pipelines and bind groups (the iterations are dispatched through them).
+    pub(crate) kernel: GroupKernel,
     params: wgpu::Buffer,
     sources: wgpu::Buffer,
     ctrl: wgpu::Buffer,
@@ -301,8 +295,6 @@ pub(crate) struct Sweep {
     width_log2: u32,
     /// Loop trips of a group per dispatch.
     budget: u32,
-    group0: wgpu::BindGroup,
-    group1: wgpu::BindGroup,
 }
 
 impl Sweep {
@@ -465,9 +457,7 @@ impl Sweep {
             ],
         });
         Ok(Sweep {
-            fill: pipeline(device, &layout, &module, "fill"),
-            seed: pipeline(device, &layout, &module, "seed"),
-            run: pipeline(device, &layout, &module, "run"),
+            kernel: GroupKernel::new("sweep", device, &layout, &module, group0, group1),
             params,
             sources,
             ctrl: ctrl.clone(),
@@ -478,8 +468,6 @@ impl Sweep {
             own_row,
             width_log2,
             budget,
-            group0,
-            group1,
         })
     }
 
@@ -518,40 +506,7 @@ impl Sweep {
         queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
         queue.write_buffer(&self.sources, 0, bytemuck::cast_slice(lanes));
         enc.clear_buffer(&self.ctrl, 0, None);
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("fim sweep start"),
-            timestamp_writes: None,
-        });
-        pass.set_bind_group(0, &self.group0, &[]);
-        pass.set_bind_group(1, &self.group1, &[]);
-        let pairs = groups as u64 * (n * LANES) as u64;
-        let (gx, gy) = groups_2d(pairs.div_ceil(64) as u32);
-        pass.set_pipeline(&self.fill);
-        pass.dispatch_workgroups(gx, gy, 1);
-        let (gx, gy) = groups_2d(groups);
-        pass.set_pipeline(&self.seed);
-        pass.dispatch_workgroups(gx, gy, 1);
-    }
-
-    /// Records `count` dispatches of `run` for `groups` (each group spends its budget of loop
-    /// trips or converges).
-    pub(crate) fn encode_iterations(
-        &self,
-        enc: &mut wgpu::CommandEncoder,
-        groups: u32,
-        count: u32,
-    ) {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("fim sweep iterations"),
-            timestamp_writes: None,
-        });
-        pass.set_bind_group(0, &self.group0, &[]);
-        pass.set_bind_group(1, &self.group1, &[]);
-        pass.set_pipeline(&self.run);
-        let (gx, gy) = groups_2d(groups);
-        for _ in 0..count {
-            pass.dispatch_workgroups(gx, gy, 1);
-        }
+        self.kernel.encode_start(enc, groups, n);
     }
 
     /// Records the copy of the first `pairs` distances into `out`, laid out as the driver's
@@ -592,21 +547,6 @@ impl Sweep {
         if rest > 0 {
             copy(full, rest, 1);
         }
-    }
-
-    /// (sweeps, vertex solves) once the control words say every group has converged; an error
-    /// where the device's loop limit cut a dispatch short (the rows would be wrong).
-    pub(crate) fn converged(words: &[u32; CTRL_WORDS]) -> Result<Option<(u32, u64)>> {
-        if words[CTRL_CUT] != 0 {
-            return Err(GpuError::Wgpu(format!(
-                "the sweep kernel's loops were cut short {} times (the driver's limit on loop trips per invocation; lower GpuFimOptions::loop_budget or use the Jacobi kernel)",
-                words[CTRL_CUT]
-            )));
-        }
-        Ok((words[CTRL_RUNNING] == 0).then(|| {
-            let updates = words[CTRL_UPDATES_LO] as u64 | (words[CTRL_UPDATES_HI] as u64) << 32;
-            (words[CTRL_SWEEPS], updates)
-        }))
     }
 }
 

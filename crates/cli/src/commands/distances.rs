@@ -495,38 +495,22 @@ impl<'a> Engine<'a> {
         }
     }
 
-    /// Distance rows from `sources`. Under `auto`, a GPU failure switches to the CPU engine (fmm)
-    /// for this call and the rest of the run, with a warning.
+    /// Distance rows from `sources` (`sources.len() × n`, row-major). Under `auto`, a GPU failure
+    /// switches to the CPU engine (fmm) for the rest of the run, with a warning.
     fn rows(&mut self, sources: &[u32], tick: &(dyn Fn(usize) + Sync)) -> Result<Vec<f32>> {
-        match self {
-            Engine::Cpu(backend, m, solver) => Ok(cpu_rows(*backend, m, solver, sources, tick)),
-            Engine::Gpu {
-                gpu,
-                fallback,
-                m,
-                solver,
-            } => {
-                let n = gpu.vertex_count();
-                let mut out = vec![0.0f32; sources.len() * n];
-                let done = gpu.solve_rows_with(sources, |positions, rows| {
-                    for (&p, row) in positions.iter().zip(rows.chunks_exact(n)) {
-                        out[p * n..(p + 1) * n].copy_from_slice(row);
-                    }
-                    tick(positions.len());
-                    Ok(())
-                });
-                match done {
-                    Ok(_) => Ok(out),
-                    Err(e) if *fallback => {
-                        tracing::warn!("the GPU failed ({e}); continuing on the CPU engine (fmm)");
-                        let (m, solver) = (*m, *solver);
-                        *self = Engine::Cpu(Backend::Fmm, m, solver);
-                        self.rows(sources, tick)
-                    }
-                    Err(e) => Err(anyhow::anyhow!("GPU engine: {e}")),
-                }
+        let n = match self {
+            // The CPU's rows in one block, with no second copy of the matrix.
+            Engine::Cpu(backend, m, solver) => {
+                return Ok(cpu_rows(*backend, m, solver, sources, tick));
             }
-        }
+            Engine::Gpu { gpu, .. } => gpu.vertex_count(),
+        };
+        let mut out = vec![0.0f32; sources.len() * n];
+        self.stream(sources, sources.len(), tick, &mut |p, row| {
+            out[p * n..(p + 1) * n].copy_from_slice(row);
+            Ok(())
+        })?;
+        Ok(out)
     }
 }
 
