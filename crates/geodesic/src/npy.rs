@@ -183,8 +183,16 @@ pub struct NpyRowWriter {
     cols: usize,
     rows: usize,
     written: usize,
-    /// Rows written in place ([`NpyRowWriter::write_row`]), so each counts once.
+    /// Byte offset of the first value (after the header).
+    data_start: u64,
+    /// Rows written in place ([`NpyRowWriter::write_row`]), so each counts once (empty until
+    /// the first).
     placed: Vec<bool>,
+}
+
+/// `values` as little-endian bytes, the `.npy` payload.
+fn le_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
 impl NpyRowWriter {
@@ -207,8 +215,8 @@ impl NpyRowWriter {
             .open(&tmp)
             .map_err(io(path, "cannot create"))?;
         let mut out = BufWriter::with_capacity(1 << 20, file);
-        out.write_all(&header(&[rows, cols]))
-            .map_err(io(path, "cannot write"))?;
+        let head = header(&[rows, cols]);
+        out.write_all(&head).map_err(io(path, "cannot write"))?;
         Ok(NpyRowWriter {
             path: path.to_path_buf(),
             tmp,
@@ -216,6 +224,7 @@ impl NpyRowWriter {
             cols,
             rows,
             written: 0,
+            data_start: head.len() as u64,
             placed: Vec::new(),
         })
     }
@@ -224,11 +233,7 @@ impl NpyRowWriter {
     pub fn write_rows(&mut self, block: &[f32]) -> Result<()> {
         assert_eq!(block.len() % self.cols.max(1), 0, "a block of whole rows");
         let out = self.out.as_mut().expect("not finished");
-        let mut buf = Vec::with_capacity(block.len() * 4);
-        for v in block {
-            buf.extend_from_slice(&v.to_le_bytes());
-        }
-        out.write_all(&buf)
+        out.write_all(&le_bytes(block))
             .map_err(io(&self.path, "cannot write"))?;
         self.written += block.len() / self.cols.max(1);
         Ok(())
@@ -240,20 +245,15 @@ impl NpyRowWriter {
         use std::io::{Seek, SeekFrom};
         assert_eq!(values.len(), self.cols, "a whole row");
         assert!(row < self.rows, "row {row} of {}", self.rows);
-        let offset = header(&[self.rows, self.cols]).len() as u64 + (row * self.cols * 4) as u64;
+        let offset = self.data_start + (row * self.cols * 4) as u64;
         let out = self.out.as_mut().expect("not finished");
-        let mut buf = Vec::with_capacity(values.len() * 4);
-        for v in values {
-            buf.extend_from_slice(&v.to_le_bytes());
-        }
         out.seek(SeekFrom::Start(offset))
-            .and_then(|_| out.write_all(&buf))
+            .and_then(|_| out.write_all(&le_bytes(values)))
             .map_err(io(&self.path, "cannot write"))?;
-        if !self.placed.get(row).copied().unwrap_or(false) {
-            if self.placed.len() < self.rows {
-                self.placed.resize(self.rows, false);
-            }
-            self.placed[row] = true;
+        if self.placed.is_empty() {
+            self.placed = vec![false; self.rows];
+        }
+        if !std::mem::replace(&mut self.placed[row], true) {
             self.written += 1;
         }
         Ok(())
@@ -283,8 +283,7 @@ impl NpyRowWriter {
                 message: "cannot flush",
                 source: e.into_error(),
             })?;
-            let offset = header(&[self.rows, self.cols]).len() as u64;
-            let value = f(&mut file, offset)?;
+            let value = f(&mut file, self.data_start)?;
             file.sync_all().map_err(io(&self.path, "cannot sync"))?;
             std::fs::rename(&self.tmp, &self.path)
                 .map_err(io(&self.path, "cannot rename into place"))?;

@@ -221,7 +221,7 @@ pub struct GpuFim {
     n: usize,
     /// Each vertex's rank in the CPU engine's locality order, to group nearby sources.
     rank: Vec<u32>,
-    /// The stencil graph, to group nearby sources and order a group's sweeps.
+    /// The stencil graph, to group nearby sources ([`StencilGraph::group_order`]).
     graph: StencilGraph,
     options: GpuFimOptions,
     kernel: Kernel,

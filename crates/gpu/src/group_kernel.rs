@@ -13,6 +13,38 @@ const CTRL_UPDATES_LO: usize = 2;
 const CTRL_UPDATES_HI: usize = 3;
 const CTRL_CUT: usize = 4;
 
+/// Why a subgroup kernel binding `storage_buffers` storage buffers and `storage_textures`
+/// storage textures cannot run on `ctx`, if it cannot: it needs subgroup operations, subgroups of
+/// at least [`LANES`] invocations (a workgroup of 8 must be one subgroup) and those bindings.
+pub(crate) fn unsupported(
+    ctx: &crate::GpuContext,
+    storage_buffers: u32,
+    storage_textures: u32,
+) -> Option<String> {
+    let name = &ctx.info.name;
+    let limits = &ctx.limits;
+    if !ctx.features.contains(wgpu::Features::SUBGROUP) {
+        Some(format!("{name} has no subgroup operations"))
+    } else if ctx.info.subgroup_min_size < LANES as u32 {
+        Some(format!(
+            "{name} has subgroups of {}, fewer than the {LANES} lanes of a group",
+            ctx.info.subgroup_min_size
+        ))
+    } else if limits.max_storage_buffers_per_shader_stage < storage_buffers {
+        Some(format!(
+            "{name} allows {} storage buffers per shader stage, the kernel binds {storage_buffers}",
+            limits.max_storage_buffers_per_shader_stage
+        ))
+    } else if limits.max_storage_textures_per_shader_stage < storage_textures {
+        Some(format!(
+            "{name} allows {} storage textures per shader stage, the kernel binds {storage_textures}",
+            limits.max_storage_textures_per_shader_stage
+        ))
+    } else {
+        None
+    }
+}
+
 /// A subgroup kernel's pipelines and bind groups.
 pub(crate) struct GroupKernel {
     name: &'static str,

@@ -50,8 +50,8 @@ impl StencilGraph {
 
     /// The positions of `sources` reordered so that each run of [`LANES`] is close on the mesh:
     /// in `rank` order, the first source not yet placed and the next `LANES − 1` unplaced
-    /// sources a breadth-first search from it meets (sources another component holds come
-    /// last, in rank order). Nearby sources converge in fewer sweeps together.
+    /// sources a breadth-first search from it meets; where its component holds fewer, the group
+    /// is filled from the next seed's search. Nearby sources converge in fewer sweeps together.
     pub(crate) fn group_order(&self, sources: &[u32], rank: &[u32]) -> Vec<usize> {
         let n = self.len();
         let mut by_rank: Vec<usize> = (0..sources.len()).collect();

@@ -34,7 +34,7 @@ use isoscope_geodesic::local_solver::CornerGeometry;
 
 use crate::buffers::{bind_group, buffer, storage_entry, uniform_entry, upload};
 use crate::fim::LANES;
-use crate::group_kernel::GroupKernel;
+use crate::group_kernel::{self, GroupKernel};
 
 /// The WGSL source of the lanes kernels.
 pub const FIM_LANES_WGSL: &str = include_str!("../../../shaders/fim_lanes.wgsl");
@@ -72,26 +72,10 @@ pub fn supported(ctx: &crate::GpuContext, n: usize) -> bool {
 
 /// Why the lanes kernel cannot run on `ctx` for `n` vertices (see [`supported`]), if it cannot.
 pub fn unsupported(ctx: &crate::GpuContext, n: usize) -> Option<String> {
-    let name = &ctx.info.name;
-    if !ctx.features.contains(wgpu::Features::SUBGROUP) {
-        Some(format!("{name} has no subgroup operations"))
-    } else if ctx.info.subgroup_min_size < LANES as u32 {
-        Some(format!(
-            "{name} has subgroups of {}, fewer than the {LANES} lanes of a group",
-            ctx.info.subgroup_min_size
-        ))
-    } else if ctx.limits.max_storage_buffers_per_shader_stage < STORAGE_BINDINGS {
-        Some(format!(
-            "{name} allows {} storage buffers per shader stage, the kernel binds {STORAGE_BINDINGS}",
-            ctx.limits.max_storage_buffers_per_shader_stage
-        ))
-    } else if n >= 1 << 24 {
-        Some(format!(
-            "{n} vertices: the converged list keeps vertex ids in 24 bits"
-        ))
-    } else {
-        None
-    }
+    group_kernel::unsupported(ctx, STORAGE_BINDINGS, 0).or_else(|| {
+        (n >= 1 << 24)
+            .then(|| format!("{n} vertices: the converged list keeps vertex ids in 24 bits"))
+    })
 }
 
 /// The stencils that read each vertex, as the shader walks them: (run offsets, readers). A run is

@@ -40,7 +40,7 @@ use rayon::prelude::*;
 use crate::buffers::{buffer, storage_entry, uniform_entry};
 use crate::error::{GpuError, Result};
 use crate::fim::LANES;
-use crate::group_kernel::GroupKernel;
+use crate::group_kernel::{self, GroupKernel};
 use crate::lanes::LOOP_TRIPS;
 
 /// The WGSL source of the sweep kernels.
@@ -91,21 +91,8 @@ pub fn unsupported(ctx: &crate::GpuContext, n: usize) -> Option<String> {
     // The largest table: the fixed orderings and one group's own ordering, or the records (about
     // 7 per vertex on a closed mesh; checked exactly when they are built).
     let rows = ((2 * DIRECTIONS as u64 + 1) * n as u64).div_ceil(width);
-    if !ctx.features.contains(wgpu::Features::SUBGROUP) {
-        Some(format!("{name} has no subgroup operations"))
-    } else if ctx.info.subgroup_min_size < LANES as u32 {
-        Some(format!(
-            "{name} has subgroups of {}, fewer than the {LANES} lanes of a group",
-            ctx.info.subgroup_min_size
-        ))
-    } else if limits.max_storage_buffers_per_shader_stage < STORAGE_BINDINGS
-        || limits.max_storage_textures_per_shader_stage < STORAGE_TEXTURES
-    {
-        Some(format!(
-            "{name} allows {} storage buffers and {} storage textures per shader stage, the kernel binds {STORAGE_BINDINGS} and {STORAGE_TEXTURES}",
-            limits.max_storage_buffers_per_shader_stage,
-            limits.max_storage_textures_per_shader_stage
-        ))
+    if let Some(why) = group_kernel::unsupported(ctx, STORAGE_BINDINGS, STORAGE_TEXTURES) {
+        Some(why)
     } else if n as u64 >= START as u64 {
         Some(format!("{n} vertices: records keep vertex ids in 31 bits"))
     } else if rows > limits.max_texture_dimension_2d as u64 {

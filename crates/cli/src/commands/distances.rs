@@ -450,11 +450,11 @@ impl<'a> Engine<'a> {
     ) -> Result<()> {
         match self {
             Engine::Cpu(backend, m, solver) => {
-                let n = solver.vertex_count();
-                for (b, chunk) in sources.chunks(block.max(1)).enumerate() {
+                let (n, block) = (solver.vertex_count(), block.max(1));
+                for (b, chunk) in sources.chunks(block).enumerate() {
                     let rows = cpu_rows(*backend, m, solver, chunk, tick);
                     for (i, row) in rows.chunks_exact(n.max(1)).enumerate() {
-                        sink(b * block.max(1) + i, row)?;
+                        sink(b * block + i, row)?;
                     }
                 }
                 Ok(())
