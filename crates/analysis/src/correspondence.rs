@@ -33,6 +33,9 @@
 //!    orientation within the same slack of distortion (BCICP FAUST tr_reg_000 → tr_reg_006:
 //!    mirrored 0.055 → direct 0.055 mean error, distortion 1.06 times; on the cats it mostly
 //!    fails the test and the flip stays).
+//! 7. The map is sharpened locally by distances to each vertex's nearest anchors
+//!    ([`crate::local_refine`]): the steps before find the right part of Y for every vertex,
+//!    this one the right vertex (BCICP FAUST tr_reg_001 → tr_reg_004: 0.050 → 0.032 mean error).
 
 use isoscope_spectral::Spectrum;
 
@@ -41,6 +44,7 @@ use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
+use crate::local_refine::refine_locally;
 use crate::nearest::nearest;
 use crate::orientation::Orientation;
 use crate::refine::{
@@ -216,6 +220,12 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         if kept && d <= ORIENTATION_SLACK * dist {
             (dist, map) = (d, m);
         }
+    }
+    // Step 7: sharpened locally by distances to each vertex's nearest anchors.
+    if options.local.anchors > 0 {
+        map = refine_locally(dx, nx, dy, ny, map, options.local);
+        let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
+        dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     }
     let y = &matched;
     // Signs under the final map (the refinements may have moved it off the searched pattern,

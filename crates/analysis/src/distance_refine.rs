@@ -157,7 +157,7 @@ fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Ve
 }
 
 /// The mean of a distance matrix's entries.
-fn mean(d: &[f32]) -> f64 {
+pub(crate) fn mean(d: &[f32]) -> f64 {
     d.par_chunks(1 << 16)
         .map(|c| c.iter().map(|&x| x as f64).sum::<f64>())
         .sum::<f64>()

@@ -12,6 +12,7 @@ pub mod distance_refine;
 pub mod distortion;
 pub mod embedding;
 pub mod evaluate;
+pub mod local_refine;
 pub mod nearest;
 pub mod orientation;
 pub mod refine;
@@ -22,6 +23,7 @@ pub use correspondence::{Correspondence, CorrespondenceOptions, Shape, correspon
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
 pub use evaluate::{MapError, map_error, map_error_at};
+pub use local_refine::{LocalRefineOptions, refine_locally};
 pub use orientation::Orientation;
 pub use refine::SearchOptions;
 pub use stable::{StableRegions, stability_under_map, stable_regions};

@@ -4,6 +4,7 @@ use isoscope_spectral::Spectrum;
 
 use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
+use crate::local_refine::LocalRefineOptions;
 use crate::nearest::nearest;
 
 /// The first `k` eigenvectors of `spectrum`, unscaled, as an n × k embedding.
@@ -90,6 +91,9 @@ pub struct SearchOptions {
     /// The correspondence's last step: refinement by geodesic distances to anchors
     /// ([`crate::distance_refine`]); symmetry maps do without it (see `symmetry.rs`).
     pub distances: DistanceRefineOptions,
+    /// The last step of both: local refinement by distances to each vertex's nearest anchors
+    /// ([`crate::local_refine`]).
+    pub local: LocalRefineOptions,
 }
 
 impl Default for SearchOptions {
@@ -104,6 +108,7 @@ impl Default for SearchOptions {
             coarse_search: Some((6, 5)),
             orientation: true,
             distances: DistanceRefineOptions::default(),
+            local: LocalRefineOptions::default(),
         }
     }
 }

@@ -35,11 +35,15 @@
 //!    fold) while within [`crate::refine::ORIENTATION_SLACK`] of its score (also between the
 //!    two searches). Shapes whose symmetry is a rotation (orientation-preserving) should be
 //!    searched with `orientation: false`.
+//! 6. The winner is sharpened locally by distances to each vertex's nearest anchors, as the
+//!    correspondence is ([`crate::local_refine`]; a local search, so a part left in place stays
+//!    in place — unlike the global refinement by distances, which is not used here).
 
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
+use crate::local_refine::refine_locally;
 use crate::nearest::nearest;
 use crate::orientation::Orientation;
 use crate::refine::{MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates};
@@ -147,6 +151,12 @@ pub fn symmetry_map(
             .collect(),
     )
     .expect("at least the main search");
+    // Sharpened locally, as the correspondence is (crate::local_refine).
+    let map = if options.local.anchors > 0 {
+        refine_locally(d, n, d, n, map, options.local)
+    } else {
+        map
+    };
     let sums: Vec<f64> = (0..n)
         .map(|p| (0..k0).map(|j| spectrum.vector(j)[p].abs()).sum())
         .collect();

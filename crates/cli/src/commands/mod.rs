@@ -81,6 +81,10 @@ pub struct SearchArgs {
     /// symmetry maps do without it).
     #[arg(long, default_value_t = 64)]
     pub anchors: usize,
+    /// Anchors of the last, local refinement (each vertex to the nearby vertex whose distances
+    /// to its nearest anchors' images match best; 0: none).
+    #[arg(long, default_value_t = 512)]
+    pub local_anchors: usize,
     /// Use the meshes' orientation to tell a map from its mirror image: a correspondence keeps
     /// it, a symmetry map reverses it [default: true for `correspond`, false for `symmetry`].
     #[arg(long)]
@@ -109,6 +113,10 @@ impl SearchArgs {
             distances: isoscope_analysis::DistanceRefineOptions {
                 anchors: self.anchors,
                 ..base.distances
+            },
+            local: isoscope_analysis::LocalRefineOptions {
+                anchors: self.local_anchors,
+                ..base.local
             },
             ..base
         })

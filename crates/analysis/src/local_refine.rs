@@ -1,0 +1,139 @@
+//! The last, local refinement of a vertex map X → Y: each vertex moves, within a small
+//! neighbourhood of its image, to the vertex whose geodesic distances to the images of its
+//! *nearest* anchors best match its own.
+//!
+//! The global refinements before it ([`crate::refine`] in the low-order eigenbasis of D_g,
+//! [`crate::distance_refine`] over distances to anchors spread over the whole shape) find the
+//! right part of Y for every vertex but not the right vertex: 20 eigenvectors of D_g resolve
+//! the shape only coarsely, and distances to far anchors carry the non-isometry of two poses
+//! (it grows with the distance). Started from the ground truth of BCICP FAUST tr_reg_001 →
+//! tr_reg_004 they move it to 0.040 mean error. Distances to *near* anchors are what an isometry
+//! preserves best, so each round here
+//!
+//! 1. takes the images of `anchors` vertices of X spread by geodesic farthest-point sampling
+//!    under the current map;
+//! 2. moves every vertex p of X to the vertex q among the `candidates` nearest its current image
+//!    (on Y) minimising Σ_i |D_X(p, a_i) − c·D_Y(q, π(a_i))| over the `nearest` anchors a_i of p
+//!    (c = mean D_X / mean D_Y, as in [`crate::distance_refine`]);
+//!
+//! until a round changes nothing or after `rounds`. A local search cannot jump to another part
+//! of Y, so it keeps what the global steps decided (a symmetric twin stays a twin) and only
+//! sharpens the map: from the ground truth above it stays at 0.012; the found map goes from
+//! 0.050 to 0.032 mean error. Cost per round: n_X · candidates · nearest lookups (5k × 100 × 32:
+//! a few tens of milliseconds), plus one n_Y × anchors gather.
+
+use rayon::prelude::*;
+
+use crate::distance_refine::{farthest_points, mean};
+
+/// Settings of [`refine_locally`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalRefineOptions {
+    /// Anchors spread over X by farthest-point sampling (0: no local refinement).
+    pub anchors: usize,
+    /// How many of them, the nearest to each vertex, score its candidate images.
+    pub nearest: usize,
+    /// Candidate images of a vertex: this many vertices of Y nearest its current image (itself
+    /// included).
+    pub candidates: usize,
+    /// Rounds at most (each re-reads the anchors' images under the map of the previous one).
+    pub rounds: usize,
+}
+
+impl Default for LocalRefineOptions {
+    fn default() -> Self {
+        LocalRefineOptions {
+            anchors: 512,
+            nearest: 32,
+            candidates: 200,
+            rounds: 30,
+        }
+    }
+}
+
+/// For every row of the row-major matrix `d` of `width` columns, the column indices of its
+/// `count` smallest entries, ascending by entry (ties by index): row-major rows × count.
+fn smallest_in_rows(d: &[f32], width: usize, count: usize) -> Vec<u32> {
+    let count = count.min(width);
+    d.par_chunks_exact(width)
+        .flat_map_iter(|row| {
+            let mut order: Vec<(f32, u32)> = row
+                .iter()
+                .enumerate()
+                .map(|(c, &v)| (v, c as u32))
+                .collect();
+            let cmp = |a: &(f32, u32), b: &(f32, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+            if count < order.len() {
+                order.select_nth_unstable_by(count, cmp);
+                order.truncate(count);
+            }
+            order.sort_by(cmp);
+            order.into_iter().map(|(_, c)| c)
+        })
+        .collect()
+}
+
+/// The map X → Y refined locally (module doc); `dx`, `dy` are the two distance matrices
+/// (row-major, square, symmetric), `map[p]` the current image of p.
+pub fn refine_locally(
+    dx: &[f32],
+    nx: usize,
+    dy: &[f32],
+    ny: usize,
+    mut map: Vec<u32>,
+    options: LocalRefineOptions,
+) -> Vec<u32> {
+    assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n × n");
+    assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n × n");
+    assert_eq!(map.len(), nx, "the map does not cover X");
+    let anchors = farthest_points(dx, nx, options.anchors.min(nx));
+    let k = options.nearest.min(anchors.len());
+    let c = options.candidates.min(ny);
+    if k == 0 || c == 0 || options.rounds == 0 {
+        return map;
+    }
+    let scale = (mean(dx) / mean(dy)) as f32;
+    // Per vertex of X: its k nearest anchors (as indices into `anchors`) and the distances.
+    let m = anchors.len();
+    let by_anchor: Vec<f32> = (0..nx)
+        .flat_map(|p| anchors.iter().map(move |&a| dx[p * nx + a]))
+        .collect();
+    let near = smallest_in_rows(&by_anchor, m, k);
+    let around = smallest_in_rows(dy, ny, c);
+    for round in 0..options.rounds {
+        // Y's distances to the anchors' images, ny × anchors, scaled to X's.
+        let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
+        let mut to_images = vec![0.0f32; ny * m];
+        for (i, &b) in images.iter().enumerate() {
+            for (q, &v) in dy[b * ny..(b + 1) * ny].iter().enumerate() {
+                to_images[q * m + i] = scale * v;
+            }
+        }
+        let next: Vec<u32> = (0..nx)
+            .into_par_iter()
+            .map(|p| {
+                let mine = &near[p * k..(p + 1) * k];
+                let own = &by_anchor[p * m..(p + 1) * m];
+                let mut best = (f32::INFINITY, map[p]);
+                for &q in &around[map[p] as usize * c..(map[p] as usize + 1) * c] {
+                    let theirs = &to_images[q as usize * m..(q as usize + 1) * m];
+                    let cost: f32 = mine
+                        .iter()
+                        .map(|&i| (own[i as usize] - theirs[i as usize]).abs())
+                        .sum();
+                    if cost < best.0 {
+                        best = (cost, q);
+                    }
+                }
+                best.1
+            })
+            .collect();
+        let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
+        tracing::debug!(round, changed, "local refinement");
+        map = next;
+        if changed == 0 {
+            break;
+        }
+    }
+    map
+}

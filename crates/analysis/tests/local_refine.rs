@@ -1,0 +1,83 @@
+//! Local refinement by distances to the nearest anchors: a map of the creature's rest pose to its
+//! bent pose (truth: identity) scrambled locally — every vertex sent to a vertex a few rings
+//! away — is sharpened back, and a map sent wholly to the mirror twin stays the mirror twin (a
+//! local search keeps what the global steps decided).
+
+use isoscope_analysis::{LocalRefineOptions, map_error, refine_locally};
+use isoscope_geodesic::{FimOptions, FimSolver};
+use isoscope_mesh::{Topology, TriMesh, shapes};
+
+fn distances(mesh: &TriMesh) -> Vec<f32> {
+    let topo = Topology::build(mesh);
+    let fim = FimSolver::new(mesh, &topo, FimOptions::default());
+    fim.all_pairs(&|_| {}).unwrap().as_slice().to_vec()
+}
+
+/// `map` with every image replaced by a vertex of Y at a pseudo-random distance of up to
+/// `radius` from it (deterministic).
+fn scrambled(dy: &[f32], n: usize, map: &[u32], radius: f32) -> Vec<u32> {
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    map.iter()
+        .map(|&q| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let row = &dy[q as usize * n..(q as usize + 1) * n];
+            let near: Vec<u32> = (0..n as u32)
+                .filter(|&r| row[r as usize] <= radius)
+                .collect();
+            near[(state % near.len() as u64) as usize]
+        })
+        .collect()
+}
+
+#[test]
+fn a_locally_scrambled_map_is_sharpened_and_a_mirrored_one_stays_mirrored() {
+    let x = shapes::creature_with_vertices(1500, 0.0);
+    let y = shapes::creature_with_vertices(1500, 1.0);
+    let n = x.mesh.vertex_count();
+    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let area = y.mesh.total_area();
+    let truth: Vec<u32> = (0..n as u32).collect();
+    let radius = (0.08 * area.sqrt()) as f32;
+    let options = LocalRefineOptions::default();
+
+    let start = scrambled(&dy, n, &truth, radius);
+    let before = map_error(&dy, n, area, &start, &truth, None);
+    let refined = refine_locally(&dx, n, &dy, n, start, options);
+    let after = map_error(&dy, n, area, &refined, &truth, None);
+    eprintln!(
+        "creature 0 → 1 scrambled within {radius:.3}: mean error {:.4} → {:.4}",
+        before.mean, after.mean
+    );
+    assert!(
+        before.mean > 0.03,
+        "the scrambled map is not scrambled: {}",
+        before.mean
+    );
+    // Measured: 0.0525 → 0.0000 (every vertex back on its own; the global refinement by
+    // distances to anchors leaves the true map itself at 0.015).
+    assert!(
+        after.mean <= 0.005,
+        "mean error after local refinement {}",
+        after.mean
+    );
+
+    // The same, starting from the mirror twin: sharpened, and still the twin.
+    let twin: Vec<u32> = truth.iter().map(|&q| y.symmetry[q as usize]).collect();
+    let start = scrambled(&dy, n, &twin, radius);
+    let refined = refine_locally(&dx, n, &dy, n, start, options);
+    let against_twin = map_error(&dy, n, area, &refined, &twin, None);
+    assert!(
+        against_twin.mean <= 0.02,
+        "the mirrored map drifted from the twin: {}",
+        against_twin.mean
+    );
+
+    // Off: the map comes back unchanged.
+    let off = LocalRefineOptions {
+        anchors: 0,
+        ..options
+    };
+    assert_eq!(refine_locally(&dx, n, &dy, n, twin.clone(), off), twin);
+}
