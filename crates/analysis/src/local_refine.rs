@@ -18,8 +18,8 @@
 //!
 //! until a round changes nothing or after `rounds`. A local search cannot jump to another part
 //! of Y, so it keeps what the global steps decided (a symmetric twin stays a twin) and only
-//! sharpens the map: from the ground truth above it stays at 0.012; the found map goes from
-//! 0.050 to 0.032 mean error. Cost per round: n_X · candidates · nearest lookups (5k × 100 × 32:
+//! sharpens the map: from the ground truth above it goes to 0.013; the found map goes from
+//! 0.050 to 0.032 mean error. Cost per round: n_X · candidates · nearest lookups (5k × 200 × 32:
 //! a few tens of milliseconds), plus one n_Y × anchors gather.
 
 use rayon::prelude::*;
