@@ -121,6 +121,20 @@ fn consistent_anchors(pair: Pair<'_>, map: &[u32], candidates: &[usize], m: usiz
     scored.into_iter().take(m).map(|(_, a)| a).collect()
 }
 
+/// `scale` × D_Y(q, b_i) for every vertex q of Y and every `images[i]` = b_i, row-major
+/// ny × images.len() (one vertex's distances to all the images contiguous). D_Y is symmetric:
+/// row b holds D_Y(q, b) for every q.
+pub(crate) fn scaled_distances_to(dy: &[f32], ny: usize, images: &[usize], scale: f32) -> Vec<f32> {
+    let m = images.len();
+    let mut out = vec![0.0f32; ny * m];
+    for (i, &b) in images.iter().enumerate() {
+        for (q, &v) in dy[b * ny..(b + 1) * ny].iter().enumerate() {
+            out[q * m + i] = scale * v;
+        }
+    }
+    out
+}
+
 /// One matching pass: each vertex of X to the vertex of Y whose distances to the anchors'
 /// images best match its own distances to the anchors (L1, step 2 of the module doc).
 fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Vec<u32> {
@@ -133,13 +147,7 @@ fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Ve
     } = pair;
     let m = anchors.len();
     // Y's descriptors, row-major ny × m, so the inner loop runs over contiguous memory.
-    let mut ey = vec![0.0f32; ny * m];
-    for (i, &b) in images.iter().enumerate() {
-        // D_Y is symmetric: row b holds D_Y(q, b) for every q.
-        for (q, &v) in dy[b * ny..(b + 1) * ny].iter().enumerate() {
-            ey[q * m + i] = scale * v;
-        }
-    }
+    let ey = scaled_distances_to(dy, ny, images, scale);
     (0..nx)
         .into_par_iter()
         .map(|p| {

@@ -24,7 +24,7 @@
 
 use rayon::prelude::*;
 
-use crate::distance_refine::{farthest_points, mean};
+use crate::distance_refine::{farthest_points, mean, scaled_distances_to};
 
 /// Settings of [`refine_locally`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,12 +103,7 @@ pub fn refine_locally(
     for round in 0..options.rounds {
         // Y's distances to the anchors' images, ny × anchors, scaled to X's.
         let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
-        let mut to_images = vec![0.0f32; ny * m];
-        for (i, &b) in images.iter().enumerate() {
-            for (q, &v) in dy[b * ny..(b + 1) * ny].iter().enumerate() {
-                to_images[q * m + i] = scale * v;
-            }
-        }
+        let to_images = scaled_distances_to(dy, ny, &images, scale);
         let next: Vec<u32> = (0..nx)
             .into_par_iter()
             .map(|p| {

@@ -151,12 +151,8 @@ pub fn symmetry_map(
             .collect(),
     )
     .expect("at least the main search");
-    // Sharpened locally, as the correspondence is (crate::local_refine).
-    let map = if options.local.anchors > 0 {
-        refine_locally(d, n, d, n, map, options.local)
-    } else {
-        map
-    };
+    // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
+    let map = refine_locally(d, n, d, n, map, options.local);
     let sums: Vec<f64> = (0..n)
         .map(|p| (0..k0).map(|j| spectrum.vector(j)[p].abs()).sum())
         .collect();

@@ -2,15 +2,12 @@
 //! renumbered at random, so vertex order cannot help; the truth is the renumbering.
 
 use isoscope_analysis::{CorrespondenceOptions, Shape, correspond, map_error};
-use isoscope_geodesic::{FimOptions, FimSolver};
-use isoscope_mesh::{Topology, TriMesh, shapes};
+use isoscope_mesh::{TriMesh, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 
-fn distances(mesh: &TriMesh) -> Vec<f32> {
-    let topo = Topology::build(mesh);
-    let fim = FimSolver::new(mesh, &topo, FimOptions::default());
-    fim.all_pairs(&|_| {}).unwrap().as_slice().to_vec()
-}
+mod common;
+
+use common::distances;
 
 fn spectrum(d: &[f32], n: usize) -> Spectrum {
     top_k(

@@ -4,14 +4,11 @@
 
 use isoscope_analysis::distance_refine::farthest_points;
 use isoscope_analysis::{DistanceRefineOptions, map_error, refine_by_distances};
-use isoscope_geodesic::{FimOptions, FimSolver};
-use isoscope_mesh::{Topology, TriMesh, shapes};
+use isoscope_mesh::{TriMesh, shapes};
 
-fn distances(mesh: &TriMesh) -> Vec<f32> {
-    let topo = Topology::build(mesh);
-    let fim = FimSolver::new(mesh, &topo, FimOptions::default());
-    fim.all_pairs(&|_| {}).unwrap().as_slice().to_vec()
-}
+mod common;
+
+use common::distances;
 
 /// The vertices of the right front quarter of the rest pose (x > 0, y above the mean).
 fn quarter(mesh: &TriMesh) -> Vec<bool> {

@@ -4,14 +4,11 @@
 //! local search keeps what the global steps decided).
 
 use isoscope_analysis::{LocalRefineOptions, map_error, refine_locally};
-use isoscope_geodesic::{FimOptions, FimSolver};
-use isoscope_mesh::{Topology, TriMesh, shapes};
+use isoscope_mesh::shapes;
 
-fn distances(mesh: &TriMesh) -> Vec<f32> {
-    let topo = Topology::build(mesh);
-    let fim = FimSolver::new(mesh, &topo, FimOptions::default());
-    fim.all_pairs(&|_| {}).unwrap().as_slice().to_vec()
-}
+mod common;
+
+use common::distances;
 
 /// `map` with every image replaced by a vertex of Y at a pseudo-random distance of up to
 /// `radius` from it (deterministic).
