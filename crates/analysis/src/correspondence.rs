@@ -15,12 +15,20 @@
 //!    `free` pairs least skewed on either shape take both signs: 2^free hypotheses.
 //! 3. Score: each hypothesis maps a sample of X's vertices to their nearest neighbours in Y's
 //!    embedding and is scored by the geodesic distortion mean |D_X(p,q) − D_Y(π(p),π(q))| /
-//!    mean D_X on sampled pairs — where D_g itself decides between hypotheses.
+//!    mean D_X on sampled pairs — where D_g itself decides between hypotheses — plus
+//!    [`SearchOptions::balls`]`.score` times the mismatch of the vertices' geodesic ball areas
+//!    ([`crate::ball_area`], also read from D_g): local geometry, which tells apart maps that
+//!    distort the global distances alike (BCICP FAUST: a body turned around, face onto the back
+//!    of the head; TOSCA cats, whose poses stretch so that the truth distorts as much as a leg
+//!    sent onto the tail). Every map below is scored the same way.
 //! 4. Look at the best `candidates` (8) with one refinement round, refine the best `finalists`
-//!    (4) of those to the end (functional maps, growing k: [`crate::refine::refine_map`]) and keep
-//!    the least distorted; then correct it by geodesic distances to anchors
+//!    (4) of those to the end (functional maps, growing k: [`crate::refine::refine_map_with`],
+//!    the ball areas appended to both eigenbases as coordinates, weighted by
+//!    [`SearchOptions::balls`]`.coordinates` / √n_Y, so that the nearest neighbour must agree on
+//!    local geometry too: FAUST tr_reg_002 → 003 0.097 → 0.018 mean error, TOSCA cat1 → cat5
+//!    0.117 → 0.064) and keep the best scored; then correct it by geodesic distances to anchors
 //!    ([`crate::distance_refine`]). Steps 2–4 run twice, on k0 matched eigenvectors and on the
-//!    coarse search's fewer ([`SearchOptions::coarse_search`]), and the less distorted map wins.
+//!    coarse search's fewer ([`SearchOptions::coarse_search`]), and the better scored map wins.
 //! 5. A shape's intrinsic symmetry makes a map and its mirror image equally good to D_g. Given
 //!    the two meshes ([`Shape::surface`]), the orientation decides ([`crate::orientation`]):
 //!    twice the candidates are looked at, at least half of the finalists keep the orientation
@@ -39,6 +47,7 @@
 
 use isoscope_spectral::Spectrum;
 
+use crate::ball_area::BallAreas;
 use crate::distance_refine::refine_by_distances;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
@@ -48,11 +57,11 @@ use crate::local_refine::refine_locally;
 use crate::nearest::nearest;
 use crate::orientation::Orientation;
 use crate::refine::{
-    MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, SearchOptions, Wanted, pick_oriented, refine_candidates,
-    refine_map,
+    Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, SearchOptions, Wanted, pick_oriented,
+    refine_candidates, refine_map_with,
 };
 use crate::symmetry::{SymmetryOptions, symmetry_map};
-use isoscope_mesh::TriMesh;
+use isoscope_mesh::{TriMesh, VertexAreaKind};
 
 /// Settings of [`correspond`].
 pub type CorrespondenceOptions = SearchOptions;
@@ -176,6 +185,26 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         (Some(sx), Some(sy)) if options.orientation => Some(Orientation::new(sx, sy)),
         _ => None,
     };
+    let balls = |shape: &Shape<'_>| match shape.surface {
+        Some(s) => BallAreas::new(
+            shape.distances,
+            shape.spectrum.n,
+            &s.vertex_areas(VertexAreaKind::Barycentric),
+        ),
+        None => BallAreas::uniform(shape.distances, shape.spectrum.n, shape.area),
+    };
+    let balls = (balls(&x), balls(&y));
+    let beta = options.balls.coordinates / (y.spectrum.n as f64).sqrt();
+    let weighted = |b: &BallAreas, n: usize| Embedding {
+        n,
+        k: crate::ball_area::BALL_RADII.len(),
+        coords: b.values.iter().map(|&v| beta * v as f64).collect(),
+    };
+    let extras = (
+        weighted(&balls.0, x.spectrum.n),
+        weighted(&balls.1, y.spectrum.n),
+    );
+    let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
     assert_eq!(
@@ -198,35 +227,47 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         .searches(x.k().min(y.k()))
         .into_iter()
         .map(|(k, free)| {
-            let (d, m) = sign_search((dx, x, area_x), (dy, y, area_y), options, (k, free), wanted);
+            let (d, m) = sign_search(
+                (dx, x, area_x),
+                (dy, y, area_y),
+                (&balls.0, &balls.1, options.balls.score),
+                options,
+                (k, free),
+                (wanted, extra),
+            );
             let kept = keeps(&m);
-            tracing::debug!(k0 = k, free, distortion = d, kept, "correspondence search");
+            tracing::debug!(k0 = k, free, score = d, kept, "correspondence search");
             (d, kept, m)
         })
         .collect();
-    let (mut dist, mut map) = pick_oriented(results).expect("at least the main search");
+    let (score, mut map) = pick_oriented(results).expect("at least the main search");
     let matched = match_eigenvectors(x, y, k0);
     // Step 6: a map that still reverses the orientation is replaced by its mirror image through
     // Y's own symmetry map, refined, where that distorts within the slack.
     if let Some(o) = orientation.as_ref().filter(|o| o.reverses(&map)) {
-        let (d, m) = mirrored((dx, x, dy, &matched), &map, k0, options);
+        let (d, m) = mirrored(
+            (dx, x, dy, &matched),
+            (&balls.0, &balls.1, options.balls.score),
+            extra,
+            &map,
+            k0,
+            options,
+        );
         let kept = !o.reverses(&m);
         tracing::debug!(
-            distortion = d,
-            was = dist,
+            score = d,
+            was = score,
             kept,
             "mirror image of a reversing map"
         );
-        if kept && d <= ORIENTATION_SLACK * dist {
-            (dist, map) = (d, m);
+        if kept && d <= ORIENTATION_SLACK * score {
+            map = m;
         }
     }
     // Step 7: sharpened locally by distances to each vertex's nearest anchors.
-    if options.local.anchors > 0 {
-        map = refine_locally(dx, nx, dy, ny, map, options.local);
-        let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
-        dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
-    }
+    map = refine_locally(dx, nx, dy, ny, map, options.local);
+    let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
+    let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;
     // Signs under the final map (the refinements may have moved it off the searched pattern,
     // e.g. to the mirror image): each eigenvector of Y against X's carried across the map.
@@ -267,6 +308,8 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
 /// (distortion, map). `y` is Y's spectrum matched to X's (step 2).
 fn mirrored(
     (dx, x, dy, y): (&[f32], &Spectrum, &[f32], &Spectrum),
+    balls: Balls<'_>,
+    extra: Extra<'_>,
     map: &[u32],
     k0: usize,
     options: CorrespondenceOptions,
@@ -274,12 +317,30 @@ fn mirrored(
     let (nx, ny) = (x.n, y.n);
     let s = symmetry_map(dy, y, None, SymmetryOptions::for_symmetry()).map;
     let composed: Vec<u32> = map.iter().map(|&q| s[q as usize]).collect();
-    let refined = refine_map(x, y, composed, k0, options.rounds);
+    let refined = refine_map_with(x, y, composed, k0, options.rounds, extra);
     let refined = refine_by_distances(dx, nx, dy, ny, refined, options.distances);
-    let refined = refine_map(x, y, refined, x.k().min(y.k()), options.rounds);
+    let refined = refine_map_with(x, y, refined, x.k().min(y.k()), options.rounds, extra);
     let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
-    let d = distortion(dx, nx, dy, ny, &pairs, |p| refined[p] as usize);
+    let d = map_score((dx, nx, dy, ny), balls, &pairs, &refined);
     (d, refined)
+}
+
+/// The two shapes' ball areas ([`crate::ball_area`]) and the weight of their mismatch in a score.
+type Balls<'a> = (&'a BallAreas, &'a BallAreas, f64);
+
+/// A whole map's score: its distortion on `pairs` plus the weighted mismatch of the ball areas
+/// over every vertex of X.
+fn map_score(
+    (dx, nx, dy, ny): (&[f32], usize, &[f32], usize),
+    (bx, by, weight): Balls<'_>,
+    pairs: &[(usize, usize)],
+    map: &[u32],
+) -> f64 {
+    let d = distortion(dx, nx, dy, ny, pairs, |p| map[p] as usize);
+    if weight == 0.0 {
+        return d;
+    }
+    d + weight * bx.mismatch(by, 0..nx, |p| map[p] as usize)
 }
 
 /// One side of a sign search: distance matrix, spectrum, area.
@@ -290,9 +351,10 @@ type Side<'a> = (&'a [f32], &'a Spectrum, f64);
 fn sign_search(
     (dx, x, area_x): Side<'_>,
     (dy, y, area_y): Side<'_>,
+    balls: Balls<'_>,
     options: CorrespondenceOptions,
     (k0, free_count): (usize, usize),
-    wanted: Wanted<'_>,
+    (wanted, extra): (Wanted<'_>, Extra<'_>),
 ) -> (f64, Vec<u32>) {
     let (nx, ny) = (x.n, y.n);
     let matched = match_eigenvectors(x, y, k0);
@@ -320,7 +382,10 @@ fn sign_search(
         .map(|pattern| {
             let signs = sign_pattern(k0, &free, pattern);
             let image = nearest(&sub.flipped(&signs), &ey);
-            let score = distortion(dx, nx, dy, ny, &pairs, |p| image[index_of(p)] as usize);
+            let at = |p: usize| image[index_of(p)] as usize;
+            let (bx, by, weight) = balls;
+            let score = distortion(dx, nx, dy, ny, &pairs, at)
+                + weight * bx.mismatch(by, sampled.iter().copied(), at);
             (score, signs)
         })
         .collect();
@@ -338,10 +403,10 @@ fn sign_search(
         (k0, options.rounds, options.finalists),
         |map| {
             let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);
-            refine_map(x, y, map, x.k().min(y.k()), options.rounds)
+            refine_map_with(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
-        |map| distortion(dx, nx, dy, ny, &map_pairs, |p| map[p] as usize),
-        wanted,
+        |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
+        (wanted, extra),
     );
     (dist, map)
 }

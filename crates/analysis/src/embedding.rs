@@ -70,4 +70,16 @@ impl Embedding {
             coords,
         }
     }
+
+    /// The embedding with `extra`'s coordinates (same points) appended to each point's.
+    pub fn joined(&self, extra: &Embedding) -> Embedding {
+        assert_eq!(self.n, extra.n, "embeddings of different point counts");
+        Embedding {
+            n: self.n,
+            k: self.k + extra.k,
+            coords: (0..self.n)
+                .flat_map(|p| self.point(p).iter().chain(extra.point(p)).copied())
+                .collect(),
+        }
+    }
 }

@@ -7,6 +7,7 @@
 // Embedding loops index several parallel arrays by coordinate.
 #![allow(clippy::needless_range_loop)]
 
+pub mod ball_area;
 pub mod correspondence;
 pub mod distance_refine;
 pub mod distortion;
@@ -19,6 +20,7 @@ pub mod refine;
 pub mod stable;
 pub mod symmetry;
 
+pub use ball_area::{BallAreas, BallWeights};
 pub use correspondence::{Correspondence, CorrespondenceOptions, Shape, correspond};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;

@@ -2,6 +2,7 @@
 
 use isoscope_spectral::Spectrum;
 
+use crate::ball_area::BallWeights;
 use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
 use crate::local_refine::LocalRefineOptions;
@@ -25,23 +26,42 @@ fn basis(spectrum: &Spectrum, k: usize) -> Embedding {
 /// up to the smaller spectrum's size, in steps of 2. C may rotate within nearly repeated
 /// eigenvalues' subspaces, which sign patterns alone cannot.
 pub fn refine_map(x: &Spectrum, y: &Spectrum, map: Vec<u32>, k0: usize, rounds: usize) -> Vec<u32> {
-    refine_map_to(x, y, map, k0, usize::MAX, rounds)
+    refine_map_to(x, y, map, (k0, usize::MAX), rounds, None)
 }
 
-/// [`refine_map`] with the basis growing only up to `k_end` (a cheap look at a hypothesis).
+/// Per-vertex descriptors of both shapes (X's, Y's), appended to the eigenbasis coordinates in
+/// the nearest-neighbour step of [`refine_map_with`], already weighted.
+pub type Extra<'a> = Option<(&'a Embedding, &'a Embedding)>;
+
+/// [`refine_map`] with descriptors that a map should preserve beside the eigenbasis (None: as
+/// [`refine_map`]).
+pub fn refine_map_with(
+    x: &Spectrum,
+    y: &Spectrum,
+    map: Vec<u32>,
+    k0: usize,
+    rounds: usize,
+    extra: Extra<'_>,
+) -> Vec<u32> {
+    refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra)
+}
+
+/// [`refine_map_with`] with the basis growing only from `k0` up to `k_end` (a cheap look at a
+/// hypothesis).
 pub fn refine_map_to(
     x: &Spectrum,
     y: &Spectrum,
     mut map: Vec<u32>,
-    k0: usize,
-    k_end: usize,
+    (k0, k_end): (usize, usize),
     rounds: usize,
+    extra: Extra<'_>,
 ) -> Vec<u32> {
     let kmax = x.k().min(y.k()).min(k_end);
     let mut k = k0.min(kmax).max(1);
     loop {
         let bx = basis(x, k);
         let by = basis(y, k);
+        let by_joined = extra.map(|(_, ey)| by.joined(ey));
         for _ in 0..rounds {
             let mut c = vec![0.0f64; k * k];
             for p in 0..x.n {
@@ -53,7 +73,11 @@ pub fn refine_map_to(
                     }
                 }
             }
-            map = nearest(&bx.transformed(&c), &by);
+            let moved = bx.transformed(&c);
+            map = match (extra, &by_joined) {
+                (Some((ex, _)), Some(target)) => nearest(&moved.joined(ex), target),
+                _ => nearest(&moved, &by),
+            };
         }
         if k >= kmax {
             return map;
@@ -94,6 +118,9 @@ pub struct SearchOptions {
     /// The last step of both: local refinement by distances to each vertex's nearest anchors
     /// ([`crate::local_refine`]).
     pub local: LocalRefineOptions,
+    /// The correspondence's use of local geometry, the vertices' geodesic ball areas
+    /// ([`crate::ball_area`]); symmetry maps do without it.
+    pub balls: BallWeights,
 }
 
 impl Default for SearchOptions {
@@ -109,6 +136,7 @@ impl Default for SearchOptions {
             orientation: true,
             distances: DistanceRefineOptions::default(),
             local: LocalRefineOptions::default(),
+            balls: BallWeights::default(),
         }
     }
 }
@@ -203,13 +231,13 @@ pub fn refine_candidates(
     (k0, rounds, finalists): (usize, usize, usize),
     finish: impl Fn(Vec<u32>) -> Vec<u32>,
     score: impl Fn(&[u32]) -> f64,
-    wanted: Wanted<'_>,
+    (wanted, extra): (Wanted<'_>, Extra<'_>),
 ) -> (f64, Vec<f64>, Vec<u32>) {
     let has = |map: &[u32]| wanted.is_none_or(|w| w(map));
     let mut looked: Vec<(f64, bool, Vec<f64>, Vec<u32>)> = patterns
         .into_iter()
         .map(|signs| {
-            let map = refine_map_to(x, y, first(&signs), k0, k0, 1);
+            let map = refine_map_to(x, y, first(&signs), (k0, k0), 1, extra);
             (score(&map), has(&map), signs, map)
         })
         .collect();
@@ -244,7 +272,7 @@ pub fn refine_candidates(
         .zip(take)
         .filter(|(_, t)| *t)
         .map(|((_, _, signs, map), _)| {
-            let map = finish(refine_map(x, y, map, k0, rounds));
+            let map = finish(refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra));
             (score(&map), has(&map), (signs, map))
         })
         .collect();

@@ -243,6 +243,6 @@ fn sign_search(
             let penalty = if still > MAX_STILL_FRACTION { 1.0 } else { 0.0 };
             distortion(d, n, d, n, &map_pairs, |p| map[p] as usize) + penalty
         },
-        wanted,
+        (wanted, None),
     )
 }

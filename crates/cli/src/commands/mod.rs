@@ -85,6 +85,10 @@ pub struct SearchArgs {
     /// to its nearest anchors' images match best; 0: none).
     #[arg(long, default_value_t = 512)]
     pub local_anchors: usize,
+    /// Let the vertices' geodesic ball areas (local geometry from D_g) score and guide a
+    /// correspondence beside the distortion (`false`: distances and spectrum alone).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub ball_areas: bool,
     /// Use the meshes' orientation to tell a map from its mirror image: a correspondence keeps
     /// it, a symmetry map reverses it [default: true for `correspond`, false for `symmetry`].
     #[arg(long)]
@@ -117,6 +121,11 @@ impl SearchArgs {
             local: isoscope_analysis::LocalRefineOptions {
                 anchors: self.local_anchors,
                 ..base.local
+            },
+            balls: if self.ball_areas {
+                base.balls
+            } else {
+                isoscope_analysis::BallWeights::OFF
             },
             ..base
         })

@@ -205,9 +205,9 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         // (v6: distance matrices by fast marching with symmetric reuse; symmetry maps with 16
         // candidates and 8 finalists, collapsed maps ranked last; a coarse second sign search in
         // both analyses; v7: correspondences keep the meshes' orientation; v8: both sharpened by
-        // the local refinement).
+        // the local refinement; v9: correspondences scored and refined with ball areas).
         let key = {
-            let mut b = format!("reproduce v8 k={} ", args.k).into_bytes();
+            let mut b = format!("reproduce v9 k={} ", args.k).into_bytes();
             for d in &decimated {
                 b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
             }
