@@ -15,7 +15,8 @@
 
 use rayon::prelude::*;
 
-/// How much the ball areas count in a correspondence ([`crate::correspondence`] steps 3–4).
+/// How much the ball areas count in a correspondence ([`crate::correspondence`] steps 3–4) and
+/// a symmetry map ([`crate::symmetry`] steps 2–3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BallWeights {
     /// Weight of the mean ball-area mismatch ([`BallAreas::mismatch`]) beside the distortion in

@@ -118,8 +118,8 @@ pub struct SearchOptions {
     /// The last step of both: local refinement by distances to each vertex's nearest anchors
     /// ([`crate::local_refine`]).
     pub local: LocalRefineOptions,
-    /// The correspondence's use of local geometry, the vertices' geodesic ball areas
-    /// ([`crate::ball_area`]); symmetry maps do without it.
+    /// Local geometry, the vertices' geodesic ball areas ([`crate::ball_area`]), in the scores
+    /// and the functional-map refinement (symmetry maps: only where the mesh is given).
     pub balls: BallWeights,
 }
 

@@ -11,13 +11,19 @@
 //! 2. Score: each pattern's map on a sample of vertex pairs by the geodesic distortion
 //!    mean |D(p,q) − D(s(p),s(q))| / mean D(p,q); patterns whose map moves the sampled vertices
 //!    by less than a tenth of the mean distance on average (the identity and maps near it, which
-//!    distort little too) are not symmetries we look for. The lowest distortion wins.
+//!    distort little too) are not symmetries we look for. Given the mesh, the score adds
+//!    [`SearchOptions::balls`]`.score` × the mismatch of the vertices' geodesic ball areas
+//!    between p and s(p) ([`crate::ball_area`]: a symmetry keeps local geometry; the folds of
+//!    FAUST tr_reg_027 and 028 do not). The lowest score wins.
 //! 3. Refine (functional-map style, as in ZoomOut) — the best `candidates` patterns (16 by
 //!    [`SearchOptions::for_symmetry`]) one round in the k0 basis, the `finalists` best of those
 //!    (8) to the end: with the map, the k × k matrix
 //!    C = Φ_kᵀ Φ_k[s] that carries the eigenvectors across it (which also rotates nearly repeated
 //!    eigenvalues' subspaces correctly), then s(p) = nearest Φ_k(p) C, for k growing to the
-//!    spectrum's size. Refinement can collapse a map towards the identity on part of the shape
+//!    spectrum's size; given the mesh, with the ball areas as extra coordinates (×
+//!    [`SearchOptions::balls`]`.coordinates` / √n), as in the correspondence. With them BCICP
+//!    FAUST tr_reg_027 and 028 went from folds at 0.50 / 0.53 mean error to 0.029 / 0.027; six
+//!    TOSCA shapes stayed at 0.003–0.009. Refinement can collapse a map towards the identity on part of the shape
 //!    (undistorted, so cheap to the score): maps leaving over a third of the vertices in place
 //!    rank after all others ([`MAX_STILL_FRACTION`]).
 //! 4. With [`SearchOptions::coarse_search`] (the symmetry defaults: 6 eigenvectors, 5 free),
@@ -39,6 +45,7 @@
 //!    correspondence is ([`crate::local_refine`]; a local search, so a part left in place stays
 //!    in place — unlike the global refinement by distances, which is not used here).
 
+use crate::ball_area::{BallAreas, BallWeights};
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
@@ -46,8 +53,10 @@ use crate::embedding::Embedding;
 use crate::local_refine::refine_locally;
 use crate::nearest::nearest;
 use crate::orientation::Orientation;
-use crate::refine::{MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates};
-use isoscope_mesh::TriMesh;
+use crate::refine::{
+    Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
+};
+use isoscope_mesh::{TriMesh, VertexAreaKind};
 use isoscope_spectral::Spectrum;
 
 /// A refined map that leaves more than this fraction of the vertices (nearly) in place has
@@ -127,6 +136,18 @@ pub fn symmetry_map(
         None => None,
     };
     assert_eq!(d.len(), n * n, "distance matrix and spectrum disagree");
+    // Local geometry (crate::ball_area) where the mesh gives the vertex areas and the scale.
+    let balls = surface
+        .filter(|_| options.balls != BallWeights::OFF)
+        .map(|s| BallAreas::new(d, n, &s.vertex_areas(VertexAreaKind::Barycentric)));
+    let beta = options.balls.coordinates / (n as f64).sqrt();
+    let extra_emb = balls.as_ref().map(|b| Embedding {
+        n,
+        k: crate::ball_area::BALL_RADII.len(),
+        coords: b.values.iter().map(|&v| beta * v as f64).collect(),
+    });
+    let extra: Extra<'_> = extra_emb.as_ref().filter(|_| beta > 0.0).map(|e| (e, e));
+    let balls = balls.as_ref().map(|b| (b, options.balls.score));
     let k0 = options.k0.min(spectrum.k()).max(1);
     let asym: Vec<f64> = (0..k0).map(|j| asymmetry(spectrum.vector(j))).collect();
     // The main search, and the coarse one where asked: the least distorted result wins (ties:
@@ -134,7 +155,7 @@ pub fn symmetry_map(
     let results: Vec<(f64, Vec<f64>, Vec<u32>)> = options
         .searches(spectrum.k())
         .into_iter()
-        .map(|(k, free)| sign_search(d, spectrum, options, (k, free), wanted))
+        .map(|(k, free)| sign_search(d, spectrum, options, (k, free), (wanted, extra, balls)))
         .collect();
     let single = results.len() == 1;
     let choose = |r: &(f64, Vec<f64>, Vec<u32>)| {
@@ -185,9 +206,12 @@ fn sign_search(
     spectrum: &Spectrum,
     options: SymmetryOptions,
     (k0, free_count): (usize, usize),
-    wanted: Wanted<'_>,
+    (wanted, extra, balls): (Wanted<'_>, Extra<'_>, Option<(&BallAreas, f64)>),
 ) -> (f64, Vec<f64>, Vec<u32>) {
     let n = spectrum.n;
+    let local = |map: &dyn Fn(usize) -> usize, vertices: &mut dyn Iterator<Item = usize>| {
+        balls.map_or(0.0, |(b, w)| w * b.mismatch(b, vertices, map))
+    };
     let asym: Vec<f64> = (0..k0).map(|j| asymmetry(spectrum.vector(j))).collect();
     // The eigenvectors free to flip: smallest asymmetry first, never the Perron vector.
     let free = free_eigenvectors(&asym, free_count);
@@ -217,7 +241,8 @@ fn sign_search(
         if moved < 0.1 * mean_distance {
             continue;
         }
-        let score = distortion(d, n, d, n, &pairs, |p| image[index_of(p)] as usize);
+        let at = |p: usize| image[index_of(p)] as usize;
+        let score = distortion(d, n, d, n, &pairs, at) + local(&at, &mut sampled.iter().copied());
         scored.push((score, signs));
     }
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -241,8 +266,10 @@ fn sign_search(
         |map| {
             let still = still_fraction(d, n, map, mean_distance);
             let penalty = if still > MAX_STILL_FRACTION { 1.0 } else { 0.0 };
-            distortion(d, n, d, n, &map_pairs, |p| map[p] as usize) + penalty
+            distortion(d, n, d, n, &map_pairs, |p| map[p] as usize)
+                + penalty
+                + local(&|p| map[p] as usize, &mut (0..n))
         },
-        (wanted, None),
+        (wanted, extra),
     )
 }

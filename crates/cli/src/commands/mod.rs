@@ -86,7 +86,8 @@ pub struct SearchArgs {
     #[arg(long, default_value_t = 512)]
     pub local_anchors: usize,
     /// Let the vertices' geodesic ball areas (local geometry from D_g) score and guide a
-    /// correspondence beside the distortion (`false`: distances and spectrum alone).
+    /// correspondence or symmetry map beside the distortion (`false`: distances and spectrum
+    /// alone).
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub ball_areas: bool,
     /// Use the meshes' orientation to tell a map from its mirror image: a correspondence keeps
