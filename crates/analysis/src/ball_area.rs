@@ -15,6 +15,8 @@
 
 use rayon::prelude::*;
 
+use crate::embedding::Embedding;
+
 /// How much the ball areas count in a correspondence ([`crate::correspondence`] steps 3–4) and
 /// a symmetry map ([`crate::symmetry`] steps 2–3).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,7 +25,7 @@ pub struct BallWeights {
     /// the score of a sign pattern or a map.
     pub score: f64,
     /// Weight of the ball areas, divided by √n_Y, as coordinates appended to the eigenbases in
-    /// the functional-map refinement's nearest-neighbour step ([`crate::refine::refine_map_with`];
+    /// the functional-map refinement's nearest-neighbour step ([`crate::refine::refine_map`];
     /// the eigenvectors' entries are of order 1/√n).
     pub coordinates: f64,
 }
@@ -95,6 +97,17 @@ impl BallAreas {
     /// The ball areas with every vertex standing for the same area (no mesh at hand).
     pub fn uniform(d: &[f32], n: usize, area: f64) -> BallAreas {
         BallAreas::new(d, n, &vec![area / n.max(1) as f64; n])
+    }
+
+    /// The ball areas times `weight` as an embedding (n points, one coordinate per radius): the
+    /// extra coordinates of the functional-map refinement ([`crate::refine::Extra`]).
+    pub fn weighted(&self, weight: f64) -> Embedding {
+        let k = BALL_RADII.len();
+        Embedding {
+            n: self.values.len() / k,
+            k,
+            coords: self.values.iter().map(|&v| weight * v as f64).collect(),
+        }
     }
 
     /// Vertex p's ball areas.

@@ -22,7 +22,7 @@
 //!    of the head; TOSCA cats, whose poses stretch so that the truth distorts as much as a leg
 //!    sent onto the tail). Every map below is scored the same way.
 //! 4. Look at the best `candidates` (8) with one refinement round, refine the best `finalists`
-//!    (4) of those to the end (functional maps, growing k: [`crate::refine::refine_map_with`],
+//!    (4) of those to the end (functional maps, growing k: [`crate::refine::refine_map`],
 //!    the ball areas appended to both eigenbases as coordinates, weighted by
 //!    [`SearchOptions::balls`]`.coordinates` / √n_Y, so that the nearest neighbour must agree on
 //!    local geometry too: FAUST tr_reg_002 → 003 0.097 → 0.018 mean error, TOSCA cat1 → cat5
@@ -58,7 +58,7 @@ use crate::nearest::nearest;
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, SearchOptions, Wanted, pick_oriented,
-    refine_candidates, refine_map_with,
+    refine_candidates, refine_map,
 };
 use crate::symmetry::{SymmetryOptions, symmetry_map};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
@@ -195,15 +195,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     };
     let balls = (balls(&x), balls(&y));
     let beta = options.balls.coordinates / (y.spectrum.n as f64).sqrt();
-    let weighted = |b: &BallAreas, n: usize| Embedding {
-        n,
-        k: crate::ball_area::BALL_RADII.len(),
-        coords: b.values.iter().map(|&v| beta * v as f64).collect(),
-    };
-    let extras = (
-        weighted(&balls.0, x.spectrum.n),
-        weighted(&balls.1, y.spectrum.n),
-    );
+    let extras = (balls.0.weighted(beta), balls.1.weighted(beta));
     let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
@@ -317,9 +309,9 @@ fn mirrored(
     let (nx, ny) = (x.n, y.n);
     let s = symmetry_map(dy, y, None, SymmetryOptions::for_symmetry()).map;
     let composed: Vec<u32> = map.iter().map(|&q| s[q as usize]).collect();
-    let refined = refine_map_with(x, y, composed, k0, options.rounds, extra);
+    let refined = refine_map(x, y, composed, k0, options.rounds, extra);
     let refined = refine_by_distances(dx, nx, dy, ny, refined, options.distances);
-    let refined = refine_map_with(x, y, refined, x.k().min(y.k()), options.rounds, extra);
+    let refined = refine_map(x, y, refined, x.k().min(y.k()), options.rounds, extra);
     let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let d = map_score((dx, nx, dy, ny), balls, &pairs, &refined);
     (d, refined)
@@ -403,7 +395,7 @@ fn sign_search(
         (k0, options.rounds, options.finalists),
         |map| {
             let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);
-            refine_map_with(x, y, map, x.k().min(y.k()), options.rounds, extra)
+            refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
         (wanted, extra),

@@ -24,18 +24,9 @@ fn basis(spectrum: &Spectrum, k: usize) -> Embedding {
 /// C = Φ_Xᵀ Φ_Y[s] (the least-squares k × k matrix with Φ_X C ≈ Φ_Y∘s, Φ_X having orthonormal
 /// columns), then s(p) = the vertex of Y nearest Φ_X(p) C; `rounds` times for each k from `k0`
 /// up to the smaller spectrum's size, in steps of 2. C may rotate within nearly repeated
-/// eigenvalues' subspaces, which sign patterns alone cannot.
-pub fn refine_map(x: &Spectrum, y: &Spectrum, map: Vec<u32>, k0: usize, rounds: usize) -> Vec<u32> {
-    refine_map_to(x, y, map, (k0, usize::MAX), rounds, None)
-}
-
-/// Per-vertex descriptors of both shapes (X's, Y's), appended to the eigenbasis coordinates in
-/// the nearest-neighbour step of [`refine_map_with`], already weighted.
-pub type Extra<'a> = Option<(&'a Embedding, &'a Embedding)>;
-
-/// [`refine_map`] with descriptors that a map should preserve beside the eigenbasis (None: as
-/// [`refine_map`]).
-pub fn refine_map_with(
+/// eigenvalues' subspaces, which sign patterns alone cannot. With `extra`, each vertex's
+/// descriptors join its coordinates in the nearest-neighbour step.
+pub fn refine_map(
     x: &Spectrum,
     y: &Spectrum,
     map: Vec<u32>,
@@ -46,7 +37,12 @@ pub fn refine_map_with(
     refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra)
 }
 
-/// [`refine_map_with`] with the basis growing only from `k0` up to `k_end` (a cheap look at a
+/// Per-vertex descriptors of both shapes (X's, Y's), already weighted, that a map should
+/// preserve beside the eigenbasis: appended to its coordinates in the nearest-neighbour step of
+/// [`refine_map`] (None: the eigenbasis alone).
+pub type Extra<'a> = Option<(&'a Embedding, &'a Embedding)>;
+
+/// [`refine_map`] with the basis growing only from `k0` up to `k_end` (a cheap look at a
 /// hypothesis).
 pub fn refine_map_to(
     x: &Spectrum,
@@ -272,7 +268,7 @@ pub fn refine_candidates(
         .zip(take)
         .filter(|(_, t)| *t)
         .map(|((_, _, signs, map), _)| {
-            let map = finish(refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra));
+            let map = finish(refine_map(x, y, map, k0, rounds, extra));
             (score(&map), has(&map), (signs, map))
         })
         .collect();

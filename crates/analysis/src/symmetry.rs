@@ -23,9 +23,9 @@
 //!    spectrum's size; given the mesh, with the ball areas as extra coordinates (×
 //!    [`SearchOptions::balls`]`.coordinates` / √n), as in the correspondence. With them BCICP
 //!    FAUST tr_reg_027 and 028 went from folds at 0.50 / 0.53 mean error to 0.029 / 0.027; six
-//!    TOSCA shapes stayed at 0.003–0.009. Refinement can collapse a map towards the identity on part of the shape
-//!    (undistorted, so cheap to the score): maps leaving over a third of the vertices in place
-//!    rank after all others ([`MAX_STILL_FRACTION`]).
+//!    TOSCA shapes stayed at 0.003–0.009. Refinement can collapse a map towards the identity on
+//!    part of the shape (undistorted, so cheap to the score): maps leaving over a third of the
+//!    vertices in place rank after all others ([`MAX_STILL_FRACTION`]).
 //! 4. With [`SearchOptions::coarse_search`] (the symmetry defaults: 6 eigenvectors, 5 free),
 //!    steps 1–3 run again on fewer eigenvectors and the better of the two maps wins — by
 //!    distortion plus [`INJECTIVITY_WEIGHT`] × the fraction of vertices that are no vertex's
@@ -141,11 +141,7 @@ pub fn symmetry_map(
         .filter(|_| options.balls != BallWeights::OFF)
         .map(|s| BallAreas::new(d, n, &s.vertex_areas(VertexAreaKind::Barycentric)));
     let beta = options.balls.coordinates / (n as f64).sqrt();
-    let extra_emb = balls.as_ref().map(|b| Embedding {
-        n,
-        k: crate::ball_area::BALL_RADII.len(),
-        coords: b.values.iter().map(|&v| beta * v as f64).collect(),
-    });
+    let extra_emb = balls.as_ref().map(|b| b.weighted(beta));
     let extra: Extra<'_> = extra_emb.as_ref().filter(|_| beta > 0.0).map(|e| (e, e));
     let balls = balls.as_ref().map(|b| (b, options.balls.score));
     let k0 = options.k0.min(spectrum.k()).max(1);
