@@ -25,6 +25,8 @@
 
 use rayon::prelude::*;
 
+use crate::kd_tree::{KdTree, L1};
+
 /// Settings of [`refine_by_distances`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DistanceRefineOptions {
@@ -148,18 +150,12 @@ fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Ve
     let m = anchors.len();
     // Y's descriptors, row-major ny × m, so the inner loop runs over contiguous memory.
     let ey = scaled_distances_to(dy, ny, images, scale);
+    let tree = KdTree::new(&ey, m.max(1), L1);
     (0..nx)
         .into_par_iter()
         .map(|p| {
             let desc: Vec<f32> = anchors.iter().map(|&a| dx[a * nx + p]).collect();
-            let mut best = (f32::INFINITY, 0u32);
-            for (q, e) in ey.chunks_exact(m).enumerate() {
-                let cost: f32 = desc.iter().zip(e).map(|(a, b)| (a - b).abs()).sum();
-                if cost < best.0 {
-                    best = (cost, q as u32);
-                }
-            }
-            best.1
+            tree.nearest(&desc)
         })
         .collect()
 }

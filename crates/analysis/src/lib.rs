@@ -13,6 +13,7 @@ pub mod distance_refine;
 pub mod distortion;
 pub mod embedding;
 pub mod evaluate;
+pub mod kd_tree;
 pub mod local_refine;
 pub mod nearest;
 pub mod orientation;
