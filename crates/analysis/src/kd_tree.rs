@@ -127,7 +127,10 @@ fn order<C: PartialOrd>(a: &C, b: &C) -> Ordering {
 impl<'a, C: Coordinate> KdTree<'a, C> {
     /// The tree over `points` (n × k, row-major) for `cost`.
     pub fn new(points: &'a [C], k: usize, cost: Cost<C>) -> Self {
-        assert!(k > 0 && points.len().is_multiple_of(k), "points are not n × k");
+        assert!(
+            k > 0 && points.len().is_multiple_of(k),
+            "points are not n × k"
+        );
         let n = points.len() / k;
         let mut tree = KdTree {
             points,

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::embedding::Embedding;
-use crate::kd_tree::{KdTree, SQUARED_EUCLIDEAN};
+use crate::kd_tree::{KdTree, SQUARED_EUCLIDEAN, squared_euclidean};
 
 /// For every point of `queries`, the index of its nearest point in `targets` (same dimension).
 pub fn nearest(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
@@ -16,5 +16,25 @@ pub fn nearest(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
     (0..queries.n)
         .into_par_iter()
         .map(|p| tree.nearest(queries.point(p)))
+        .collect()
+}
+
+/// The brute-force search over every target (ties by lower index): the baseline [`nearest`] is
+/// tested and benchmarked against.
+pub fn nearest_brute_force(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
+    assert_eq!(queries.k, targets.k, "embeddings of different dimension");
+    (0..queries.n)
+        .into_par_iter()
+        .map(|p| {
+            let x = queries.point(p);
+            let mut best = (f64::INFINITY, 0u32);
+            for q in 0..targets.n {
+                let d = squared_euclidean(x, targets.point(q), f64::INFINITY);
+                if d < best.0 {
+                    best = (d, q as u32);
+                }
+            }
+            best.1
+        })
         .collect()
 }
