@@ -44,6 +44,13 @@
 //! 7. The map is sharpened locally by distances to each vertex's nearest anchors
 //!    ([`crate::local_refine`]): the steps before find the right part of Y for every vertex,
 //!    this one the right vertex (BCICP FAUST tr_reg_001 → tr_reg_004: 0.050 → 0.032 mean error).
+//!    Given the meshes, this is done to every finalist of both searches before the choice of
+//!    step 5 (step 5½ in the code), and each is scored again with [`ORIENTATION_WEIGHT`] times
+//!    its orientation's indecision: a body turned around (limbs on their twins, torso back to
+//!    front) distorts D_g as little as the truth and, refined with the ball areas as
+//!    coordinates, matches them as well, but it is not consistently oriented once sharpened
+//!    (FAUST tr_reg_021 → 023: 0.094 → 0.023 mean error). The mirror image of step 6 is
+//!    sharpened and scored the same way.
 
 use isoscope_spectral::Spectrum;
 
@@ -57,11 +64,19 @@ use crate::local_refine::refine_locally;
 use crate::nearest::nearest;
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, SearchOptions, Wanted, pick_oriented,
+    Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, Scored, SearchOptions, Wanted, pick_oriented,
     refine_candidates, refine_map,
 };
 use crate::symmetry::{SymmetryOptions, symmetry_map};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
+
+/// Weight of an orientation's indecision, 1 − |2f − 1| with f the fraction of X's area whose
+/// orientation a sharpened finalist keeps ([`Orientation::preserved`]), in its final score. A
+/// map that is right, or the right map's mirror image, is consistently oriented (BCICP FAUST
+/// tr_reg_021 → 023: f = 0.87, its mirror 0.12); one turned around — limbs on their twins, the
+/// torso back to front, which D_g and the ball areas rank as well or better — is not (0.70,
+/// 0.31). 0.05 was too little on that pair.
+pub const ORIENTATION_WEIGHT: f64 = 0.1;
 
 /// Settings of [`correspond`].
 pub type CorrespondenceOptions = SearchOptions;
@@ -215,37 +230,54 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         None => None,
     };
     let k0 = options.k0.min(x.k()).min(y.k()).max(1);
-    let results: Vec<(f64, bool, Vec<u32>)> = options
+    let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
+    let scored_balls = (&balls.0, &balls.1, options.balls.score);
+    // Step 5½: with the meshes, every finalist is sharpened locally (step 7) and scored again,
+    // now with the decisiveness of its orientation.
+    let sharpen = |o: &Orientation<'_>, map: Vec<u32>| {
+        let map = refine_locally(dx, nx, dy, ny, map, options.local);
+        let preserved = o.preserved(&map);
+        let score = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map)
+            + ORIENTATION_WEIGHT * (1.0 - (2.0 * preserved - 1.0).abs());
+        (score, preserved >= 0.5, map)
+    };
+    let finished: Vec<Scored<Vec<u32>>> = options
         .searches(x.k().min(y.k()))
         .into_iter()
-        .map(|(k, free)| {
-            let (d, m) = sign_search(
+        .flat_map(|(k, free)| {
+            let finished = sign_search(
                 (dx, x, area_x),
                 (dy, y, area_y),
-                (&balls.0, &balls.1, options.balls.score),
+                scored_balls,
                 options,
                 (k, free),
                 (wanted, extra),
             );
-            let kept = keeps(&m);
-            tracing::debug!(k0 = k, free, score = d, kept, "correspondence search");
-            (d, kept, m)
+            let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+            tracing::debug!(k0 = k, free, score = best, "correspondence search");
+            finished
+        })
+        .map(|(score, kept, map)| match orientation.as_ref() {
+            Some(o) => {
+                let sharpened = sharpen(o, map);
+                tracing::debug!(
+                    score,
+                    sharpened = sharpened.0,
+                    kept = sharpened.1,
+                    "finalist"
+                );
+                sharpened
+            }
+            None => (score, kept, map),
         })
         .collect();
-    let (score, mut map) = pick_oriented(results).expect("at least the main search");
+    let (score, mut map) = pick_oriented(finished).expect("at least the main search");
     let matched = match_eigenvectors(x, y, k0);
     // Step 6: a map that still reverses the orientation is replaced by its mirror image through
-    // Y's own symmetry map, refined, where that distorts within the slack.
+    // Y's own symmetry map, refined and sharpened, where that scores within the slack.
     if let Some(o) = orientation.as_ref().filter(|o| o.reverses(&map)) {
-        let (d, m) = mirrored(
-            (dx, x, dy, &matched),
-            (&balls.0, &balls.1, options.balls.score),
-            extra,
-            &map,
-            k0,
-            options,
-        );
-        let kept = !o.reverses(&m);
+        let m = mirrored((dx, x, dy, &matched), extra, &map, k0, options);
+        let (d, kept, m) = sharpen(o, m);
         tracing::debug!(
             score = d,
             was = score,
@@ -256,8 +288,11 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             map = m;
         }
     }
-    // Step 7: sharpened locally by distances to each vertex's nearest anchors.
-    map = refine_locally(dx, nx, dy, ny, map, options.local);
+    // Step 7: sharpened locally by distances to each vertex's nearest anchors (with the meshes,
+    // done in step 5½).
+    if orientation.is_none() {
+        map = refine_locally(dx, nx, dy, ny, map, options.local);
+    }
     let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;
@@ -296,25 +331,21 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
 }
 
 /// The mirror image of `map` (X → Y): composed with Y's symmetry map ([`symmetry_map`]), then
-/// refined as a finalist is (functional maps, distances to anchors, functional maps); returns
-/// (distortion, map). `y` is Y's spectrum matched to X's (step 2).
+/// refined as a finalist is (functional maps, distances to anchors, functional maps). `y` is
+/// Y's spectrum matched to X's (step 2).
 fn mirrored(
     (dx, x, dy, y): (&[f32], &Spectrum, &[f32], &Spectrum),
-    balls: Balls<'_>,
     extra: Extra<'_>,
     map: &[u32],
     k0: usize,
     options: CorrespondenceOptions,
-) -> (f64, Vec<u32>) {
+) -> Vec<u32> {
     let (nx, ny) = (x.n, y.n);
     let s = symmetry_map(dy, y, None, SymmetryOptions::for_symmetry()).map;
     let composed: Vec<u32> = map.iter().map(|&q| s[q as usize]).collect();
     let refined = refine_map(x, y, composed, k0, options.rounds, extra);
     let refined = refine_by_distances(dx, nx, dy, ny, refined, options.distances);
-    let refined = refine_map(x, y, refined, x.k().min(y.k()), options.rounds, extra);
-    let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
-    let d = map_score((dx, nx, dy, ny), balls, &pairs, &refined);
-    (d, refined)
+    refine_map(x, y, refined, x.k().min(y.k()), options.rounds, extra)
 }
 
 /// The two shapes' ball areas ([`crate::ball_area`]) and the weight of their mismatch in a score.
@@ -338,8 +369,8 @@ fn map_score(
 /// One side of a sign search: distance matrix, spectrum, area.
 type Side<'a> = (&'a [f32], &'a Spectrum, f64);
 
-/// One sign search on the first `k0` matched eigenvectors with `free_count` of them free, refined
-/// and finished: (distortion, map).
+/// One sign search on the first `k0` matched eigenvectors with `free_count` of them free: its
+/// finalists, refined and finished, as (score, keeps the orientation, map).
 fn sign_search(
     (dx, x, area_x): Side<'_>,
     (dy, y, area_y): Side<'_>,
@@ -347,7 +378,7 @@ fn sign_search(
     options: CorrespondenceOptions,
     (k0, free_count): (usize, usize),
     (wanted, extra): (Wanted<'_>, Extra<'_>),
-) -> (f64, Vec<u32>) {
+) -> Vec<Scored<Vec<u32>>> {
     let (nx, ny) = (x.n, y.n);
     let matched = match_eigenvectors(x, y, k0);
     let y = &matched;
@@ -382,7 +413,7 @@ fn sign_search(
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let (dist, _, map) = refine_candidates(
+    let finished = refine_candidates(
         x,
         y,
         scored
@@ -400,5 +431,8 @@ fn sign_search(
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
         (wanted, extra),
     );
-    (dist, map)
+    finished
+        .into_iter()
+        .map(|(score, kept, (_, map))| (score, kept, map))
+        .collect()
 }

@@ -215,9 +215,9 @@ pub fn pick_oriented<T>(items: Vec<Scored<T>>) -> Option<(f64, T)> {
 /// The last stage of the symmetry and correspondence searches: each sign pattern's
 /// nearest-neighbour map (`first(signs)`) gets one refinement round in the k0 basis, the
 /// `finalists` least distorted of those (by `score`; with a `wanted` orientation, at least half
-/// of them having it where enough do) the whole [`refine_map`] and then `finish`; returns
-/// (distortion, signs, map) of the least distorted, or of the least distorted with the wanted
-/// orientation by [`pick_oriented`]. `patterns` must not be empty.
+/// of them having it where enough do) the whole [`refine_map`] and then `finish`; returns them
+/// as (score, wanted, (signs, map)), to be picked from by [`pick_oriented`]. `patterns` must not
+/// be empty.
 #[allow(clippy::too_many_arguments)]
 pub fn refine_candidates(
     x: &Spectrum,
@@ -228,7 +228,7 @@ pub fn refine_candidates(
     finish: impl Fn(Vec<u32>) -> Vec<u32>,
     score: impl Fn(&[u32]) -> f64,
     (wanted, extra): (Wanted<'_>, Extra<'_>),
-) -> (f64, Vec<f64>, Vec<u32>) {
+) -> Vec<Scored<(Vec<f64>, Vec<u32>)>> {
     let has = |map: &[u32]| wanted.is_none_or(|w| w(map));
     let mut looked: Vec<(f64, bool, Vec<f64>, Vec<u32>)> = patterns
         .into_iter()
@@ -263,7 +263,7 @@ pub fn refine_candidates(
             with += 1;
         }
     }
-    let finished: Vec<Scored<(Vec<f64>, Vec<u32>)>> = looked
+    looked
         .into_iter()
         .zip(take)
         .filter(|(_, t)| *t)
@@ -271,7 +271,5 @@ pub fn refine_candidates(
             let map = finish(refine_map(x, y, map, k0, rounds, extra));
             (score(&map), has(&map), (signs, map))
         })
-        .collect();
-    let (s, (signs, map)) = pick_oriented(finished).expect("at least one sign pattern");
-    (s, signs, map)
+        .collect()
 }

@@ -245,7 +245,7 @@ fn sign_search(
     if scored.is_empty() {
         scored.push((f64::INFINITY, vec![1.0; k0]));
     }
-    refine_candidates(
+    let finished = refine_candidates(
         spectrum,
         spectrum,
         scored
@@ -267,5 +267,7 @@ fn sign_search(
                 + local(&|p| map[p] as usize, &mut (0..n))
         },
         (wanted, extra),
-    )
+    );
+    let (score, (signs, map)) = pick_oriented(finished).expect("at least one sign pattern");
+    (score, signs, map)
 }

@@ -205,9 +205,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         // (v6: distance matrices by fast marching with symmetric reuse; symmetry maps with 16
         // candidates and 8 finalists, collapsed maps ranked last; a coarse second sign search in
         // both analyses; v7: correspondences keep the meshes' orientation; v8: both sharpened by
-        // the local refinement; v9: correspondences scored and refined with ball areas).
+        // the local refinement; v9: correspondences scored and refined with ball areas; v10:
+        // their finalists sharpened and scored with the orientation's decisiveness).
         let key = {
-            let mut b = format!("reproduce v9 k={} ", args.k).into_bytes();
+            let mut b = format!("reproduce v10 k={} ", args.k).into_bytes();
             for d in &decimated {
                 b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
             }
