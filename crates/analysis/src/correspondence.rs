@@ -293,7 +293,6 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     if orientation.is_none() {
         map = refine_locally(dx, nx, dy, ny, map, options.local);
     }
-    let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;
     // Signs under the final map (the refinements may have moved it off the searched pattern,
