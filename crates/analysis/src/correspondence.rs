@@ -428,7 +428,7 @@ fn sign_search(
             refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
-        (wanted, extra),
+        (wanted, extra, false),
     );
     finished
         .into_iter()

@@ -51,6 +51,35 @@ pub fn sign_pattern(k0: usize, free: &[usize], pattern: u32) -> Vec<f64> {
     signs
 }
 
+/// A search's sign patterns grouped by the eigenvectors they keep: for each subset of `free`
+/// left out (only the empty one unless `partial`), the weights of the `k0` eigenvectors (0 left
+/// out, 1 kept) and the patterns flipping a non-empty subset of the kept free ones (the empty
+/// subset is the identity); without `partial`, the order of [`sign_pattern`]'s.
+pub fn pattern_groups(k0: usize, free: &[usize], partial: bool) -> Vec<(Vec<f64>, Vec<Vec<f64>>)> {
+    let masks = if partial { 1u32 << free.len() } else { 1 };
+    (0..masks)
+        .map(|mask| {
+            let mut keep = vec![1.0; k0];
+            let mut live = Vec::new();
+            for (b, &j) in free.iter().enumerate() {
+                if mask & (1 << b) != 0 {
+                    keep[j] = 0.0;
+                } else {
+                    live.push(j);
+                }
+            }
+            let patterns = (1u32..(1u32 << live.len()))
+                .map(|bits| {
+                    let mut signs = sign_pattern(k0, &live, bits);
+                    signs.iter_mut().zip(&keep).for_each(|(s, w)| *s *= w);
+                    signs
+                })
+                .collect();
+            (keep, patterns)
+        })
+        .collect()
+}
+
 /// Asymmetry of a value distribution: W1(φ, −φ) / mean|φ|.
 pub fn asymmetry(v: &[f64]) -> f64 {
     let mut s = v.to_vec();
@@ -79,4 +108,34 @@ pub fn distortion(
         total += a;
     }
     err / total.max(f64::MIN_POSITIVE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pattern_groups_cover_every_nonidentity_pattern_once() {
+        let free = [3, 1, 2];
+        let plain = pattern_groups(4, &free, false);
+        assert_eq!(plain.len(), 1);
+        let expected: Vec<Vec<f64>> = (1..8).map(|b| sign_pattern(4, &free, b)).collect();
+        assert_eq!(plain[0].1, expected);
+        // Partial: every pattern in {+1, −1, 0}^3 with at least one −1, exactly once.
+        let mut all: Vec<Vec<f64>> = Vec::new();
+        for (keep, patterns) in pattern_groups(4, &free, true) {
+            for signs in patterns {
+                assert_eq!(signs[0], 1.0);
+                for j in 0..4 {
+                    assert_eq!(signs[j].abs(), keep[j]);
+                }
+                assert!(signs.contains(&-1.0));
+                all.push(signs);
+            }
+        }
+        assert_eq!(all.len(), 27 - 8);
+        all.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        all.dedup();
+        assert_eq!(all.len(), 19);
+    }
 }

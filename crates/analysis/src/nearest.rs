@@ -8,11 +8,30 @@ use crate::kd_tree::{KdTree, SQUARED_EUCLIDEAN, squared_euclidean};
 
 /// For every point of `queries`, the index of its nearest point in `targets` (same dimension).
 pub fn nearest(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
-    assert_eq!(queries.k, targets.k, "embeddings of different dimension");
-    if targets.n == 0 || targets.k == 0 {
-        return vec![0; queries.n];
+    nearest_in(&Targets::new(targets), queries)
+}
+
+/// Targets indexed once for several [`nearest_in`] searches.
+pub struct Targets<'a> {
+    k: usize,
+    tree: Option<KdTree<'a, f64>>,
+}
+
+impl<'a> Targets<'a> {
+    /// The k-d tree over the points of `targets`.
+    pub fn new(targets: &'a Embedding) -> Self {
+        let tree = (targets.n > 0 && targets.k > 0)
+            .then(|| KdTree::new(&targets.coords, targets.k, SQUARED_EUCLIDEAN));
+        Targets { k: targets.k, tree }
     }
-    let tree = KdTree::new(&targets.coords, targets.k, SQUARED_EUCLIDEAN);
+}
+
+/// [`nearest`] into targets already indexed.
+pub fn nearest_in(targets: &Targets<'_>, queries: &Embedding) -> Vec<u32> {
+    assert_eq!(queries.k, targets.k, "embeddings of different dimension");
+    let Some(tree) = &targets.tree else {
+        return vec![0; queries.n];
+    };
     (0..queries.n)
         .into_par_iter()
         .map(|p| tree.nearest(queries.point(p)))

@@ -34,7 +34,26 @@ pub fn refine_map(
     rounds: usize,
     extra: Extra<'_>,
 ) -> Vec<u32> {
-    refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra)
+    refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra, false)
+}
+
+/// C replaced by the orthogonal involution nearest its symmetric part (eigenvalues of
+/// (C + Cᵀ)/2 set to their signs): a self-map that is an order-2 symmetry (a reflection) has
+/// such a C, and between the ±1 directions a refined self-map drifts towards the identity
+/// (BCICP TOSCA cat9: 0.118 → 0.071 mean error with the projection, in a prototype).
+fn nearest_involution(c: &mut [f64], k: usize) {
+    let s = faer::Mat::<f64>::from_fn(k, k, |i, j| 0.5 * (c[i * k + j] + c[j * k + i]));
+    let Ok(eig) = s.self_adjoint_eigen(faer::Side::Lower) else {
+        return;
+    };
+    let (u, w) = (eig.U(), eig.S().column_vector());
+    for i in 0..k {
+        for j in 0..k {
+            c[i * k + j] = (0..k)
+                .map(|l| u[(i, l)] * u[(j, l)] * if w[l] < 0.0 { -1.0 } else { 1.0 })
+                .sum();
+        }
+    }
 }
 
 /// Per-vertex descriptors of both shapes (X's, Y's), already weighted, that a map should
@@ -43,7 +62,8 @@ pub fn refine_map(
 pub type Extra<'a> = Option<(&'a Embedding, &'a Embedding)>;
 
 /// [`refine_map`] with the basis growing only from `k0` up to `k_end` (a cheap look at a
-/// hypothesis).
+/// hypothesis); with `involution`, a self-map's C is projected onto the nearest orthogonal
+/// involution before each nearest-neighbour step (symmetry maps).
 pub fn refine_map_to(
     x: &Spectrum,
     y: &Spectrum,
@@ -51,6 +71,7 @@ pub fn refine_map_to(
     (k0, k_end): (usize, usize),
     rounds: usize,
     extra: Extra<'_>,
+    involution: bool,
 ) -> Vec<u32> {
     let kmax = x.k().min(y.k()).min(k_end);
     let mut k = k0.min(kmax).max(1);
@@ -68,6 +89,9 @@ pub fn refine_map_to(
                         c[i * k + j] += u[i] * v[j];
                     }
                 }
+            }
+            if involution {
+                nearest_involution(&mut c, k);
             }
             let moved = bx.transformed(&c);
             map = match (extra, &by_joined) {
@@ -104,6 +128,13 @@ pub struct SearchOptions {
     /// of `isoscope reproduce` it took the correspondence from 0.117 to 0.097 mean error with
     /// flips counted (cats 0.121 → 0.073).
     pub coarse_search: Option<(usize, usize)>,
+    /// Symmetry maps only: a third search whose patterns are on this many eigenvectors, each
+    /// but the Perron vector +1, −1 or left out of the embedding (3^(k − 1) patterns), refined
+    /// from the main search's `k0` (see [`crate::symmetry`] step 4). None: not run.
+    pub partial_search: Option<usize>,
+    /// Symmetry maps only: refine them as order-2 symmetries, each C projected onto the nearest
+    /// orthogonal involution (on in [`SearchOptions::for_symmetry`]).
+    pub involution: bool,
     /// Where the meshes are given, prefer correspondences that keep their orientation over
     /// their mirror images ([`crate::correspondence`] step 5), and symmetry maps that reverse it
     /// as a reflection does ([`crate::symmetry`] step 5; off in [`SearchOptions::for_symmetry`]).
@@ -129,6 +160,8 @@ impl Default for SearchOptions {
             candidates: 8,
             finalists: 4,
             coarse_search: Some((6, 5)),
+            partial_search: None,
+            involution: false,
             orientation: true,
             distances: DistanceRefineOptions::default(),
             local: LocalRefineOptions::default(),
@@ -161,10 +194,14 @@ impl SearchOptions {
     /// The orientation preference is off: with it (slack 1.5) the BCICP TOSCA symmetry maps got
     /// worse (24 shapes 0.077 → 0.144: four cats went to wrong reversing maps at 0.53–0.61, a
     /// quadruped's front/back reflection reverses the orientation too).
+    /// The partial search on 8 eigenvectors finds the reflections of shapes whose pose mixes
+    /// eigenvectors under the symmetry, which no sign pattern maps right (TOSCA cat9, cat10).
     pub fn for_symmetry() -> Self {
         SearchOptions {
             candidates: 16,
             finalists: 8,
+            partial_search: Some(8),
+            involution: true,
             orientation: false,
             ..Default::default()
         }
@@ -227,13 +264,13 @@ pub fn refine_candidates(
     (k0, rounds, finalists): (usize, usize, usize),
     finish: impl Fn(Vec<u32>) -> Vec<u32>,
     score: impl Fn(&[u32]) -> f64,
-    (wanted, extra): (Wanted<'_>, Extra<'_>),
+    (wanted, extra, involution): (Wanted<'_>, Extra<'_>, bool),
 ) -> Vec<Scored<(Vec<f64>, Vec<u32>)>> {
     let has = |map: &[u32]| wanted.is_none_or(|w| w(map));
     let mut looked: Vec<(f64, bool, Vec<f64>, Vec<u32>)> = patterns
         .into_iter()
         .map(|signs| {
-            let map = refine_map_to(x, y, first(&signs), (k0, k0), 1, extra);
+            let map = refine_map_to(x, y, first(&signs), (k0, k0), 1, extra, involution);
             (score(&map), has(&map), signs, map)
         })
         .collect();
@@ -268,8 +305,74 @@ pub fn refine_candidates(
         .zip(take)
         .filter(|(_, t)| *t)
         .map(|((_, _, signs, map), _)| {
-            let map = finish(refine_map(x, y, map, k0, rounds, extra));
+            let map = refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra, involution);
+            let map = finish(map);
             (score(&map), has(&map), (signs, map))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nearest_involution;
+
+    /// C·D for k × k row-major matrices.
+    fn product(c: &[f64], d: &[f64], k: usize) -> Vec<f64> {
+        (0..k * k)
+            .map(|ij| (0..k).map(|l| c[ij / k * k + l] * d[l * k + ij % k]).sum())
+            .collect()
+    }
+
+    #[test]
+    fn nearest_involution_recovers_a_perturbed_reflection() {
+        // A reflection mixing the first two axes (a rotated ±1 pair) and flipping the fourth.
+        let (c, s) = (0.6f64, 0.8f64);
+        let k = 4;
+        let truth = [
+            c * c - s * s,
+            2.0 * c * s,
+            0.0,
+            0.0,
+            2.0 * c * s,
+            s * s - c * c,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -1.0,
+        ];
+        // Shrunk towards the identity and made non-symmetric, as a drifting map's C is.
+        let mut m: Vec<f64> = (0..k * k)
+            .map(|ij| {
+                let id = if ij / k == ij % k { 1.0 } else { 0.0 };
+                0.6 * truth[ij] + 0.3 * id + 0.05 * ((ij * 7 % 5) as f64 - 2.0) / 2.0
+            })
+            .collect();
+        nearest_involution(&mut m, k);
+        for (a, b) in m.iter().zip(&truth) {
+            assert!((a - b).abs() < 0.15, "{m:?}");
+        }
+        // An orthogonal involution: symmetric, and its square is the identity.
+        let square = product(&m, &m, k);
+        for i in 0..k {
+            for j in 0..k {
+                assert!((m[i * k + j] - m[j * k + i]).abs() < 1e-12);
+                let id = if i == j { 1.0 } else { 0.0 };
+                assert!((square[i * k + j] - id).abs() < 1e-9, "{square:?}");
+            }
+        }
+        // The identity is its own nearest involution.
+        let mut id: Vec<f64> = (0..9)
+            .map(|ij| if ij / 3 == ij % 3 { 1.0 } else { 0.0 })
+            .collect();
+        nearest_involution(&mut id, 3);
+        for (ij, v) in id.iter().enumerate() {
+            assert!((v - if ij / 3 == ij % 3 { 1.0 } else { 0.0 }).abs() < 1e-12);
+        }
+    }
 }

@@ -23,14 +23,24 @@
 //!    spectrum's size; given the mesh, with the ball areas as extra coordinates (×
 //!    [`SearchOptions::balls`]`.coordinates` / √n), as in the correspondence. With them BCICP
 //!    FAUST tr_reg_027 and 028 went from folds at 0.50 / 0.53 mean error to 0.029 / 0.027; six
-//!    TOSCA shapes stayed at 0.003–0.009. Refinement can collapse a map towards the identity on
-//!    part of the shape (undistorted, so cheap to the score): maps leaving over a third of the
-//!    vertices in place rank after all others ([`MAX_STILL_FRACTION`]).
+//!    TOSCA shapes stayed at 0.003–0.009. With [`SearchOptions::involution`] (the symmetry
+//!    default) each C is first replaced by the orthogonal involution nearest it, as a
+//!    reflection's is. Refinement can collapse a map towards the identity on part of the shape
+//!    (undistorted, so cheap to the score): maps leaving over a third of the vertices in place
+//!    rank after all others ([`MAX_STILL_FRACTION`]), and below that each fraction left in
+//!    place beyond a plane's ([`PLANE_FRACTION`]) counts against the map ([`STILL_WEIGHT`]);
+//!    patterns whose first map leaves over a third of the sampled vertices in place are not
+//!    refined ([`MAX_STILL_START`]).
 //! 4. With [`SearchOptions::coarse_search`] (the symmetry defaults: 6 eigenvectors, 5 free),
-//!    steps 1–3 run again on fewer eigenvectors and the better of the two maps wins — by
-//!    distortion plus [`INJECTIVITY_WEIGHT`] × the fraction of vertices that are no vertex's
-//!    image: on FAUST the left/right pattern is often not among those of 10 eigenvectors, and
-//!    the main search's map then folds the shape onto part of itself.
+//!    steps 1–3 run again on fewer eigenvectors; with [`SearchOptions::partial_search`] (8)
+//!    once more on patterns that may also leave eigenvectors out of the embedding (each of
+//!    φ2..φ8 +1, −1 or 0: 3^7 patterns, refined from the main search's k0): an asymmetric pose
+//!    mixes eigenvectors under the symmetry (TOSCA cat10: φ4, φ5, φ6 carried onto mixtures of
+//!    each other, no sign fitting them), and only the embedding without them maps right. The
+//!    best of the searches' maps wins — by distortion plus [`INJECTIVITY_WEIGHT`] × the
+//!    fraction of vertices that are no vertex's image: on FAUST the left/right pattern is often
+//!    not among those of 10 eigenvectors, and the main search's map then folds the shape onto
+//!    part of itself.
 //!    (The correspondence's refinement by distances to anchors is not applied: see step 3's
 //!    code for why.)
 //! 5. Given the mesh and [`SearchOptions::orientation`] (off by default: see
@@ -47,11 +57,11 @@
 
 use crate::ball_area::{BallAreas, BallWeights};
 use crate::distortion::{
-    asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
+    asymmetry, distortion, free_eigenvectors, pattern_groups, sample_pairs, sampled_vertices,
 };
 use crate::embedding::Embedding;
 use crate::local_refine::refine_locally;
-use crate::nearest::nearest;
+use crate::nearest::{Targets, nearest, nearest_in};
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
@@ -62,8 +72,25 @@ use isoscope_spectral::Spectrum;
 /// A refined map that leaves more than this fraction of the vertices (nearly) in place has
 /// collapsed towards the identity — which distorts nothing — on part of the shape; it ranks
 /// after every map that does not (a reflection leaves only the vertices near its plane in place:
-/// 4–10 % on BCICP TOSCA shapes; the collapsed maps seen there left 75–90 %).
+/// 4–10 % on BCICP TOSCA shapes; the collapsed maps seen there left 75–100 %).
 pub const MAX_STILL_FRACTION: f64 = 1.0 / 3.0;
+
+/// The fraction of vertices a reflection leaves in place, those near its plane: the BCICP
+/// ground-truth maps leave 6–10 % (28 TOSCA shapes) and 6–8 % (50 FAUST shapes).
+pub const PLANE_FRACTION: f64 = 0.1;
+
+/// Below [`MAX_STILL_FRACTION`], each vertex fraction left in place beyond [`PLANE_FRACTION`]
+/// adds this much to a refined map's score: a map that keeps a limb in place instead of
+/// reflecting it distorts D_g less where the pose is asymmetric (TOSCA cat10: 0.082 with 33 %
+/// in place against the reflection's 0.137 with 15 %; horse7 0.066 with 27 % against 0.095
+/// with 21 %), while a right map can leave a fair part in place before the final local
+/// refinement (cat7: 28 %, 0.055 against the next map's 0.337). Chosen on those three shapes.
+pub const STILL_WEIGHT: f64 = 1.0;
+
+/// A sign pattern whose first, unrefined map leaves more than this fraction of the sampled
+/// vertices in place is not refined (looser than [`MAX_STILL_FRACTION`]: unrefined maps are
+/// coarse, and the right pattern of cat10 leaves 22 %).
+pub const MAX_STILL_START: f64 = 1.0 / 3.0;
 
 /// Between the main and the coarse search's maps, the score is the distortion plus this weight
 /// times the fraction of vertices that are nobody's image: a symmetry is a bijection, and the
@@ -105,7 +132,7 @@ pub struct SymmetryMap {
     /// `map[p]`: the vertex symmetric to p.
     pub map: Vec<u32>,
     /// The sign pattern chosen, on the first k0 eigenvectors of the search that won (the main
-    /// search's `k0`, or the coarse search's).
+    /// search's `k0`, the coarse or the partial search's; 0: left out of the embedding).
     pub signs: Vec<f64>,
     /// Asymmetry of the value distribution of each of the `k0` eigenvectors (step 1).
     pub asymmetry: Vec<f64>,
@@ -148,11 +175,33 @@ pub fn symmetry_map(
     let asym: Vec<f64> = (0..k0).map(|j| asymmetry(spectrum.vector(j))).collect();
     // The main search, and the coarse one where asked: the least distorted result wins (ties:
     // the main search).
-    let results: Vec<(f64, Vec<f64>, Vec<u32>)> = options
+    let main_k0 = options.k0.min(spectrum.k()).max(1);
+    let mut searches: Vec<Search> = options
         .searches(spectrum.k())
         .into_iter()
-        .map(|(k, free)| sign_search(d, spectrum, options, (k, free), (wanted, extra, balls)))
+        .map(|(k, free)| Search {
+            k,
+            free,
+            partial: false,
+            refine_from: k,
+        })
         .collect();
+    if let Some(k) = options.partial_search {
+        let k = k.min(spectrum.k()).max(1);
+        searches.push(Search {
+            k,
+            free: k - 1,
+            partial: true,
+            refine_from: main_k0.max(k),
+        });
+    }
+    let results: Vec<(f64, Vec<f64>, Vec<u32>)> = searches
+        .into_iter()
+        .map(|search| sign_search(d, spectrum, options, search, (wanted, extra, balls)))
+        .collect();
+    for r in &results {
+        tracing::debug!(score = r.0, distinct = distinct_fraction(&r.2), signs = ?r.1, "search");
+    }
     let single = results.len() == 1;
     let choose = |r: &(f64, Vec<f64>, Vec<u32>)| {
         if single {
@@ -161,7 +210,7 @@ pub fn symmetry_map(
             r.0 + INJECTIVITY_WEIGHT * (1.0 - distinct_fraction(&r.2))
         }
     };
-    let (_, (final_distortion, signs, map)) = pick_oriented(
+    let (_, (_, signs, map)) = pick_oriented(
         results
             .into_iter()
             .map(|r| (choose(&r), reverses(&r.2), r))
@@ -170,6 +219,9 @@ pub fn symmetry_map(
     .expect("at least the main search");
     // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
     let map = refine_locally(d, n, d, n, map, options.local);
+    // The final map's distortion alone (the searches' scores add penalties and ball mismatch).
+    let map_pairs = sample_pairs(n, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
+    let final_distortion = distortion(d, n, d, n, &map_pairs, |p| map[p] as usize);
     let sums: Vec<f64> = (0..n)
         .map(|p| (0..k0).map(|j| spectrum.vector(j)[p].abs()).sum())
         .collect();
@@ -195,15 +247,29 @@ pub fn symmetry_map(
     }
 }
 
-/// One sign search on the first `k0` eigenvectors with `free_count` of them free, refined:
-/// (score, signs, map), the score being the distortion (+ 1 for a collapsed map).
+/// One sign search's patterns and where their refinement starts.
+#[derive(Debug, Clone, Copy)]
+struct Search {
+    /// The patterns are on the first `k` eigenvectors.
+    k: usize,
+    /// How many of them are free (smallest asymmetry first; never the Perron vector).
+    free: usize,
+    /// Free eigenvectors may also be left out of the embedding (3^free patterns, not 2^free).
+    partial: bool,
+    /// The basis size of the first refinement round.
+    refine_from: usize,
+}
+
+/// One sign search, refined: (score, signs, map), the score being the distortion (+ 1 for a
+/// collapsed map).
 fn sign_search(
     d: &[f32],
     spectrum: &Spectrum,
     options: SymmetryOptions,
-    (k0, free_count): (usize, usize),
+    search: Search,
     (wanted, extra, balls): (Wanted<'_>, Extra<'_>, Option<(&BallAreas, f64)>),
 ) -> (f64, Vec<f64>, Vec<u32>) {
+    let (k0, free_count) = (search.k, search.free);
     let n = spectrum.n;
     let local = |map: &dyn Fn(usize) -> usize, vertices: &mut dyn Iterator<Item = usize>| {
         balls.map_or(0.0, |(b, w)| w * b.mismatch(b, vertices, map))
@@ -221,29 +287,43 @@ fn sign_search(
     let index_of = |p: usize| sampled.binary_search(&p).expect("sampled vertex");
     let mean_distance =
         pairs.iter().map(|&(p, q)| d[p * n + q] as f64).sum::<f64>() / pairs.len() as f64;
+    // An eigenvector left out (sign 0) is zero in the targets as in the queries.
+    let kept = |signs: &[f64]| emb.flipped(&signs.iter().map(|s| s.abs()).collect::<Vec<_>>());
     let mut scored: Vec<(f64, Vec<f64>)> = Vec::new();
-    for pattern in 1u32..(1u32 << free.len()) {
-        let signs = sign_pattern(k0, &free, pattern);
-        let image = nearest(&sub.flipped(&signs), &emb);
-        // A symmetry worth the name moves points: the identity and maps near it (each point to
-        // a neighbour) have tiny distortion too, so require a mean displacement of at least a
-        // tenth of the mean distance.
-        let moved: f64 = sampled
-            .iter()
-            .zip(&image)
-            .map(|(&p, &s)| d[p * n + s as usize] as f64)
-            .sum::<f64>()
-            / sampled.len() as f64;
-        if moved < 0.1 * mean_distance {
-            continue;
+    for (keep, patterns) in pattern_groups(k0, &free, search.partial) {
+        let target = emb.flipped(&keep);
+        let targets = Targets::new(&target);
+        for signs in patterns {
+            let image = nearest_in(&targets, &sub.flipped(&signs));
+            // A symmetry worth the name moves points: the identity and maps near it (each point
+            // to a neighbour) have tiny distortion too, so require a mean displacement of at
+            // least a tenth of the mean distance; nor may it leave much of the shape in place.
+            let displacement: Vec<f64> = sampled
+                .iter()
+                .zip(&image)
+                .map(|(&p, &s)| d[p * n + s as usize] as f64)
+                .collect();
+            let moved = displacement.iter().sum::<f64>() / sampled.len() as f64;
+            let still = displacement
+                .iter()
+                .filter(|&&m| m < STILL_DISTANCE * mean_distance)
+                .count();
+            if moved < 0.1 * mean_distance || still as f64 > MAX_STILL_START * sampled.len() as f64
+            {
+                continue;
+            }
+            let at = |p: usize| image[index_of(p)] as usize;
+            let score =
+                distortion(d, n, d, n, &pairs, at) + local(&at, &mut sampled.iter().copied());
+            scored.push((score, signs));
         }
-        let at = |p: usize| image[index_of(p)] as usize;
-        let score = distortion(d, n, d, n, &pairs, at) + local(&at, &mut sampled.iter().copied());
-        scored.push((score, signs));
     }
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
     if scored.is_empty() {
         scored.push((f64::INFINITY, vec![1.0; k0]));
+    }
+    for (sc, signs) in scored.iter().take(options.candidates.max(1)) {
+        tracing::trace!(score = sc, ?signs, "candidate");
     }
     let finished = refine_candidates(
         spectrum,
@@ -252,8 +332,8 @@ fn sign_search(
             .into_iter()
             .take(options.candidates.max(1))
             .map(|(_, signs)| signs),
-        |signs| nearest(&emb.flipped(signs), &emb),
-        (k0, options.rounds, options.finalists),
+        |signs| nearest(&emb.flipped(signs), &kept(signs)),
+        (search.refine_from, options.rounds, options.finalists),
         // No refinement by distances to anchors here: on a self-map a part left in place is as
         // consistent as the mirrored rest, and it made the maps worse (BCICP TOSCA centaur3
         // 0.014 → 0.251, horse0 0.015 → 0.250; with the maps' still vertices kept out of the
@@ -261,13 +341,25 @@ fn sign_search(
         |map| map,
         |map| {
             let still = still_fraction(d, n, map, mean_distance);
-            let penalty = if still > MAX_STILL_FRACTION { 1.0 } else { 0.0 };
+            let penalty = if still > MAX_STILL_FRACTION {
+                1.0
+            } else {
+                STILL_WEIGHT * (still - PLANE_FRACTION).max(0.0)
+            };
             distortion(d, n, d, n, &map_pairs, |p| map[p] as usize)
                 + penalty
                 + local(&|p| map[p] as usize, &mut (0..n))
         },
-        (wanted, extra),
+        (wanted, extra, options.involution),
     );
+    for (sc, _, (signs, map)) in &finished {
+        tracing::trace!(
+            score = sc,
+            still = still_fraction(d, n, map, mean_distance),
+            ?signs,
+            "finalist"
+        );
+    }
     let (score, (signs, map)) = pick_oriented(finished).expect("at least one sign pattern");
     (score, signs, map)
 }

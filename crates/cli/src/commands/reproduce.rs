@@ -206,9 +206,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         // candidates and 8 finalists, collapsed maps ranked last; a coarse second sign search in
         // both analyses; v7: correspondences keep the meshes' orientation; v8: both sharpened by
         // the local refinement; v9: correspondences scored and refined with ball areas; v10:
-        // their finalists sharpened and scored with the orientation's decisiveness).
+        // their finalists sharpened and scored with the orientation's decisiveness; v11:
+        // symmetry maps refined as involutions, with a partial sign search).
         let key = {
-            let mut b = format!("reproduce v10 k={} ", args.k).into_bytes();
+            let mut b = format!("reproduce v11 k={} ", args.k).into_bytes();
             for d in &decimated {
                 b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
             }

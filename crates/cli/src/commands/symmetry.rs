@@ -33,6 +33,15 @@ pub struct Args {
     k: usize,
     #[command(flatten)]
     search: SearchArgs,
+    /// Eigenvectors of the partial sign search, whose patterns give each but the Perron vector
+    /// +1, −1 or leave it out (3^(K−1) patterns; for poses that mix eigenvectors under the
+    /// symmetry; 0: no partial search).
+    #[arg(long, default_value_t = 8)]
+    partial_search: usize,
+    /// Refine the map as an order-2 symmetry (a reflection): each functional map projected onto
+    /// the nearest orthogonal involution (`false`: a plain functional-map refinement).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    involution: bool,
     /// Ground truth to evaluate against: a file of partner ids, one per line (as `isoscope
     /// shapes --symmetry` writes).
     #[arg(long)]
@@ -84,9 +93,20 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         crate::analysed::distance_matrix(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
     let d = matrix.as_slice();
     let spectrum = crate::analysed::spectrum_of(d, n, args.k, &args.mesh.display().to_string())?;
-    let options = args
-        .search
-        .options(isoscope_analysis::SearchOptions::for_symmetry())?;
+    if args.partial_search > 12 {
+        return Err(UsageError(format!(
+            "--partial-search {}: at most 12 (177,147 sign patterns)",
+            args.partial_search
+        ))
+        .into());
+    }
+    let options = isoscope_analysis::SearchOptions {
+        partial_search: (args.partial_search > 0).then_some(args.partial_search),
+        involution: args.involution,
+        ..args
+            .search
+            .options(isoscope_analysis::SearchOptions::for_symmetry())?
+    };
     let sym = symmetry_map(d, &spectrum, Some(&m.mesh), options);
     let evaluation = truth
         .as_ref()
