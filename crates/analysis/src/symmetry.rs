@@ -92,7 +92,7 @@ pub const STILL_WEIGHT: f64 = 1.0;
 /// coarse, and the right pattern of cat10 leaves 22 %).
 pub const MAX_STILL_START: f64 = 1.0 / 3.0;
 
-/// Between the main and the coarse search's maps, the score is the distortion plus this weight
+/// Between the searches' maps (main, coarse, partial), the score is the distortion plus this weight
 /// times the fraction of vertices that are nobody's image: a symmetry is a bijection, and the
 /// wrong maps of the main search on FAUST fold the shape onto part of itself (23–34 % of the
 /// vertices are images, against 36–52 % for the right maps), distorting less than the coarse
@@ -173,8 +173,8 @@ pub fn symmetry_map(
     let balls = balls.as_ref().map(|b| (b, options.balls.score));
     let k0 = options.k0.min(spectrum.k()).max(1);
     let asym: Vec<f64> = (0..k0).map(|j| asymmetry(spectrum.vector(j))).collect();
-    // The main search, and the coarse one where asked: the least distorted result wins (ties:
-    // the main search).
+    // The main search, and the coarse and partial ones where asked: the best result wins (ties:
+    // the earlier search).
     let main_k0 = options.k0.min(spectrum.k()).max(1);
     let mut searches: Vec<Search> = options
         .searches(spectrum.k())
@@ -260,8 +260,8 @@ struct Search {
     refine_from: usize,
 }
 
-/// One sign search, refined: (score, signs, map), the score being the distortion (+ 1 for a
-/// collapsed map).
+/// One sign search, refined: (score, signs, map), the score being the distortion plus the
+/// penalty for vertices left in place (1 for a collapsed map) and the ball-area mismatch.
 fn sign_search(
     d: &[f32],
     spectrum: &Spectrum,
