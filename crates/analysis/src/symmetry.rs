@@ -114,13 +114,22 @@ fn distinct_fraction(map: &[u32]) -> f64 {
 /// Vertices moved by less than this fraction of the mean geodesic distance count as in place.
 const STILL_DISTANCE: f64 = 0.05;
 
-/// The fraction of vertices that `map` moves by less than [`STILL_DISTANCE`] × `mean_distance`.
-fn still_fraction(d: &[f32], n: usize, map: &[u32], mean_distance: f64) -> f64 {
+/// The fraction of the moves (vertex, image) shorter than [`STILL_DISTANCE`] × `mean_distance`.
+fn still_fraction(
+    d: &[f32],
+    n: usize,
+    moves: impl ExactSizeIterator<Item = (usize, usize)>,
+    mean_distance: f64,
+) -> f64 {
     let limit = (STILL_DISTANCE * mean_distance) as f32;
-    let still = (0..n)
-        .filter(|&p| d[p * n + map[p] as usize] < limit)
-        .count();
-    still as f64 / n.max(1) as f64
+    let count = moves.len();
+    let still = moves.filter(|&(p, s)| d[p * n + s] < limit).count();
+    still as f64 / count.max(1) as f64
+}
+
+/// The moves (p, map[p]) of every vertex.
+fn moves(map: &[u32]) -> impl ExactSizeIterator<Item = (usize, usize)> + '_ {
+    map.iter().enumerate().map(|(p, &s)| (p, s as usize))
 }
 
 /// Settings of [`symmetry_map`].
@@ -298,17 +307,13 @@ fn sign_search(
             // A symmetry worth the name moves points: the identity and maps near it (each point
             // to a neighbour) have tiny distortion too, so require a mean displacement of at
             // least a tenth of the mean distance; nor may it leave much of the shape in place.
-            let displacement: Vec<f64> = sampled
-                .iter()
-                .zip(&image)
-                .map(|(&p, &s)| d[p * n + s as usize] as f64)
-                .collect();
-            let moved = displacement.iter().sum::<f64>() / sampled.len() as f64;
-            let still = displacement
-                .iter()
-                .filter(|&&m| m < STILL_DISTANCE * mean_distance)
-                .count();
-            if moved < 0.1 * mean_distance || still as f64 > MAX_STILL_START * sampled.len() as f64
+            let sampled_moves = || sampled.iter().zip(&image).map(|(&p, &s)| (p, s as usize));
+            let moved = sampled_moves()
+                .map(|(p, s)| d[p * n + s] as f64)
+                .sum::<f64>()
+                / sampled.len() as f64;
+            if moved < 0.1 * mean_distance
+                || still_fraction(d, n, sampled_moves(), mean_distance) > MAX_STILL_START
             {
                 continue;
             }
@@ -340,7 +345,7 @@ fn sign_search(
         // anchors, 28 shapes 0.110 → 0.116).
         |map| map,
         |map| {
-            let still = still_fraction(d, n, map, mean_distance);
+            let still = still_fraction(d, n, moves(map), mean_distance);
             let penalty = if still > MAX_STILL_FRACTION {
                 1.0
             } else {
@@ -355,7 +360,7 @@ fn sign_search(
     for (sc, _, (signs, map)) in &finished {
         tracing::trace!(
             score = sc,
-            still = still_fraction(d, n, map, mean_distance),
+            still = still_fraction(d, n, moves(map), mean_distance),
             ?signs,
             "finalist"
         );
