@@ -55,12 +55,13 @@
 use isoscope_spectral::Spectrum;
 
 use crate::ball_area::BallAreas;
+use crate::coverage::{COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered, uncovered_fraction};
 use crate::distance_refine::refine_by_distances;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
-use crate::local_refine::refine_locally;
+use crate::local_refine::{LocalRefineOptions, refine_locally};
 use crate::nearest::nearest;
 use crate::orientation::Orientation;
 use crate::refine::{
@@ -234,12 +235,23 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     let scored_balls = (&balls.0, &balls.1, options.balls.score);
     // Step 5½: with the meshes, every finalist is sharpened locally (step 7) and scored again,
     // now with the decisiveness of its orientation.
-    let sharpen = |o: &Orientation<'_>, map: Vec<u32>| {
+    // A finished map's score, with the meshes plus its orientation's indecision, and whether it
+    // keeps the orientation.
+    let final_score = |map: &[u32]| {
+        let score = map_score((dx, nx, dy, ny), scored_balls, &pairs, map);
+        match orientation.as_ref() {
+            Some(o) => {
+                let preserved = o.preserved(map);
+                let indecision = 1.0 - (2.0 * preserved - 1.0).abs();
+                (score + ORIENTATION_WEIGHT * indecision, preserved >= 0.5)
+            }
+            None => (score, true),
+        }
+    };
+    let sharpen = |map: Vec<u32>| {
         let map = refine_locally(dx, nx, dy, ny, map, options.local);
-        let preserved = o.preserved(&map);
-        let score = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map)
-            + ORIENTATION_WEIGHT * (1.0 - (2.0 * preserved - 1.0).abs());
-        (score, preserved >= 0.5, map)
+        let (score, kept) = final_score(&map);
+        (score, kept, map)
     };
     let finished: Vec<Scored<Vec<u32>>> = options
         .searches(x.k().min(y.k()))
@@ -258,8 +270,8 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             finished
         })
         .map(|(score, kept, map)| match orientation.as_ref() {
-            Some(o) => {
-                let sharpened = sharpen(o, map);
+            Some(_) => {
+                let sharpened = sharpen(map);
                 tracing::debug!(
                     score,
                     sharpened = sharpened.0,
@@ -275,9 +287,9 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     let matched = match_eigenvectors(x, y, k0);
     // Step 6: a map that still reverses the orientation is replaced by its mirror image through
     // Y's own symmetry map, refined and sharpened, where that scores within the slack.
-    if let Some(o) = orientation.as_ref().filter(|o| o.reverses(&map)) {
+    if orientation.as_ref().is_some_and(|o| o.reverses(&map)) {
         let m = mirrored((dx, x, dy, &matched), extra, &map, k0, options);
-        let (d, kept, m) = sharpen(o, m);
+        let (d, kept, m) = sharpen(m);
         tracing::debug!(
             score = d,
             was = score,
@@ -292,6 +304,33 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     // done in step 5½).
     if orientation.is_none() {
         map = refine_locally(dx, nx, dy, ny, map, options.local);
+    }
+    // Step 8: the parts of Y left uncovered are filled where X's vertices fit there better; the
+    // result, sharpened without drifting back, is kept if it covers more of Y, scores within the
+    // slack and keeps the orientation as the map did.
+    if let Some(filled) = fill_uncovered(dx, nx, dy, ny, &map, options.coverage) {
+        let tethered = LocalRefineOptions {
+            tethered: true,
+            ..options.local
+        };
+        let filled = refine_locally(dx, nx, dy, ny, filled, tethered);
+        let bare = |map: &[u32]| uncovered_fraction(dy, ny, map, options.coverage.radius);
+        let (was, now) = (bare(&map), bare(&filled));
+        let (before, after) = (final_score(&map), final_score(&filled));
+        let taken = now <= was - COVERAGE_GAIN
+            && after.0 <= COVERAGE_SLACK * before.0
+            && after.1 == before.1;
+        tracing::debug!(
+            uncovered = was,
+            filled = now,
+            score = before.0,
+            filled_score = after.0,
+            taken,
+            "coverage"
+        );
+        if taken {
+            map = filled;
+        }
     }
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;

@@ -84,16 +84,21 @@ pub fn farthest_points(d: &[f32], n: usize, count: usize) -> Vec<usize> {
 
 /// The two distance matrices and the scale c that makes Y's comparable to X's.
 #[derive(Clone, Copy)]
-struct Pair<'a> {
-    dx: &'a [f32],
-    nx: usize,
-    dy: &'a [f32],
-    ny: usize,
-    scale: f32,
+pub(crate) struct Pair<'a> {
+    pub(crate) dx: &'a [f32],
+    pub(crate) nx: usize,
+    pub(crate) dy: &'a [f32],
+    pub(crate) ny: usize,
+    pub(crate) scale: f32,
 }
 
 /// The `m` candidates most consistent under `map` (step 1 of the module doc).
-fn consistent_anchors(pair: Pair<'_>, map: &[u32], candidates: &[usize], m: usize) -> Vec<usize> {
+pub(crate) fn consistent_anchors(
+    pair: Pair<'_>,
+    map: &[u32],
+    candidates: &[usize],
+    m: usize,
+) -> Vec<usize> {
     let Pair {
         dx,
         nx,
@@ -161,7 +166,7 @@ fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Ve
 }
 
 /// The mean of a distance matrix's entries.
-pub(crate) fn mean(d: &[f32]) -> f64 {
+pub fn mean(d: &[f32]) -> f64 {
     d.par_chunks(1 << 16)
         .map(|c| c.iter().map(|&x| x as f64).sum::<f64>())
         .sum::<f64>()

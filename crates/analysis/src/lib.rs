@@ -9,6 +9,7 @@
 
 pub mod ball_area;
 pub mod correspondence;
+pub mod coverage;
 pub mod distance_refine;
 pub mod distortion;
 pub mod embedding;
@@ -23,6 +24,7 @@ pub mod symmetry;
 
 pub use ball_area::{BallAreas, BallWeights};
 pub use correspondence::{Correspondence, CorrespondenceOptions, Shape, correspond};
+pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
 pub use evaluate::{MapError, map_error, map_error_at};

@@ -38,6 +38,9 @@ pub struct LocalRefineOptions {
     pub candidates: usize,
     /// Rounds at most (each re-reads the anchors' images under the map of the previous one).
     pub rounds: usize,
+    /// Candidates around each vertex's image in the map given rather than in the previous
+    /// round's: the rounds cannot drift a part away (after [`crate::coverage`] has moved it).
+    pub tethered: bool,
 }
 
 impl Default for LocalRefineOptions {
@@ -47,6 +50,7 @@ impl Default for LocalRefineOptions {
             nearest: 32,
             candidates: 200,
             rounds: 30,
+            tethered: false,
         }
     }
 }
@@ -100,6 +104,7 @@ pub fn refine_locally(
         .collect();
     let near = smallest_in_rows(&by_anchor, m, k);
     let around = smallest_in_rows(dy, ny, c);
+    let start = map.clone();
     for round in 0..options.rounds {
         // Y's distances to the anchors' images, ny × anchors, scaled to X's.
         let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
@@ -110,7 +115,8 @@ pub fn refine_locally(
                 let mine = &near[p * k..(p + 1) * k];
                 let own = &by_anchor[p * m..(p + 1) * m];
                 let mut best = (f32::INFINITY, map[p]);
-                for &q in &around[map[p] as usize * c..(map[p] as usize + 1) * c] {
+                let centre = if options.tethered { start[p] } else { map[p] } as usize;
+                for &q in &around[centre * c..(centre + 1) * c] {
                     let theirs = &to_images[q as usize * m..(q as usize + 1) * m];
                     let cost: f32 = mine
                         .iter()

@@ -3,6 +3,7 @@
 use isoscope_spectral::Spectrum;
 
 use crate::ball_area::BallWeights;
+use crate::coverage::CoverageOptions;
 use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
 use crate::local_refine::LocalRefineOptions;
@@ -142,6 +143,9 @@ pub struct SearchOptions {
     /// The correspondence's last step: refinement by geodesic distances to anchors
     /// ([`crate::distance_refine`]); symmetry maps do without it (see `symmetry.rs`).
     pub distances: DistanceRefineOptions,
+    /// Correspondence only: the parts of Y it leaves uncovered filled where X's vertices fit
+    /// there better ([`crate::coverage`], step 8 of [`crate::correspondence`]).
+    pub coverage: CoverageOptions,
     /// The last step of both: local refinement by distances to each vertex's nearest anchors
     /// ([`crate::local_refine`]).
     pub local: LocalRefineOptions,
@@ -164,6 +168,7 @@ impl Default for SearchOptions {
             involution: false,
             orientation: true,
             distances: DistanceRefineOptions::default(),
+            coverage: CoverageOptions::default(),
             local: LocalRefineOptions::default(),
             balls: BallWeights::default(),
         }

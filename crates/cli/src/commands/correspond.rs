@@ -52,6 +52,10 @@ pub struct Args {
     k: usize,
     #[command(flatten)]
     search: SearchArgs,
+    /// Rounds filling the parts of Y that no vertex maps near, where X's vertices fit there
+    /// better (kept if the map scores no worse; 0: none).
+    #[arg(long, default_value_t = 2)]
+    fill_rounds: usize,
     #[command(flatten)]
     truth: TruthArgs,
     /// Print a JSON report.
@@ -193,9 +197,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let repair = args.repair.options();
     let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
     let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
-    let options = args
+    let mut options = args
         .search
         .options(isoscope_analysis::SearchOptions::default())?;
+    options.coverage.rounds = args.fill_rounds;
     let c = correspond(
         crate::analysed::shape_of(&x),
         crate::analysed::shape_of(&y),

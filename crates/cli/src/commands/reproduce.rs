@@ -207,9 +207,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         // both analyses; v7: correspondences keep the meshes' orientation; v8: both sharpened by
         // the local refinement; v9: correspondences scored and refined with ball areas; v10:
         // their finalists sharpened and scored with the orientation's decisiveness; v11:
-        // symmetry maps refined as involutions, with a partial sign search).
+        // symmetry maps refined as involutions, with a partial sign search; v12: the parts of Y
+        // a correspondence leaves uncovered filled).
         let key = {
-            let mut b = format!("reproduce v11 k={} ", args.k).into_bytes();
+            let mut b = format!("reproduce v12 k={} ", args.k).into_bytes();
             for d in &decimated {
                 b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
             }

@@ -1,0 +1,82 @@
+//! Filling the parts of Y a map leaves uncovered: a map of the creature's rest pose to its bent
+//! pose (truth: identity) that sends one quarter of the body onto its mirror twin — so two
+//! quarters of X land on one of Y and the other is left bare — gets the quarter back; the true
+//! map covers Y and is left alone.
+
+use isoscope_analysis::coverage::uncovered;
+use isoscope_analysis::distance_refine::mean;
+use isoscope_analysis::{
+    CoverageOptions, LocalRefineOptions, fill_uncovered, map_error, refine_locally,
+};
+use isoscope_mesh::{TriMesh, shapes};
+
+mod common;
+
+use common::distances;
+
+/// The vertices of the right front quarter of the rest pose (x > 0, y above the mean).
+fn quarter(mesh: &TriMesh) -> Vec<bool> {
+    let n = mesh.vertex_count();
+    let mean_y = mesh.positions.iter().map(|p| p[1]).sum::<f64>() / n as f64;
+    mesh.positions
+        .iter()
+        .map(|p| p[0] > 0.0 && p[1] > mean_y)
+        .collect()
+}
+
+#[test]
+fn a_quarter_doubled_onto_its_twin_is_moved_back_to_the_bare_part() {
+    let x = shapes::creature_with_vertices(1500, 0.0);
+    let y = shapes::creature_with_vertices(1500, 1.0);
+    let n = x.mesh.vertex_count();
+    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let truth: Vec<u32> = (0..n as u32).collect();
+    let options = CoverageOptions::default();
+    let radius = (options.radius * mean(&dy)) as f32;
+    assert!(
+        fill_uncovered(&dx, n, &dy, n, &truth, options).is_none(),
+        "the true map leaves {} vertices of Y uncovered",
+        uncovered(&dy, n, &truth, radius).len()
+    );
+    let wrong = quarter(&x.mesh);
+    let start: Vec<u32> = (0..n)
+        .map(|p| if wrong[p] { x.symmetry[p] } else { p as u32 })
+        .collect();
+    let bare = uncovered(&dy, n, &start, radius).len();
+    let area = y.mesh.total_area();
+    let before = map_error(&dy, n, area, &start, &truth, Some(&y.symmetry));
+    let filled = fill_uncovered(&dx, n, &dy, n, &start, options).expect("a bare quarter");
+    // Sharpened as the correspondence does after filling: tethered to the filled images.
+    let tethered = LocalRefineOptions {
+        tethered: true,
+        ..Default::default()
+    };
+    let filled = refine_locally(&dx, n, &dy, n, filled, tethered);
+    let after = map_error(&dy, n, area, &filled, &truth, Some(&y.symmetry));
+    let left = uncovered(&dy, n, &filled, radius).len();
+    eprintln!(
+        "creature 0 → 1, {} of {n} vertices on their twins: {bare} of Y uncovered → {left}, mean error {:.4} → {:.4} ({:.1} % → {:.1} % within 0.25)",
+        wrong.iter().filter(|&&w| w).count(),
+        before.mean,
+        after.mean,
+        100.0 * before.within_quarter,
+        100.0 * after.within_quarter
+    );
+    assert!(bare > n / 20, "only {bare} vertices of Y uncovered");
+    assert!(before.mean > 0.03, "the damaged map is not damaged");
+    assert_eq!(left, 0, "vertices of Y still uncovered");
+    assert!(
+        !after.flipped,
+        "the filled map followed the damaged quarter"
+    );
+    assert!(
+        after.mean <= 0.02,
+        "mean error after filling {}",
+        after.mean
+    );
+    assert!(
+        after.within_quarter >= 0.999,
+        "{} within 0.25",
+        after.within_quarter
+    );
+}
