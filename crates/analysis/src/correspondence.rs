@@ -51,6 +51,11 @@
 //!    coordinates, matches them as well, but it is not consistently oriented once sharpened
 //!    (FAUST tr_reg_021 → 023: 0.094 → 0.023 mean error). The mirror image of step 6 is
 //!    sharpened and scored the same way.
+//! 8. A map that leaves parts of Y bare (a part of X doubled onto another's image: a cat's hind
+//!    leg on its twin) has them filled by the patches of X that fit there better
+//!    ([`crate::coverage`]), sharpened by a tethered local refinement, and the result is taken if
+//!    it covers at least [`crate::coverage::COVERAGE_GAIN`] more of Y, scores within
+//!    [`crate::coverage::COVERAGE_SLACK`] and keeps the orientation as the map did.
 
 use isoscope_spectral::Spectrum;
 

@@ -1,7 +1,7 @@
 //! What isoscope does with the spectrum of D_g: spectral embeddings ([`embedding`]), nearest
 //! neighbours in them ([`nearest`]), the intrinsic self-symmetry map ([`symmetry`]), correspondence between shapes
 //! ([`correspondence`], refined by [`refine`] and [`distance_refine`], mirror images told apart by
-//! [`orientation`]), stable regions ([`stable`]) and the evaluation of
+//! [`orientation`], bare parts of the target filled by [`coverage`]), stable regions ([`stable`]) and the evaluation of
 //! maps against ground truth ([`evaluate`]).
 
 // Embedding loops index several parallel arrays by coordinate.
