@@ -238,8 +238,6 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     let k0 = options.k0.min(x.k()).min(y.k()).max(1);
     let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let scored_balls = (&balls.0, &balls.1, options.balls.score);
-    // Step 5½: with the meshes, every finalist is sharpened locally (step 7) and scored again,
-    // now with the decisiveness of its orientation.
     // A finished map's score, with the meshes plus its orientation's indecision, and whether it
     // keeps the orientation.
     let final_score = |map: &[u32]| {
@@ -253,6 +251,8 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             None => (score, true),
         }
     };
+    // Step 5½: with the meshes, every finalist is sharpened locally (step 7) and scored again,
+    // now with the decisiveness of its orientation.
     let sharpen = |map: Vec<u32>| {
         let map = refine_locally(dx, nx, dy, ny, map, options.local);
         let (score, kept) = final_score(&map);
