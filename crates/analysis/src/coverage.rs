@@ -15,8 +15,10 @@
 //!    distance from every image;
 //! 2. takes the anchors most consistent under the map, as [`crate::distance_refine`] does;
 //! 3. for every vertex p of X, finds the vertex u of U whose distances to the anchors' images best
-//!    match p's own distances to the anchors (L1) and moves p there if that matches better than
-//!    its current image does.
+//!    match p's own distances to the anchors (L1);
+//! 4. moves whole patches of X — the Voronoi cells of 4m farthest points — whose vertices match
+//!    there better in sum than at their current images (single vertices come out scattered, and
+//!    the sharpening after pulls them back).
 //!
 //! The caller sharpens the result ([`crate::local_refine`]) and keeps it only if it scores no
 //! worse than the map it came from. Cost per round: n_Y · |images| comparisons for U, then
