@@ -18,7 +18,7 @@ pub trait Coordinate:
     const INFINITY: Self;
     /// Zero.
     const ZERO: Self;
-    /// The value raised by [`SLACK`] (relative), above the rounding of a sum of bounds.
+    /// The value raised by `SLACK` (relative), above the rounding of a sum of bounds.
     fn widened(self) -> Self;
 }
 

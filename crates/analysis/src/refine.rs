@@ -22,7 +22,7 @@ fn basis(spectrum: &Spectrum, k: usize) -> Embedding {
 }
 
 /// Functional-map refinement (as in ZoomOut) of a map from X to Y in the unscaled eigenbases:
-/// C = Φ_Xᵀ Φ_Y[s] (the least-squares k × k matrix with Φ_X C ≈ Φ_Y∘s, Φ_X having orthonormal
+/// C = Φ_Xᵀ Φ_Y\[s\] (the least-squares k × k matrix with Φ_X C ≈ Φ_Y∘s, Φ_X having orthonormal
 /// columns), then s(p) = the vertex of Y nearest Φ_X(p) C; `rounds` times for each k from `k0`
 /// up to the smaller spectrum's size, in steps of 2. C may rotate within nearly repeated
 /// eigenvalues' subspaces, which sign patterns alone cannot. With `extra`, each vertex's

@@ -76,7 +76,7 @@ pub fn stable_regions(
 }
 
 /// The spectral stability field of X under a given map (e.g. ground truth), free of eigenvector
-/// order and sign: with C = Φ_Xᵀ Φ_Y[π] (k × k, the functional map of π), the residual
+/// order and sign: with C = Φ_Xᵀ Φ_Y\[π\] (k × k, the functional map of π), the residual
 /// |Φ_X(p) C − Φ_Y(π(p))|₂ scaled by √n_Y (unit mean square eigenvectors) at each vertex of X.
 pub fn stability_under_map(
     x: &isoscope_spectral::Spectrum,

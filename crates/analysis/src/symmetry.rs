@@ -18,7 +18,7 @@
 //! 3. Refine (functional-map style, as in ZoomOut) — the best `candidates` patterns (16 by
 //!    [`SearchOptions::for_symmetry`]) one round in the k0 basis, the `finalists` best of those
 //!    (8) to the end: with the map, the k × k matrix
-//!    C = Φ_kᵀ Φ_k[s] that carries the eigenvectors across it (which also rotates nearly repeated
+//!    C = Φ_kᵀ Φ_k\[s\] that carries the eigenvectors across it (which also rotates nearly repeated
 //!    eigenvalues' subspaces correctly), then s(p) = nearest Φ_k(p) C, for k growing to the
 //!    spectrum's size; given the mesh, with the ball areas as extra coordinates (×
 //!    [`SearchOptions::balls`]`.coordinates` / √n), as in the correspondence. With them BCICP
