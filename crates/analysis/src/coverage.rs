@@ -20,8 +20,9 @@
 //!    there better in sum than at their current images (single vertices come out scattered, and
 //!    the sharpening after pulls them back).
 //!
-//! The caller sharpens the result ([`crate::local_refine`]) and keeps it only if it scores no
-//! worse than the map it came from. Cost per round: n_Y · |images| comparisons for U, then
+//! The caller sharpens the result ([`crate::local_refine`], tethered) and keeps it only if it
+//! covers at least [`COVERAGE_GAIN`] more of Y and scores within [`COVERAGE_SLACK`] of the map
+//! it came from. Cost per round: n_Y · |images| comparisons for U, then
 //! n_X lookups among |U| descriptors of m distances.
 
 use rayon::prelude::*;
@@ -118,6 +119,13 @@ pub fn fill_uncovered(
                 .expect("at least one patch")
         })
         .collect();
+    let pair = Pair {
+        dx,
+        nx,
+        dy,
+        ny,
+        scale,
+    };
     let mut map = map.to_vec();
     let mut moved_any = false;
     for round in 0..options.rounds {
@@ -125,13 +133,6 @@ pub fn fill_uncovered(
         if holes.is_empty() {
             break;
         }
-        let pair = Pair {
-            dx,
-            nx,
-            dy,
-            ny,
-            scale,
-        };
         let anchors = consistent_anchors(pair, &map, &candidates, m);
         let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
         let m = anchors.len();

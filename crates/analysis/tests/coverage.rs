@@ -8,21 +8,11 @@ use isoscope_analysis::distance_refine::mean;
 use isoscope_analysis::{
     CoverageOptions, LocalRefineOptions, fill_uncovered, map_error, refine_locally,
 };
-use isoscope_mesh::{TriMesh, shapes};
+use isoscope_mesh::shapes;
 
 mod common;
 
-use common::distances;
-
-/// The vertices of the right front quarter of the rest pose (x > 0, y above the mean).
-fn quarter(mesh: &TriMesh) -> Vec<bool> {
-    let n = mesh.vertex_count();
-    let mean_y = mesh.positions.iter().map(|p| p[1]).sum::<f64>() / n as f64;
-    mesh.positions
-        .iter()
-        .map(|p| p[0] > 0.0 && p[1] > mean_y)
-        .collect()
-}
+use common::{distances, quarter};
 
 #[test]
 fn a_quarter_doubled_onto_its_twin_is_moved_back_to_the_bare_part() {

@@ -9,3 +9,15 @@ pub fn distances(mesh: &TriMesh) -> Vec<f32> {
     let fim = FimSolver::new(mesh, &topo, FimOptions::default());
     fim.all_pairs(&|_| {}).unwrap().as_slice().to_vec()
 }
+
+/// The vertices of the right front quarter of the creature's rest pose (x > 0, y above the
+/// mean): the part the refinement tests send to its mirror twin.
+#[allow(dead_code)] // not every test binary that includes this module uses it
+pub fn quarter(mesh: &TriMesh) -> Vec<bool> {
+    let n = mesh.vertex_count();
+    let mean_y = mesh.positions.iter().map(|p| p[1]).sum::<f64>() / n as f64;
+    mesh.positions
+        .iter()
+        .map(|p| p[0] > 0.0 && p[1] > mean_y)
+        .collect()
+}

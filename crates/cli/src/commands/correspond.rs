@@ -53,7 +53,7 @@ pub struct Args {
     #[command(flatten)]
     search: SearchArgs,
     /// Rounds filling the parts of Y that no vertex maps near, where X's vertices fit there
-    /// better (kept if the map scores no worse; 0: none).
+    /// better (kept if it covers at least 1 % more of Y within 1.1× the map's score; 0: none).
     #[arg(long, default_value_t = 2)]
     fill_rounds: usize,
     #[command(flatten)]
