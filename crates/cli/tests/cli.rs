@@ -715,6 +715,27 @@ fn spectrum_from_a_mesh_and_from_a_cached_matrix() {
         values.windows(2).all(|w| w[0].abs() >= w[1].abs()),
         "{values:?}"
     );
+    // Nyström from 200 farthest-point landmark rows: the leading eigenvalues within 2 %.
+    let c = run(&[
+        "spectrum",
+        mesh,
+        "--landmarks",
+        "200",
+        "-k",
+        "6",
+        "--json",
+        "-o",
+        &p("n.npz"),
+    ]);
+    let vc: serde_json::Value = serde_json::from_slice(&c.stdout).unwrap();
+    for j in 0..4 {
+        let (x, e) = (vc["values"][j].as_f64().unwrap(), values[j]);
+        assert!(
+            (x - e).abs() <= 0.02 * e.abs(),
+            "λ{j}: Nyström {x}, exact {e}"
+        );
+    }
+    assert!(d.join("n.npz").exists());
     // A zip archive: local header magic first, end-of-central-directory record last.
     let z = std::fs::read(p("a.npz")).unwrap();
     assert_eq!(&z[..4], b"PK\x03\x04");
@@ -726,6 +747,10 @@ fn spectrum_from_a_mesh_and_from_a_cached_matrix() {
             "-k 0",
         ),
         (vec!["spectrum", mesh, "-o", &p("c.npy")], ".npz"),
+        (
+            vec!["spectrum", mesh, "--landmarks", "0", "-o", &p("c.npz")],
+            "--landmarks 0",
+        ),
         (
             vec!["spectrum", &p("D.npy"), "-k", "100000", "-o", &p("c.npz")],
             "-k 100000",

@@ -27,4 +27,4 @@ pub use error::{GeodesicError, Result};
 pub use fim::{FimOptions, FimSolver, FimStats, LANES, LocalSolver, StencilTables};
 pub use mapped::MappedMatrix;
 pub use matrix::{Asymmetry, DistanceMatrix, check_fits, matrix_bytes};
-pub use sampling::geodesic_fps;
+pub use sampling::{geodesic_fps, geodesic_fps_rows};

@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, geodesic_fps};
+use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, geodesic_fps_rows};
 use isoscope_mesh::{Topology, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, nystrom, subspace_cosines, top_k};
 
@@ -25,27 +25,25 @@ fn main() {
         .unwrap_or_else(|| vec![20000, 50000]);
     let m: usize = args.get(1).map_or(500, |s| s.parse().expect("landmarks"));
     println!(
-        "| n | m | landmarks (FPS) s | landmark rows s | Nyström solve s | Nyström total s | exact: all pairs s | exact: top-20 s | exact total s | ratio | max eigenvalue error, top 10 / 20 | smallest subspace cosine, top 5 / 10 / 20 | largest principal angle, top 10 / 20 |"
+        "| n | m | landmarks and their rows (FPS) s | Nyström solve s | Nyström total s | exact: all pairs s | exact: top-20 s | exact total s | ratio | max eigenvalue error, top 10 / 20 | smallest subspace cosine, top 5 / 10 / 20 | largest principal angle, top 10 / 20 |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for target in sizes {
         let shape = shapes::creature_with_vertices(target, 0.5);
         let topo = Topology::build(&shape.mesh);
         let n = shape.mesh.vertex_count();
         let solver = FimSolver::new(&shape.mesh, &topo, FimOptions::default());
 
+        // The sampling's own fields are the landmark rows (`spectrum --landmarks`); one march
+        // per pick, serial.
         let t = Instant::now();
-        let landmarks = geodesic_fps(&solver, m, 0);
+        let (landmarks, rows) = geodesic_fps_rows(&solver, m, 0, &|_| {});
         let fps = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let mut rows = vec![0.0f32; landmarks.len() * n];
-        solver.marching_rows_into(&landmarks, &mut rows, &|_| {});
-        let landmark_rows = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let approx = nystrom(&rows, &landmarks, n, Kernel::Raw, K).expect("Nyström eigenpairs");
         let solve = t.elapsed().as_secs_f64();
         drop(rows);
-        let nystrom_total = fps + landmark_rows + solve;
+        let nystrom_total = fps + solve;
 
         let t = Instant::now();
         let all: Vec<u32> = (0..n as u32).collect();
@@ -62,7 +60,7 @@ fn main() {
         let cos = |k| smallest(&subspace_cosines(&approx, &exact, k));
         let angle = |k: usize| cos(k).clamp(-1.0, 1.0).acos().to_degrees();
         println!(
-            "| {n} | {} | {fps:.2} | {landmark_rows:.2} | {solve:.2} | {nystrom_total:.2} | {all_pairs:.1} | {eigen:.2} | {exact_total:.1} | {:.1} | {:.2e} / {:.2e} | {:.6} / {:.6} / {:.6} | {:.3}° / {:.3}° |",
+            "| {n} | {} | {fps:.2} | {solve:.2} | {nystrom_total:.2} | {all_pairs:.1} | {eigen:.2} | {exact_total:.1} | {:.1} | {:.2e} / {:.2e} | {:.6} / {:.6} / {:.6} | {:.3}° / {:.3}° |",
             landmarks.len(),
             exact_total / nystrom_total,
             eigenvalue_error(&approx, &exact, 10),

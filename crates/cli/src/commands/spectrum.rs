@@ -182,10 +182,10 @@ fn run_landmarks(args: &Args, m: usize, ctx: &Context, start: Instant) -> Result
     }
     check_fits(m, n, 0)?;
     let solver = FimSolver::new(&mesh.mesh, &mesh.topology, FimOptions::default());
-    let landmarks = isoscope_geodesic::geodesic_fps(&solver, m, 0);
+    // The farthest-point sampling's own distance fields are the landmark rows.
     let pb = crate::progress::rows_bar(m as u64, ctx.quiet || args.json);
-    let mut rows = vec![0.0f32; m * n];
-    solver.solve_rows_into(&landmarks, &mut rows, &|k| pb.inc(k as u64));
+    let (landmarks, rows) =
+        isoscope_geodesic::geodesic_fps_rows(&solver, m, 0, &|k| pb.inc(k as u64));
     pb.finish_and_clear();
     let distance_seconds = start.elapsed().as_secs_f64();
     let t = Instant::now();
