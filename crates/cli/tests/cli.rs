@@ -1062,6 +1062,12 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     assert_eq!(s["all"]["maps"], 2);
     assert!(s["all"]["mean_forgiven"].as_f64().unwrap() < 0.05, "{s}");
     assert_eq!(s["symmetry"]["maps"], 3);
+    // Each symmetry map's ε, averaged per class; correspondences have none.
+    let eps = s["symmetry"]["epsilon"].as_f64().unwrap();
+    assert!(eps > 0.0 && eps < 0.5, "{s}");
+    assert!(s["all"]["epsilon"].is_null(), "{s}");
+    let classes = s["symmetry_classes"].as_object().unwrap();
+    assert!(!classes.is_empty() && classes.values().all(|c| c["epsilon"].as_f64().is_some()));
     for f in [
         "pairs.csv",
         "symmetry.csv",

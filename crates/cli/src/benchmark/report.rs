@@ -20,8 +20,8 @@ pub struct Report<'a> {
     pub all: &'a Aggregate,
     /// Per class.
     pub classes: &'a BTreeMap<String, Aggregate>,
-    /// Symmetry maps (may be empty) and their aggregate.
-    pub symmetry: Option<(&'a [Row], &'a Aggregate)>,
+    /// Symmetry maps, their aggregate and per class.
+    pub symmetry: Option<(&'a [Row], &'a Aggregate, &'a BTreeMap<String, Aggregate>)>,
     /// Inline SVG plots with captions.
     pub plots: Vec<(String, String)>,
 }
@@ -89,10 +89,25 @@ pub fn html(r: &Report<'_>) -> String {
     for (c, a) in r.classes {
         aggregate_row(&mut h, c, a);
     }
-    if let Some((_, a)) = r.symmetry {
-        aggregate_row(&mut h, "symmetry maps", a);
+    h.push_str("</table>");
+    if let Some((_, all, classes)) = r.symmetry {
+        h.push_str("<h2>Symmetry maps</h2><table><tr><th></th><th>shapes</th><th>mean error</th><th>≤ 0.25</th><th>mean ε</th></tr>");
+        for (name, a) in
+            std::iter::once(("all shapes", all)).chain(classes.iter().map(|(c, a)| (c.as_str(), a)))
+        {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{:.4}</td><td>{:.1} %</td><td>{}</td></tr>",
+                esc(name),
+                a.maps,
+                a.mean_forgiven,
+                a.within_forgiven * 100.0,
+                a.epsilon.map_or_else(|| "–".into(), |e| format!("{e:.4}"))
+            );
+        }
+        h.push_str("</table>");
     }
-    h.push_str("</table><p>Errors are d_Y(π(p), π_gt(p)) / √area(Y) on the ground-truth points; “flips forgiven” measures a map against the left/right flip of the truth when that is closer (and counts it in “flips”).</p>");
+    h.push_str("<p>Errors are d_Y(π(p), π_gt(p)) / √area(Y) on the ground-truth points; “flips forgiven” measures a map against the left/right flip of the truth when that is closer (and counts it in “flips”).</p>");
     for (caption, svg) in &r.plots {
         let _ = write!(
             h,
@@ -113,7 +128,7 @@ pub fn html(r: &Report<'_>) -> String {
     for (k, s) in &r.timings {
         let _ = write!(h, "<tr><td>{}</td><td>{s:.1} s</td></tr>", esc(k));
     }
-    h.push_str("</table><h2>Pairs</h2><table><tr><th>X</th><th>Y</th><th>points</th><th>error (forgiven)</th><th>≤ 0.25</th><th>error (counted)</th><th>flip</th><th>C_XY</th><th>distortion</th><th>s</th></tr>");
+    h.push_str("</table><h2>Pairs</h2><table><tr><th>X</th><th>Y</th><th>points</th><th>error (forgiven)</th><th>≤ 0.25</th><th>error (counted)</th><th>flip</th><th>C_XY (ε for a symmetry map)</th><th>distortion</th><th>s</th></tr>");
     for row in r.rows.iter().chain(r.symmetry.map(|s| s.0).unwrap_or(&[])) {
         let _ = write!(
             h,
@@ -129,7 +144,7 @@ pub fn html(r: &Report<'_>) -> String {
             row.within_forgiven * 100.0,
             row.mean_counted,
             if row.flipped { "yes" } else { "" },
-            row.c_xy,
+            row.epsilon.unwrap_or(row.c_xy),
             row.distortion,
             row.seconds
         );

@@ -42,7 +42,13 @@ pub struct Row {
     pub curve_counted: Vec<f64>,
     /// Cumulative curve, flips forgiven.
     pub curve_forgiven: Vec<f64>,
+    /// The shape's symmetry bound ε (symmetry maps; `None` for a correspondence and for rows
+    /// written before the column existed).
+    pub epsilon: Option<f64>,
 }
+
+/// Columns before the two curves.
+const FIXED: usize = 12;
 
 fn header() -> String {
     let mut h = vec![
@@ -64,6 +70,7 @@ fn header() -> String {
     .collect::<Vec<_>>();
     h.extend((0..CURVE_POINTS).map(|i| format!("counted_{i:02}")));
     h.extend((0..CURVE_POINTS).map(|i| format!("forgiven_{i:02}")));
+    h.push("epsilon".into());
     h.join(",")
 }
 
@@ -85,14 +92,24 @@ impl Row {
         ];
         f.extend(self.curve_counted.iter().map(|v| v.to_string()));
         f.extend(self.curve_forgiven.iter().map(|v| v.to_string()));
+        f.push(self.epsilon.map_or_else(String::new, |e| e.to_string()));
         f.join(",")
     }
 
     fn from_csv(line: &str) -> Option<Row> {
         let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 12 + 2 * CURVE_POINTS {
+        // Rows of earlier builds end with the curves; later ones add ε (empty when none).
+        let base = FIXED + 2 * CURVE_POINTS;
+        let epsilon = if f.len() == base {
+            None
+        } else if f.len() == base + 1 {
+            match f[base] {
+                "" => None,
+                e => Some(e.parse::<f64>().ok()?),
+            }
+        } else {
             return None;
-        }
+        };
         let num = |i: usize| f[i].parse::<f64>().ok();
         let curve = |from: usize| {
             (from..from + CURVE_POINTS)
@@ -112,8 +129,9 @@ impl Row {
             c_xy: num(9)?,
             distortion: num(10)?,
             seconds: num(11)?,
-            curve_counted: curve(12)?,
-            curve_forgiven: curve(12 + CURVE_POINTS)?,
+            curve_counted: curve(FIXED)?,
+            curve_forgiven: curve(FIXED + CURVE_POINTS)?,
+            epsilon,
         })
     }
 }
@@ -192,6 +210,8 @@ pub struct Aggregate {
     pub curve_counted: Vec<f64>,
     /// Mean curve, flips forgiven.
     pub curve_forgiven: Vec<f64>,
+    /// Mean ε over the rows that have one (symmetry maps), `None` when none has.
+    pub epsilon: Option<f64>,
 }
 
 /// The aggregate of `rows` (every map weighs the same, as benchmark tables report).
@@ -213,6 +233,10 @@ pub fn aggregate(rows: &[&Row]) -> Aggregate {
         c_xy: mean(&|r| r.c_xy),
         curve_counted: curve(&|r| &r.curve_counted),
         curve_forgiven: curve(&|r| &r.curve_forgiven),
+        epsilon: {
+            let e: Vec<f64> = rows.iter().filter_map(|r| r.epsilon).collect();
+            (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64)
+        },
     }
 }
 
@@ -252,6 +276,7 @@ mod tests {
             seconds: 0.5,
             curve_counted: vec![0.5; CURVE_POINTS],
             curve_forgiven: vec![1.0; CURVE_POINTS],
+            epsilon: (m < 0.1).then_some(m),
         }
     }
 
@@ -276,5 +301,13 @@ mod tests {
         assert_eq!(all.flips, 1);
         assert_eq!(classes.len(), 2);
         assert_eq!(classes["cat"].maps, 1);
+        // ε: the mean over the rows that carry one (wolf0's 0.05; cat0's is None).
+        assert_eq!(all.epsilon, Some(0.05));
+        assert_eq!(classes["cat"].epsilon, None);
+        // A row of an earlier build (no ε column) still reads, with no ε.
+        let old = row("cat0", 0.2).to_csv();
+        let old = old.strip_suffix(',').unwrap();
+        assert_eq!(Row::from_csv(old), Some(row("cat0", 0.2)));
+        assert_eq!(Row::from_csv(&format!("{old},x")), None);
     }
 }

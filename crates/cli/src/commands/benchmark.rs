@@ -74,6 +74,7 @@ struct Summary<'a> {
     all: &'a Aggregate,
     classes: &'a std::collections::BTreeMap<String, Aggregate>,
     symmetry: Option<&'a Aggregate>,
+    symmetry_classes: Option<&'a std::collections::BTreeMap<String, Aggregate>>,
     computed_now: usize,
     reused: usize,
     seconds: f64,
@@ -192,6 +193,7 @@ fn run_pair(
         seconds: t.elapsed().as_secs_f64(),
         curve_counted: counted.curve.iter().map(|p| p.1).collect(),
         curve_forgiven: forgiven.curve.iter().map(|p| p.1).collect(),
+        epsilon: None,
     })
 }
 
@@ -225,6 +227,7 @@ fn run_symmetry(a: &str, shapes: &HashMap<String, Prepared>, data: &Path) -> Res
         seconds: t.elapsed().as_secs_f64(),
         curve_counted: curve.clone(),
         curve_forgiven: curve,
+        epsilon: Some(s.epsilon),
     })
 }
 
@@ -357,7 +360,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     rows.sort_by_key(|r| order(&r.a, &r.b));
     sym_rows.sort_by(|x, y| x.a.cmp(&y.a));
     let (all, classes) = by_class(&rows);
-    let sym_all = (!sym_rows.is_empty()).then(|| by_class(&sym_rows).0);
+    let (sym_all, sym_classes) = match by_class(&sym_rows) {
+        _ if sym_rows.is_empty() => (None, None),
+        (all, classes) => (Some(all), Some(classes)),
+    };
     // Plots.
     let mut curves = vec![
         plots::Curve {
@@ -433,6 +439,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         all: &all,
         classes: &classes,
         symmetry: sym_all.as_ref(),
+        symmetry_classes: sym_classes.as_ref(),
         computed_now: computed,
         reused: list.len() - computed,
         seconds,
@@ -461,7 +468,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             rows: &rows,
             all: &all,
             classes: &classes,
-            symmetry: sym_all.as_ref().map(|a| (&sym_rows[..], a)),
+            symmetry: sym_all
+                .as_ref()
+                .zip(sym_classes.as_ref())
+                .map(|(a, c)| (&sym_rows[..], a, c)),
             plots: vec![
                 ("Cumulative geodesic error over all pairs (solid: flips forgiven, dashed: counted).".into(), svg_curves),
                 ("Per class.".into(), svg_class_curves),
@@ -501,8 +511,22 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     for (c, a) in &classes {
         line(c, a);
     }
-    if let Some(s) = &sym_all {
-        line("symmetry", s);
+    if let (Some(all), Some(classes)) = (&sym_all, &sym_classes) {
+        println!("\n| symmetry maps | shapes | mean error | ≤ 0.25 | mean ε |");
+        println!("|---|---|---|---|---|");
+        let line = |name: &str, a: &Aggregate| {
+            println!(
+                "| {name} | {} | {:.4} | {:.1} % | {} |",
+                a.maps,
+                a.mean_forgiven,
+                a.within_forgiven * 100.0,
+                a.epsilon.map_or_else(|| "–".into(), |e| format!("{e:.4}"))
+            )
+        };
+        line("all", all);
+        for (c, a) in classes {
+            line(c, a);
+        }
     }
     println!(
         "wrote {}/pairs.csv, summary.json, curves.svg|png, class_curves.svg|png, classes.svg|png",
