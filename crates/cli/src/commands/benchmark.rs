@@ -360,9 +360,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     rows.sort_by_key(|r| order(&r.a, &r.b));
     sym_rows.sort_by(|x, y| x.a.cmp(&y.a));
     let (all, classes) = by_class(&rows);
-    let (sym_all, sym_classes) = match by_class(&sym_rows) {
-        _ if sym_rows.is_empty() => (None, None),
-        (all, classes) => (Some(all), Some(classes)),
+    let (sym_all, sym_classes) = if sym_rows.is_empty() {
+        (None, None)
+    } else {
+        let (all, classes) = by_class(&sym_rows);
+        (Some(all), Some(classes))
     };
     // Plots.
     let mut curves = vec![
