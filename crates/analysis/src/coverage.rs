@@ -28,7 +28,7 @@
 use rayon::prelude::*;
 
 use crate::distance_refine::{
-    Pair, consistent_anchors, farthest_points, mean, scaled_distances_to,
+    Pair, check_inputs, consistent_anchors, farthest_points, mean, scaled_distances_to,
 };
 use crate::kd_tree::{KdTree, L1};
 
@@ -99,16 +99,13 @@ pub fn fill_uncovered(
     map: &[u32],
     options: CoverageOptions,
 ) -> Option<Vec<u32>> {
-    assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n × n");
-    assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n × n");
-    assert_eq!(map.len(), nx, "the map does not cover X");
+    check_inputs(dx, nx, dy, ny, map);
     let m = options.anchors.min(nx);
     if m == 0 || options.rounds == 0 {
         return None;
     }
-    let mean_y = mean(dy);
-    let scale = (mean(dx) / mean_y) as f32;
-    let radius = (options.radius * mean_y) as f32;
+    let pair = Pair::new(dx, nx, dy, ny);
+    let radius = (options.radius * pair.mean_y) as f32;
     let candidates = farthest_points(dx, nx, 4 * m);
     // Patches: the Voronoi cells of the candidates on X.
     let patches = &candidates;
@@ -119,13 +116,6 @@ pub fn fill_uncovered(
                 .expect("at least one patch")
         })
         .collect();
-    let pair = Pair {
-        dx,
-        nx,
-        dy,
-        ny,
-        scale,
-    };
     let mut map = map.to_vec();
     let mut moved_any = false;
     for round in 0..options.rounds {
@@ -137,7 +127,7 @@ pub fn fill_uncovered(
         let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
         let m = anchors.len();
         // Every vertex of Y's distances to the images (ny × m), and the holes' rows of it.
-        let all = scaled_distances_to(dy, ny, &images, scale);
+        let all = scaled_distances_to(dy, ny, &images, pair.scale);
         let in_holes: Vec<f32> = holes
             .iter()
             .flat_map(|&q| all[q * m..(q + 1) * m].iter().copied())

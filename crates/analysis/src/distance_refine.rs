@@ -90,6 +90,31 @@ pub(crate) struct Pair<'a> {
     pub(crate) dy: &'a [f32],
     pub(crate) ny: usize,
     pub(crate) scale: f32,
+    /// Y's mean geodesic distance (radii relative to Y are multiples of it).
+    pub(crate) mean_y: f64,
+}
+
+impl<'a> Pair<'a> {
+    /// The pair with c = mean D_X / mean D_Y.
+    pub(crate) fn new(dx: &'a [f32], nx: usize, dy: &'a [f32], ny: usize) -> Self {
+        let mean_y = mean(dy);
+        Pair {
+            dx,
+            nx,
+            dy,
+            ny,
+            scale: (mean(dx) / mean_y) as f32,
+            mean_y,
+        }
+    }
+}
+
+/// The refinements' shared preconditions: both matrices square, the map covering X.
+#[track_caller]
+pub(crate) fn check_inputs(dx: &[f32], nx: usize, dy: &[f32], ny: usize, map: &[u32]) {
+    assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n × n");
+    assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n × n");
+    assert_eq!(map.len(), nx, "the map does not cover X");
 }
 
 /// The `m` candidates most consistent under `map` (step 1 of the module doc).
@@ -105,6 +130,7 @@ pub(crate) fn consistent_anchors(
         dy,
         ny,
         scale,
+        ..
     } = pair;
     let image = |a: usize| map[a] as usize;
     let mut scored: Vec<(f32, usize)> = candidates
@@ -151,6 +177,7 @@ fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Ve
         dy,
         ny,
         scale,
+        ..
     } = pair;
     let m = anchors.len();
     // Y's descriptors, row-major ny × m, so the inner loop runs over contiguous memory.
@@ -184,36 +211,26 @@ pub fn refine_by_distances(
     mut map: Vec<u32>,
     options: DistanceRefineOptions,
 ) -> Vec<u32> {
-    assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n × n");
-    assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n × n");
-    assert_eq!(map.len(), nx, "the map does not cover X");
+    check_inputs(dx, nx, dy, ny, &map);
     let m = options.anchors.min(nx);
     if m == 0 {
         return map;
     }
     let candidates = farthest_points(dx, nx, 4 * m);
-    let mean_y = mean(dy);
-    let scale = (mean(dx) / mean_y) as f32;
-    let pair = Pair {
-        dx,
-        nx,
-        dy,
-        ny,
-        scale,
-    };
+    let pair = Pair::new(dx, nx, dy, ny);
     let first = map.clone();
     for round in 0..options.rounds {
         let anchors = consistent_anchors(pair, &map, &candidates, m);
         let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
         let next = match_by_distances(pair, &anchors, &images);
         let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
-        tracing::debug!(round, changed, scale, "distance refinement");
+        tracing::debug!(round, changed, pair.scale, "distance refinement");
         map = next;
         if changed == 0 {
             break;
         }
     }
-    let radius = (options.keep_within * mean_y) as f32;
+    let radius = (options.keep_within * pair.mean_y) as f32;
     let mut kept = 0usize;
     for (image, &was) in map.iter_mut().zip(&first) {
         if dy[*image as usize * ny + was as usize] < radius {

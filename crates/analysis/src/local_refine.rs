@@ -24,7 +24,7 @@
 
 use rayon::prelude::*;
 
-use crate::distance_refine::{farthest_points, mean, scaled_distances_to};
+use crate::distance_refine::{check_inputs, farthest_points, mean, scaled_distances_to};
 
 /// Settings of [`refine_locally`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,9 +87,7 @@ pub fn refine_locally(
     mut map: Vec<u32>,
     options: LocalRefineOptions,
 ) -> Vec<u32> {
-    assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n × n");
-    assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n × n");
-    assert_eq!(map.len(), nx, "the map does not cover X");
+    check_inputs(dx, nx, dy, ny, &map);
     let anchors = farthest_points(dx, nx, options.anchors.min(nx));
     let k = options.nearest.min(anchors.len());
     let c = options.candidates.min(ny);
