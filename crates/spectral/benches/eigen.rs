@@ -6,21 +6,16 @@
 //! `cargo bench -p isoscope-spectral --bench eigen [-- SIZES]` (default 2000,5000,20000; a 20k
 //! matrix takes 1.6 GB and about 35 s to compute on 2 cores).
 
+mod common;
+
 use std::time::Instant;
 
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
+use isoscope_geodesic::{FimOptions, FimSolver};
 use isoscope_mesh::{Topology, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, Traversal, top_k};
 
 fn main() {
-    let args: Vec<String> = std::env::args()
-        .skip(1)
-        .filter(|a| a != "--bench")
-        .collect();
-    let sizes: Vec<usize> = args
-        .first()
-        .map(|s| s.split(',').map(|x| x.parse().expect("sizes")).collect())
-        .unwrap_or_else(|| vec![2000, 5000, 20000]);
+    let (sizes, _) = common::sizes_and_args(&[2000, 5000, 20000]);
     println!(
         "| mesh | n | threads | top-20, upper triangle (s) | top-20, every row (s) | ratio | dense eigendecomposition (s) |"
     );
@@ -30,10 +25,7 @@ fn main() {
         let topo = Topology::build(&shape.mesh);
         let n = shape.mesh.vertex_count();
         let solver = FimSolver::new(&shape.mesh, &topo, FimOptions::default());
-        let all: Vec<u32> = (0..n as u32).collect();
-        let mut d = DistanceMatrix::zeros(n, n).expect("memory for the matrix");
-        solver.marching_rows_into(&all, d.as_mut_slice(), &|_| {});
-        d.symmetrize();
+        let d = common::all_pairs(&solver);
         let op = DistanceOperator::new(d.as_slice(), n, Kernel::Raw).unwrap();
         let dense = if i == 0 {
             let t = Instant::now();

@@ -6,23 +6,18 @@
 //! m = 500; the exact baseline at 50k needs a 10 GB matrix and about three minutes of fast
 //! marching on 2 cores).
 
+mod common;
+
 use std::time::Instant;
 
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver, geodesic_fps_rows};
+use isoscope_geodesic::{FimOptions, FimSolver, geodesic_fps_rows};
 use isoscope_mesh::{Topology, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, nystrom, subspace_cosines, top_k};
 
 const K: usize = 20;
 
 fn main() {
-    let args: Vec<String> = std::env::args()
-        .skip(1)
-        .filter(|a| a != "--bench")
-        .collect();
-    let sizes: Vec<usize> = args
-        .first()
-        .map(|s| s.split(',').map(|x| x.parse().expect("sizes")).collect())
-        .unwrap_or_else(|| vec![20000, 50000]);
+    let (sizes, args) = common::sizes_and_args(&[20000, 50000]);
     let m: usize = args.get(1).map_or(500, |s| s.parse().expect("landmarks"));
     println!(
         "| n | m | landmarks and their rows (FPS) s | Nyström solve s | Nyström total s | exact: all pairs s | exact: top-20 s | exact total s | ratio | max eigenvalue error, top 10 / 20 | smallest subspace cosine, top 5 / 10 / 20 | largest principal angle, top 10 / 20 |"
@@ -46,10 +41,7 @@ fn main() {
         let nystrom_total = fps + solve;
 
         let t = Instant::now();
-        let all: Vec<u32> = (0..n as u32).collect();
-        let mut d = DistanceMatrix::zeros(n, n).expect("memory for the exact matrix");
-        solver.marching_rows_into(&all, d.as_mut_slice(), &|_| {});
-        d.symmetrize();
+        let d = common::all_pairs(&solver);
         let all_pairs = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let op = DistanceOperator::new(d.as_slice(), n, Kernel::Raw).unwrap();
