@@ -61,17 +61,19 @@ use isoscope_spectral::Spectrum;
 
 use crate::ball_area::BallAreas;
 use crate::coverage::{COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered, uncovered_fraction};
-use crate::distance_refine::refine_by_distances;
+use crate::distance_refine::{farthest_points, refine_by_distances};
+use crate::mirror;
+use crate::stages::Stages;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
 use crate::local_refine::{LocalRefineOptions, refine_locally};
-use crate::nearest::nearest;
+use crate::nearest::{nearest, nearest_dense};
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, Scored, SearchOptions, Wanted, pick_oriented,
-    refine_candidates, refine_map,
+    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, pick_oriented, refine_candidates,
+    refine_map,
 };
 use crate::symmetry::{SymmetryOptions, symmetry_map};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
@@ -83,6 +85,11 @@ use isoscope_mesh::{TriMesh, VertexAreaKind};
 /// torso back to front, which D_g and the ball areas rank as well or better — is not (0.70,
 /// 0.31). 0.05 was too little on that pair.
 pub const ORIENTATION_WEIGHT: f64 = 0.1;
+
+/// Y's vertices (farthest points by D_Y) among which a sign pattern's sampled vertices find
+/// their images: a pattern's score only ranks it for refinement, and a brute-force search over
+/// every vertex of Y for 2^free patterns cost more than the rest of the search.
+pub const PATTERN_TARGETS: usize = 1024;
 
 /// Settings of [`correspond`].
 pub type CorrespondenceOptions = SearchOptions;
@@ -117,6 +124,11 @@ pub struct Correspondence {
     /// Per vertex of X: |Φ̄_X(p) − Φ̄_Y(π(p))|_2 over the first k0 eigenvectors — small where the
     /// two shapes agree (the stability field of the paper's eq. stable).
     pub stability: Vec<f64>,
+    /// Patches of X carried over by Y's symmetry because the map reversed their orientation
+    /// (step 5; 0 without the meshes).
+    pub mirrored_patches: usize,
+    /// Wall time of each step.
+    pub stages: Stages,
 }
 
 /// Quantiles of √n·φ at `m` evenly spaced levels: a value distribution comparable across
@@ -200,6 +212,7 @@ fn match_eigenvectors(x: &Spectrum, y: &Spectrum, k0: usize) -> Spectrum {
 
 /// The correspondence from X to Y (module doc).
 pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) -> Correspondence {
+    let mut stages = Stages::default();
     let (dx, dy) = (x.distances, y.distances);
     let (area_x, area_y) = (x.area, y.area);
     let orientation = match (x.surface, y.surface) {
@@ -214,10 +227,11 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         ),
         None => BallAreas::uniform(shape.distances, shape.spectrum.n, shape.area),
     };
-    let balls = (balls(&x), balls(&y));
+    let balls = stages.time("ball areas", || (balls(&x), balls(&y)));
     let beta = options.balls.coordinates / (y.spectrum.n as f64).sqrt();
     let extras = (balls.0.weighted(beta), balls.1.weighted(beta));
     let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
+    let surface_y = y.surface;
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
     assert_eq!(
@@ -230,90 +244,68 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         ny * ny,
         "Y's distance matrix and spectrum disagree"
     );
-    let keeps = |map: &[u32]| orientation.as_ref().is_none_or(|o| !o.reverses(map));
-    let wanted: Wanted<'_> = match orientation {
-        Some(_) => Some(&keeps),
-        None => None,
-    };
     let k0 = options.k0.min(x.k()).min(y.k()).max(1);
     let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let scored_balls = (&balls.0, &balls.1, options.balls.score);
-    // A finished map's score, with the meshes plus its orientation's indecision, and whether it
-    // keeps the orientation.
+    // Steps 2–4: the sign searches decide the map up to its mirror image; orientation plays no
+    // part in them (step 5 decides it).
+    let finished: Vec<Scored<Vec<u32>>> = stages.time("search", || {
+        options
+            .searches(x.k().min(y.k()))
+            .into_iter()
+            .flat_map(|(k, free)| {
+                let finished = sign_search(
+                    (dx, x, area_x),
+                    (dy, y, area_y),
+                    scored_balls,
+                    options,
+                    (k, free),
+                    (None, extra),
+                );
+                let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+                tracing::debug!(k0 = k, free, score = best, "correspondence search");
+                finished
+            })
+            .collect()
+    });
+    let (_, mut map) = pick_oriented(finished).expect("at least the main search");
+    // Step 5: the patches of the map that reverse the orientation are carried over by Y's
+    // symmetry (crate::mirror).
+    let mut mirrored_patches = 0;
+    if let Some(o) = orientation.as_ref() {
+        let patch = stages.time("patches", || mirror::patches(dx, nx, mirror::PATCHES));
+        let votes = mirror::patch_votes(o, &patch, &map);
+        if mirror::any_reversed(&votes) {
+            let symmetry = stages.time("symmetry of Y", || {
+                symmetry_map(dy, y, surface_y, SymmetryOptions::for_symmetry()).map
+            });
+            let (repaired, moved) = mirror::repair(&votes, &patch, &map, &symmetry);
+            tracing::debug!(
+                moved,
+                preserved = o.preserved(&map),
+                repaired = o.preserved(&repaired),
+                "orientation repair"
+            );
+            mirrored_patches = moved;
+            map = repaired;
+        }
+    }
+    // Step 6: sharpened locally by distances to each vertex's nearest anchors.
+    map = stages.time("local refinement", || {
+        refine_locally(dx, nx, dy, ny, map, options.local)
+    });
+    // A finished map's score and whether it keeps the orientation.
     let final_score = |map: &[u32]| {
         let score = map_score((dx, nx, dy, ny), scored_balls, &pairs, map);
-        match orientation.as_ref() {
-            Some(o) => {
-                let preserved = o.preserved(map);
-                let indecision = 1.0 - (2.0 * preserved - 1.0).abs();
-                (score + ORIENTATION_WEIGHT * indecision, preserved >= 0.5)
-            }
-            None => (score, true),
-        }
+        (score, orientation.as_ref().is_none_or(|o| !o.reverses(map)))
     };
-    // Step 5½: with the meshes, every finalist is sharpened locally (step 7) and scored again,
-    // now with the decisiveness of its orientation.
-    let sharpen = |map: Vec<u32>| {
-        let map = refine_locally(dx, nx, dy, ny, map, options.local);
-        let (score, kept) = final_score(&map);
-        (score, kept, map)
-    };
-    let finished: Vec<Scored<Vec<u32>>> = options
-        .searches(x.k().min(y.k()))
-        .into_iter()
-        .flat_map(|(k, free)| {
-            let finished = sign_search(
-                (dx, x, area_x),
-                (dy, y, area_y),
-                scored_balls,
-                options,
-                (k, free),
-                (wanted, extra),
-            );
-            let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
-            tracing::debug!(k0 = k, free, score = best, "correspondence search");
-            finished
-        })
-        .map(|(score, kept, map)| match orientation.as_ref() {
-            Some(_) => {
-                let sharpened = sharpen(map);
-                tracing::debug!(
-                    score,
-                    sharpened = sharpened.0,
-                    kept = sharpened.1,
-                    "finalist"
-                );
-                sharpened
-            }
-            None => (score, kept, map),
-        })
-        .collect();
-    let (score, mut map) = pick_oriented(finished).expect("at least the main search");
-    let matched = match_eigenvectors(x, y, k0);
-    // Step 6: a map that still reverses the orientation is replaced by its mirror image through
-    // Y's own symmetry map, refined and sharpened, where that scores within the slack.
-    if orientation.as_ref().is_some_and(|o| o.reverses(&map)) {
-        let m = mirrored((dx, x, dy, &matched), extra, &map, k0, options);
-        let (d, kept, m) = sharpen(m);
-        tracing::debug!(
-            score = d,
-            was = score,
-            kept,
-            "mirror image of a reversing map"
-        );
-        if kept && d <= ORIENTATION_SLACK * score {
-            map = m;
-        }
-    }
-    // Step 7: sharpened locally by distances to each vertex's nearest anchors (with the meshes,
-    // done in step 5½).
-    if orientation.is_none() {
-        map = refine_locally(dx, nx, dy, ny, map, options.local);
-    }
-    // Step 8: the parts of Y left uncovered are filled where X's vertices fit there better; the
+    // Step 7: the parts of Y left uncovered are filled where X's vertices fit there better; the
     // result, sharpened without drifting back, is kept if it covers more of Y, scores within the
     // slack and keeps the orientation as the map did.
-    if let Some(filled) = fill_uncovered(dx, nx, dy, ny, &map, options.coverage) {
+    map = stages.time("coverage", || {
+        let Some(filled) = fill_uncovered(dx, nx, dy, ny, &map, options.coverage) else {
+            return map;
+        };
         let tethered = LocalRefineOptions {
             tethered: true,
             ..options.local
@@ -333,10 +325,9 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             taken,
             "coverage"
         );
-        if taken {
-            map = filled;
-        }
-    }
+        if taken { filled } else { map }
+    });
+    let matched = match_eigenvectors(x, y, k0);
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;
     // Signs under the final map (the refinements may have moved it off the searched pattern,
@@ -370,25 +361,9 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         distortion: dist,
         c_xy,
         stability,
+        mirrored_patches,
+        stages,
     }
-}
-
-/// The mirror image of `map` (X → Y): composed with Y's symmetry map ([`symmetry_map`]), then
-/// refined as a finalist is (functional maps, distances to anchors, functional maps). `y` is
-/// Y's spectrum matched to X's (step 2).
-fn mirrored(
-    (dx, x, dy, y): (&[f32], &Spectrum, &[f32], &Spectrum),
-    extra: Extra<'_>,
-    map: &[u32],
-    k0: usize,
-    options: CorrespondenceOptions,
-) -> Vec<u32> {
-    let (nx, ny) = (x.n, y.n);
-    let s = symmetry_map(dy, y, None, SymmetryOptions::for_symmetry()).map;
-    let composed: Vec<u32> = map.iter().map(|&q| s[q as usize]).collect();
-    let refined = refine_map(x, y, composed, k0, options.rounds, extra);
-    let refined = refine_by_distances(dx, nx, dy, ny, refined, options.distances);
-    refine_map(x, y, refined, x.k().min(y.k()), options.rounds, extra)
 }
 
 /// The two shapes' ball areas ([`crate::ball_area`]) and the weight of their mismatch in a score.
@@ -423,6 +398,7 @@ fn sign_search(
     (wanted, extra): (Wanted<'_>, Extra<'_>),
 ) -> Vec<Scored<Vec<u32>>> {
     let (nx, ny) = (x.n, y.n);
+    let t0 = std::time::Instant::now();
     let matched = match_eigenvectors(x, y, k0);
     let y = &matched;
     let scale = |e: Embedding, area: f64| {
@@ -444,10 +420,17 @@ fn sign_search(
     let sampled = sampled_vertices(&pairs);
     let sub = ex.subset(&sampled);
     let index_of = |p: usize| sampled.binary_search(&p).expect("sampled vertex");
+    // A pattern's images are looked up among Y's PATTERN_TARGETS farthest points: a coarse
+    // filter, refined after.
+    let spot_ids = farthest_points(dy, ny, PATTERN_TARGETS);
+    let spots = ey.subset(&spot_ids);
     let mut scored: Vec<(f64, Vec<f64>)> = (0u32..(1u32 << free.len()))
         .map(|pattern| {
             let signs = sign_pattern(k0, &free, pattern);
-            let image = nearest(&sub.flipped(&signs), &ey);
+            let image: Vec<u32> = nearest_dense(&sub.flipped(&signs), &spots)
+                .into_iter()
+                .map(|i| spot_ids[i as usize] as u32)
+                .collect();
             let at = |p: usize| image[index_of(p)] as usize;
             let (bx, by, weight) = balls;
             let score = distortion(dx, nx, dy, ny, &pairs, at)
@@ -456,6 +439,7 @@ fn sign_search(
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    tracing::debug!(seconds = t0.elapsed().as_secs_f64(), "TIMING patterns");
     let finished = refine_candidates(
         x,
         y,
@@ -468,8 +452,13 @@ fn sign_search(
         |signs| nearest(&ex.flipped(signs), &ey),
         (k0, options.rounds, options.finalists),
         |map| {
+            let t = std::time::Instant::now();
             let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);
-            refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
+            tracing::debug!(seconds = t.elapsed().as_secs_f64(), "TIMING distances");
+            let t = std::time::Instant::now();
+            let map = refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra);
+            tracing::debug!(seconds = t.elapsed().as_secs_f64(), "TIMING last refine");
+            map
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
         (wanted, extra, false),

@@ -16,10 +16,12 @@ pub mod embedding;
 pub mod evaluate;
 pub mod kd_tree;
 pub mod local_refine;
+pub mod mirror;
 pub mod nearest;
 pub mod orientation;
 pub mod refine;
 pub mod stable;
+pub mod stages;
 pub mod symmetry;
 
 pub use ball_area::{BallAreas, BallWeights};

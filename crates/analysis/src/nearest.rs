@@ -38,6 +38,52 @@ pub fn nearest_in(targets: &Targets<'_>, queries: &Embedding) -> Vec<u32> {
         .collect()
 }
 
+/// [`nearest`] by brute force through matrix products, |t|² − 2 q·t minimised over the targets
+/// for blocks of queries in parallel: faster than the k-d tree where the queries lie far from
+/// the targets' surface (a wrong sign pattern's points), where the tree prunes little. Rounding
+/// can break near-ties differently from [`nearest`].
+pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
+    assert_eq!(queries.k, targets.k, "embeddings of different dimension");
+    let (k, nt) = (targets.k, targets.n);
+    if k == 0 || nt == 0 {
+        return vec![0; queries.n];
+    }
+    let t = faer::Mat::<f64>::from_fn(nt, k, |q, j| targets.coords[q * k + j]);
+    let norms: Vec<f64> = (0..nt)
+        .map(|q| targets.point(q).iter().map(|v| v * v).sum())
+        .collect();
+    const BLOCK: usize = 64;
+    queries
+        .coords
+        .par_chunks(BLOCK * k)
+        .flat_map_iter(|chunk| {
+            let b = chunk.len() / k;
+            let qt = faer::Mat::<f64>::from_fn(k, b, |j, i| chunk[i * k + j]);
+            let mut s = faer::Mat::<f64>::zeros(nt, b);
+            faer::linalg::matmul::matmul(
+                &mut s,
+                faer::Accum::Replace,
+                &t,
+                &qt,
+                -2.0,
+                faer::Par::Seq,
+            );
+            let norms = &norms;
+            (0..b).map(move |i| {
+                let column = s.col(i);
+                let mut best = (f64::INFINITY, 0u32);
+                for q in 0..nt {
+                    let d = norms[q] + column[q];
+                    if d < best.0 {
+                        best = (d, q as u32);
+                    }
+                }
+                best.1
+            })
+        })
+        .collect()
+}
+
 /// The brute-force search over every target (ties by lower index): the baseline [`nearest`] is
 /// tested and benchmarked against.
 pub fn nearest_brute_force(queries: &Embedding, targets: &Embedding) -> Vec<u32> {

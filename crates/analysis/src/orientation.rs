@@ -72,28 +72,49 @@ impl<'a> Orientation<'a> {
         }
     }
 
+    /// The sign of triangle `t` of X under `map`: +1 when its image triple is positively
+    /// oriented on Y, −1 when negatively, 0 when undecided (two images coincide, or degenerate).
+    fn sign(&self, t: usize, map: &[u32]) -> f64 {
+        let [a, b, c] = self.x.triangles[t].map(|v| map[v as usize] as usize);
+        if a == b || b == c || a == c {
+            return 0.0;
+        }
+        let p = [a, b, c].map(|v| self.y.positions[v]);
+        let normal =
+            [0, 1, 2].map(|k| self.normals[a][k] + self.normals[b][k] + self.normals[c][k]);
+        let side = dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), normal);
+        if side > 0.0 {
+            1.0
+        } else if side < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// Per triangle of X: its area times its sign under `map` (+ kept, − reversed, 0 undecided).
+    pub fn signed_areas(&self, map: &[u32]) -> Vec<f64> {
+        (0..self.areas.len())
+            .map(|t| self.areas[t] * self.sign(t, map))
+            .collect()
+    }
+
     /// The area-weighted fraction of X's triangles that `map` carries onto positively oriented
     /// triples of Y, among those with three distinct images; 0.5 (undecided) when there are none.
     pub fn preserved(&self, map: &[u32]) -> f64 {
         let (mut kept, mut total) = (0.0f64, 0.0f64);
-        for (t, &area) in self.x.triangles.iter().zip(&self.areas) {
-            let [a, b, c] = t.map(|v| map[v as usize] as usize);
-            if a == b || b == c || a == c {
-                continue;
-            }
-            let p = [a, b, c].map(|v| self.y.positions[v]);
-            let normal =
-                [0, 1, 2].map(|k| self.normals[a][k] + self.normals[b][k] + self.normals[c][k]);
-            let side = dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), normal);
-            if side == 0.0 {
-                continue;
-            }
-            total += area;
-            if side > 0.0 {
-                kept += area;
+        for s in self.signed_areas(map) {
+            total += s.abs();
+            if s > 0.0 {
+                kept += s;
             }
         }
         if total > 0.0 { kept / total } else { 0.5 }
+    }
+
+    /// X's mesh.
+    pub fn source(&self) -> &TriMesh {
+        self.x
     }
 
     /// Whether `map` reverses the orientation (over half of the decided area flipped).

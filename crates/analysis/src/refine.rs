@@ -76,6 +76,8 @@ pub fn refine_map_to(
 ) -> Vec<u32> {
     let kmax = x.k().min(y.k()).min(k_end);
     let mut k = k0.min(kmax).max(1);
+    let t0 = std::time::Instant::now();
+    let mut passes = 0;
     loop {
         let bx = basis(x, k);
         let by = basis(y, k);
@@ -100,7 +102,9 @@ pub fn refine_map_to(
                 _ => nearest(&moved, &by),
             };
         }
+        passes += rounds;
         if k >= kmax {
+            tracing::debug!(passes, seconds = t0.elapsed().as_secs_f64(), "TIMING refine_map_to");
             return map;
         }
         k = (k + 2).min(kmax);
