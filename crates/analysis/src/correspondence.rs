@@ -72,7 +72,7 @@ use crate::local_refine::{LocalRefineOptions, refine_locally};
 use crate::nearest::{nearest, nearest_dense};
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, pick_oriented, refine_candidates,
+    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, refine_candidates,
     refine_map,
 };
 use crate::symmetry::{SymmetryOptions, symmetry_map};
@@ -268,7 +268,23 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             })
             .collect()
     });
-    let (_, mut map) = pick_oriented(finished).expect("at least the main search");
+    // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
+    // indecision of the orientation (either orientation is fine: step 5 mends a mirror image).
+    let indecision = |map: &[u32]| match orientation.as_ref() {
+        Some(o) => {
+            let f = o.preserved(map);
+            ORIENTATION_WEIGHT * (1.0 - (2.0 * f - 1.0).abs())
+        }
+        _ => 0.0,
+    };
+    for f in &finished {
+        tracing::debug!(score = f.0, indecision = indecision(&f.2), "finalist");
+    }
+    let (_, mut map) = finished
+        .into_iter()
+        .map(|(score, _, map)| (score + indecision(&map), map))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("at least the main search");
     // Step 5: the patches of the map that reverse the orientation are carried over by Y's
     // symmetry (crate::mirror).
     let mut mirrored_patches = 0;
@@ -277,7 +293,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         let votes = mirror::patch_votes(o, &patch, &map);
         if mirror::any_reversed(&votes) {
             let symmetry = stages.time("symmetry of Y", || {
-                symmetry_map(dy, y, surface_y, SymmetryOptions::for_symmetry()).map
+                symmetry_map(dy, y, surface_y, SymmetryOptions::for_mirror()).map
             });
             let (repaired, moved) = mirror::repair(&votes, &patch, &map, &symmetry);
             tracing::debug!(
@@ -398,7 +414,6 @@ fn sign_search(
     (wanted, extra): (Wanted<'_>, Extra<'_>),
 ) -> Vec<Scored<Vec<u32>>> {
     let (nx, ny) = (x.n, y.n);
-    let t0 = std::time::Instant::now();
     let matched = match_eigenvectors(x, y, k0);
     let y = &matched;
     let scale = |e: Embedding, area: f64| {
@@ -439,7 +454,6 @@ fn sign_search(
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    tracing::debug!(seconds = t0.elapsed().as_secs_f64(), "TIMING patterns");
     let finished = refine_candidates(
         x,
         y,
@@ -452,13 +466,8 @@ fn sign_search(
         |signs| nearest(&ex.flipped(signs), &ey),
         (k0, options.rounds, options.finalists),
         |map| {
-            let t = std::time::Instant::now();
             let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);
-            tracing::debug!(seconds = t.elapsed().as_secs_f64(), "TIMING distances");
-            let t = std::time::Instant::now();
-            let map = refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra);
-            tracing::debug!(seconds = t.elapsed().as_secs_f64(), "TIMING last refine");
-            map
+            refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
         (wanted, extra, false),

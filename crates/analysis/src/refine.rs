@@ -76,8 +76,6 @@ pub fn refine_map_to(
 ) -> Vec<u32> {
     let kmax = x.k().min(y.k()).min(k_end);
     let mut k = k0.min(kmax).max(1);
-    let t0 = std::time::Instant::now();
-    let mut passes = 0;
     loop {
         let bx = basis(x, k);
         let by = basis(y, k);
@@ -102,9 +100,7 @@ pub fn refine_map_to(
                 _ => nearest(&moved, &by),
             };
         }
-        passes += rounds;
         if k >= kmax {
-            tracing::debug!(passes, seconds = t0.elapsed().as_secs_f64(), "TIMING refine_map_to");
             return map;
         }
         k = (k + 2).min(kmax);
@@ -164,10 +160,10 @@ impl Default for SearchOptions {
             k0: 10,
             free: 8,
             sample_pairs: 400,
-            rounds: 2,
+            rounds: 1,
             candidates: 8,
-            finalists: 4,
-            coarse_search: Some((6, 5)),
+            finalists: 2,
+            coarse_search: None,
             partial_search: None,
             involution: false,
             orientation: true,
@@ -209,10 +205,27 @@ impl SearchOptions {
         SearchOptions {
             candidates: 16,
             finalists: 8,
+            rounds: 2,
+            coarse_search: Some((6, 5)),
             partial_search: Some(8),
             involution: true,
             orientation: false,
             ..Default::default()
+        }
+    }
+
+    /// The symmetry of Y that the correspondence's orientation repair ([`crate::mirror`])
+    /// composes mirrored patches with: [`SearchOptions::for_symmetry`]'s three searches with 6
+    /// candidates, 2 finalists and one refinement round per basis size (a quicker search: the
+    /// map is sharpened locally after the repair). The partial search stays: without it the
+    /// symmetry of an asymmetric pose comes out wrong and so does the repair (tuning half, TOSCA
+    /// cat0 → cat4: 0.046 with it, 0.551 without).
+    pub fn for_mirror() -> Self {
+        SearchOptions {
+            candidates: 6,
+            finalists: 2,
+            rounds: 1,
+            ..Self::for_symmetry()
         }
     }
 }

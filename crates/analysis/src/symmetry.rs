@@ -61,7 +61,9 @@ use crate::distortion::{
 };
 use crate::embedding::Embedding;
 use crate::local_refine::refine_locally;
-use crate::nearest::{Targets, nearest, nearest_in};
+use crate::correspondence::PATTERN_TARGETS;
+use crate::distance_refine::farthest_points;
+use crate::nearest::{nearest, nearest_dense};
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
@@ -299,11 +301,16 @@ fn sign_search(
     // An eigenvector left out (sign 0) is zero in the targets as in the queries.
     let kept = |signs: &[f64]| emb.flipped(&signs.iter().map(|s| s.abs()).collect::<Vec<_>>());
     let mut scored: Vec<(f64, Vec<f64>)> = Vec::new();
+    // A pattern's images are looked up among the shape's PATTERN_TARGETS farthest points (a
+    // coarse filter, as in the correspondence).
+    let spot_ids = farthest_points(d, n, PATTERN_TARGETS);
     for (keep, patterns) in pattern_groups(k0, &free, search.partial) {
-        let target = emb.flipped(&keep);
-        let targets = Targets::new(&target);
+        let spots = emb.flipped(&keep).subset(&spot_ids);
         for signs in patterns {
-            let image = nearest_in(&targets, &sub.flipped(&signs));
+            let image: Vec<u32> = nearest_dense(&sub.flipped(&signs), &spots)
+                .into_iter()
+                .map(|i| spot_ids[i as usize] as u32)
+                .collect();
             // A symmetry worth the name moves points: the identity and maps near it (each point
             // to a neighbour) have tiny distortion too, so require a mean displacement of at
             // least a tenth of the mean distance; nor may it leave much of the shape in place.

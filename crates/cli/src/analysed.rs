@@ -29,6 +29,9 @@ pub struct Analysed {
     pub distances: DistanceMatrix,
     /// Top-k eigenpairs of the raw D_g.
     pub spectrum: Spectrum,
+    /// Seconds spent loading the mesh, on its distance matrix (computed or read) and on its
+    /// spectrum.
+    pub seconds: [f64; 3],
 }
 
 /// The distance matrix of `m`: read from `cached` (checked square and of m's size) or computed.
@@ -76,17 +79,25 @@ pub fn analyse(
     repair: &RepairOptions,
     quiet: bool,
 ) -> Result<Analysed> {
+    let t = std::time::Instant::now();
     let mesh = input::load(arg, repair)?;
+    let loaded = t.elapsed().as_secs_f64();
     let n = mesh.mesh.vertex_count();
     if k == 0 || k > n {
         return Err(UsageError(format!("-k {k}: between 1 and {n} for {}", arg.display())).into());
     }
+    let t = std::time::Instant::now();
     let distances = distance_matrix(&mesh, cached, quiet)?;
+    let measured = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
     let spectrum = spectrum_of(distances.as_slice(), n, k, &arg.display().to_string())?;
+    let seconds = [loaded, measured, t.elapsed().as_secs_f64()];
+    tracing::debug!(shape = %arg.display(), ?seconds, "load, distances, spectrum");
     Ok(Analysed {
         mesh,
         distances,
         spectrum,
+        seconds,
     })
 }
 

@@ -8,3 +8,4 @@ pub mod pairs;
 pub mod plots;
 pub mod report;
 pub mod results;
+pub mod split;

@@ -206,6 +206,8 @@ pub struct Aggregate {
     pub flips: usize,
     /// Mean C_XY.
     pub c_xy: f64,
+    /// Median wall time of a map, s.
+    pub seconds_median: f64,
     /// Mean curve, flips counted.
     pub curve_counted: Vec<f64>,
     /// Mean curve, flips forgiven.
@@ -231,6 +233,15 @@ pub fn aggregate(rows: &[&Row]) -> Aggregate {
         within_forgiven: mean(&|r| r.within_forgiven),
         flips: rows.iter().filter(|r| r.flipped).count(),
         c_xy: mean(&|r| r.c_xy),
+        seconds_median: {
+            let mut s: Vec<f64> = rows.iter().map(|r| r.seconds).collect();
+            s.sort_by(f64::total_cmp);
+            match s.len() {
+                0 => 0.0,
+                n if n % 2 == 1 => s[n / 2],
+                n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+            }
+        },
         curve_counted: curve(&|r| &r.curve_counted),
         curve_forgiven: curve(&|r| &r.curve_forgiven),
         epsilon: {
@@ -254,6 +265,21 @@ pub fn by_class(rows: &[Row]) -> (Aggregate, BTreeMap<String, Aggregate>) {
             .map(|(c, v)| (c, aggregate(&v)))
             .collect(),
     )
+}
+
+/// The aggregate per half of the split (`tuning`, `report`), halves without rows left out.
+pub fn by_half(
+    rows: &[Row],
+    half: impl Fn(&Row) -> super::split::Half,
+) -> BTreeMap<String, Aggregate> {
+    let mut halves: BTreeMap<String, Vec<&Row>> = BTreeMap::new();
+    for r in rows {
+        halves.entry(half(r).name().to_string()).or_default().push(r);
+    }
+    halves
+        .into_iter()
+        .map(|(h, v)| (h, aggregate(&v)))
+        .collect()
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 use isoscope_analysis::{
     CorrespondenceOptions, Shape, SymmetryOptions, correspond, map_error_at, symmetry_map,
 };
-use isoscope_geodesic::MappedMatrix;
+use isoscope_geodesic::DistanceMatrix;
 use isoscope_mesh::io::read_ids;
 use isoscope_mesh::{RepairOptions, TriMesh};
 use isoscope_spectral::Spectrum;
@@ -19,8 +19,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Context, UsageError};
-use crate::benchmark::results::{Aggregate, Appender, Row, by_class, read_rows};
-use crate::benchmark::{cache, pairs, plots, report};
+use crate::benchmark::results::{Aggregate, Appender, Row, by_class, by_half, read_rows};
+use crate::benchmark::{cache, pairs, plots, report, split};
 
 /// Arguments of `isoscope benchmark`.
 #[derive(clap::Args, Debug)]
@@ -53,6 +53,10 @@ pub struct Args {
     /// Also write one self-contained HTML report here.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Only the pairs (and shapes) of one half of the fixed split (docs/PROTOCOL.md): `tuning`
+    /// (FAUST tr_reg_000–024, TOSCA cat and horse), `report` (the rest), or `all`.
+    #[arg(long, default_value = "all", value_parser = ["all", "tuning", "report"])]
+    half: String,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
@@ -73,6 +77,8 @@ struct Summary<'a> {
     gt: &'a str,
     all: &'a Aggregate,
     classes: &'a std::collections::BTreeMap<String, Aggregate>,
+    /// The tuning and the report half of the split (docs/PROTOCOL.md), apart.
+    halves: &'a std::collections::BTreeMap<String, Aggregate>,
     symmetry: Option<&'a Aggregate>,
     symmetry_classes: Option<&'a std::collections::BTreeMap<String, Aggregate>>,
     computed_now: usize,
@@ -137,9 +143,9 @@ fn run_pair(
 ) -> Result<Row> {
     let t = Instant::now();
     let (x, y) = (&shapes[a], &shapes[b]);
-    let dx = MappedMatrix::open(&x.matrix)?;
-    let dy = MappedMatrix::open(&y.matrix)?;
-    fn side<'a>(s: &'a Prepared, d: &'a MappedMatrix) -> Shape<'a> {
+    let dx = DistanceMatrix::read_npy(&x.matrix)?;
+    let dy = DistanceMatrix::read_npy(&y.matrix)?;
+    fn side<'a>(s: &'a Prepared, d: &'a DistanceMatrix) -> Shape<'a> {
         Shape {
             distances: d.as_slice(),
             spectrum: &s.spectrum,
@@ -147,7 +153,11 @@ fn run_pair(
             surface: Some(&s.mesh),
         }
     }
-    let c = correspond(side(x, &dx), side(y, &dy), CorrespondenceOptions::default());
+    let c = correspond(
+        side(x, &dx),
+        side(y, &dy),
+        CorrespondenceOptions::default(),
+    );
     let (points, truth, flip) = if gt == "identity" {
         if x.n != y.n {
             return Err(UsageError(format!(
@@ -201,7 +211,7 @@ fn run_pair(
 fn run_symmetry(a: &str, shapes: &HashMap<String, Prepared>, data: &Path) -> Result<Row> {
     let t = Instant::now();
     let x = &shapes[a];
-    let d = MappedMatrix::open(&x.matrix)?;
+    let d = DistanceMatrix::read_npy(&x.matrix)?;
     let s = symmetry_map(
         d.as_slice(),
         &x.spectrum,
@@ -264,7 +274,18 @@ fn run_all<T: Sync>(
 pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let start = Instant::now();
     let quiet = ctx.quiet || args.json;
-    let list = pairs::read_pairs(&args.pairs)?;
+    let mut list = pairs::read_pairs(&args.pairs)?;
+    if args.half != "all" {
+        list.retain(|(a, b)| split::pair_half(a, b).name() == args.half);
+        if list.is_empty() {
+            return Err(UsageError(format!(
+                "{}: no pairs in the {} half",
+                args.pairs.display(),
+                args.half
+            ))
+            .into());
+        }
+    }
     let data = args
         .data
         .clone()
@@ -360,6 +381,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     rows.sort_by_key(|r| order(&r.a, &r.b));
     sym_rows.sort_by(|x, y| x.a.cmp(&y.a));
     let (all, classes) = by_class(&rows);
+    let halves = by_half(&rows, |r| split::pair_half(&r.a, &r.b));
     let (sym_all, sym_classes) = if sym_rows.is_empty() {
         (None, None)
     } else {
@@ -440,6 +462,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         gt: &args.gt,
         all: &all,
         classes: &classes,
+        halves: &halves,
         symmetry: sym_all.as_ref(),
         symmetry_classes: sym_classes.as_ref(),
         computed_now: computed,
@@ -494,22 +517,26 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         pairs_csv.display()
     );
     println!(
-        "| | maps | mean error (flips forgiven) | ≤ 0.25 | mean error (flips counted) | ≤ 0.25 | flips | C_XY |"
+        "| | maps | mean error (flips counted) | ≤ 0.25 | flips | mean error (flips forgiven) | ≤ 0.25 | s / pair (median) | C_XY |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     let line = |name: &str, a: &Aggregate| {
         println!(
-            "| {name} | {} | {:.4} | {:.1} % | {:.4} | {:.1} % | {} | {:.3} |",
+            "| {name} | {} | {:.4} | {:.1} % | {} | {:.4} | {:.1} % | {:.2} | {:.3} |",
             a.maps,
-            a.mean_forgiven,
-            a.within_forgiven * 100.0,
             a.mean_counted,
             a.within_counted * 100.0,
             a.flips,
+            a.mean_forgiven,
+            a.within_forgiven * 100.0,
+            a.seconds_median,
             a.c_xy
         )
     };
     line("all", &all);
+    for (h, a) in &halves {
+        line(&format!("{h} half"), a);
+    }
     for (c, a) in &classes {
         line(c, a);
     }

@@ -117,6 +117,11 @@ struct Report {
     c_xy: f64,
     distortion: f64,
     evaluation: Option<Evaluation>,
+    /// Patches of X carried over by Y's symmetry (mirrored parts of the map repaired).
+    mirrored_patches: usize,
+    /// Wall seconds of each stage, in order: both shapes' loading, distances and spectra, then
+    /// the correspondence's steps.
+    stages: Vec<(String, f64)>,
     seconds: f64,
 }
 
@@ -237,8 +242,22 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         c_xy: c.c_xy,
         distortion: c.distortion,
         evaluation: evaluation.as_ref().map(Evaluation::from),
+        mirrored_patches: c.mirrored_patches,
+        stages: [("x", &x), ("y", &y)]
+            .into_iter()
+            .flat_map(|(side, a)| {
+                ["load", "distances", "spectrum"]
+                    .into_iter()
+                    .zip(a.seconds)
+                    .map(move |(stage, s)| (format!("{stage} {side}"), s))
+            })
+            .chain(c.stages.merged())
+            .collect(),
         seconds: start.elapsed().as_secs_f64(),
     };
+    for (stage, s) in &report.stages {
+        tracing::info!("{stage:<22} {s:>7.3} s");
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

@@ -14,7 +14,7 @@ use isoscope_analysis::{
     CorrespondenceOptions, Shape, SymmetryOptions, correspond, map_error_at, stable_regions,
     symmetry_map,
 };
-use isoscope_geodesic::MappedMatrix;
+use isoscope_geodesic::DistanceMatrix;
 use isoscope_mesh::{RepairOptions, Topology, TriMesh};
 use isoscope_spectral::Spectrum;
 use serde::{Deserialize, Serialize};
@@ -239,7 +239,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         let mut eps = Vec::new();
         let mut sym_maps = Vec::new();
         for p in &prepared {
-            let d = MappedMatrix::open(&p.matrix)?;
+            let d = DistanceMatrix::read_npy(&p.matrix)?;
             let s = symmetry_map(
                 d.as_slice(),
                 &p.spectrum,
@@ -251,11 +251,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         }
         // Tables 2 and 3: every pose against pose 0, identity ground truth (shared topology).
         let x = &prepared[0];
-        let dx = MappedMatrix::open(&x.matrix)?;
+        let dx = DistanceMatrix::read_npy(&x.matrix)?;
         let ax = x.mesh.total_area();
         let mut pairs = Vec::new();
         for (y, sym) in prepared.iter().zip(&sym_maps).skip(1) {
-            let dy = MappedMatrix::open(&y.matrix)?;
+            let dy = DistanceMatrix::read_npy(&y.matrix)?;
             let ay = y.mesh.total_area();
             let c = correspond(
                 Shape {
