@@ -26,36 +26,32 @@
 //!    the ball areas appended to both eigenbases as coordinates, weighted by
 //!    [`SearchOptions::balls`]`.coordinates` / √n_Y, so that the nearest neighbour must agree on
 //!    local geometry too: FAUST tr_reg_002 → 003 0.097 → 0.018 mean error, TOSCA cat1 → cat5
-//!    0.117 → 0.064) and keep the best scored; then correct it by geodesic distances to anchors
-//!    ([`crate::distance_refine`]). Steps 2–4 run twice, on k0 matched eigenvectors and on the
-//!    coarse search's fewer ([`SearchOptions::coarse_search`]), and the better scored map wins.
-//! 5. A shape's intrinsic symmetry makes a map and its mirror image equally good to D_g. Given
-//!    the two meshes ([`Shape::surface`]), the orientation decides ([`crate::orientation`]):
-//!    twice the candidates are looked at, at least half of the finalists keep the orientation
-//!    where enough do, and a map that keeps it wins over a less distorted one that reverses it
-//!    while within [`crate::refine::ORIENTATION_SLACK`] of its distortion (also between the
-//!    main and the coarse search). Without meshes, which of the two comes out is not defined
-//!    (evaluation forgives the flip and counts it).
-//! 6. If the map still reverses the orientation, its mirror image is made directly: composed with
-//!    Y's own symmetry map ([`symmetry_map`]), refined like a finalist, and taken if it keeps the
-//!    orientation within the same slack of distortion (BCICP FAUST tr_reg_000 → tr_reg_006:
-//!    mirrored 0.055 → direct 0.055 mean error, distortion 1.06 times; on the cats it mostly
-//!    fails the test and the flip stays).
-//! 7. The map is sharpened locally by distances to each vertex's nearest anchors
+//!    0.117 → 0.064), then correct each by geodesic distances to anchors
+//!    ([`crate::distance_refine`]). With [`SearchOptions::coarse_search`], steps 2–4 run again
+//!    on fewer eigenvectors and its finalists join. The finalist with the best score plus
+//!    [`ORIENTATION_WEIGHT`] times its orientation's indecision wins: a body turned around
+//!    (limbs on their twins, torso back to front) distorts D_g as little as the truth, but its
+//!    triangles' images are not consistently oriented. Orientation otherwise plays no part in
+//!    the search: D_g decides the map up to its mirror image, step 5 decides the mirror.
+//! 5. A shape's intrinsic symmetry makes a map and its mirror image equally good to D_g, and
+//!    the refinements settle as readily on maps mirrored in part (arms on their twins, legs
+//!    right). Given the two meshes ([`Shape::surface`]), the patches of the map whose images
+//!    reverse the orientation are carried over by Y's own symmetry map ([`crate::mirror`],
+//!    Y's symmetry from [`symmetry_map`] with [`SearchOptions::for_mirror`], computed only when a
+//!    patch is reversed). The decision is the orientation's alone: no distortion test follows,
+//!    since where two poses are not isometric the mirror image can distort less than the truth.
+//!    Without meshes, which of the two comes out is not defined (evaluation forgives the flip
+//!    and counts it).
+//! 6. The map is sharpened locally by distances to each vertex's nearest anchors
 //!    ([`crate::local_refine`]): the steps before find the right part of Y for every vertex,
-//!    this one the right vertex (BCICP FAUST tr_reg_001 → tr_reg_004: 0.050 → 0.032 mean error).
-//!    Given the meshes, this is done to every finalist of both searches before the choice of
-//!    step 5 (step 5½ in the code), and each is scored again with [`ORIENTATION_WEIGHT`] times
-//!    its orientation's indecision: a body turned around (limbs on their twins, torso back to
-//!    front) distorts D_g as little as the truth and, refined with the ball areas as
-//!    coordinates, matches them as well, but it is not consistently oriented once sharpened
-//!    (FAUST tr_reg_021 → 023: 0.094 → 0.023 mean error). The mirror image of step 6 is
-//!    sharpened and scored the same way.
-//! 8. A map that leaves parts of Y bare (a part of X doubled onto another's image: a cat's hind
+//!    this one the right vertex; it also mends the seams between repaired and kept patches.
+//! 7. A map that leaves parts of Y bare (a part of X doubled onto another's image: a cat's hind
 //!    leg on its twin) has them filled by the patches of X that fit there better
 //!    ([`crate::coverage`]), sharpened by a tethered local refinement, and the result is taken if
 //!    it covers at least [`crate::coverage::COVERAGE_GAIN`] more of Y, scores within
 //!    [`crate::coverage::COVERAGE_SLACK`] and keeps the orientation as the map did.
+//!
+//! [`Correspondence::stages`] has the wall time of each step.
 
 use isoscope_spectral::Spectrum;
 
@@ -69,21 +65,22 @@ use crate::distortion::{
 };
 use crate::embedding::Embedding;
 use crate::local_refine::{LocalRefineOptions, refine_locally};
-use crate::nearest::{nearest, nearest_dense};
+use crate::nearest::nearest_dense;
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, refine_candidates,
     refine_map,
 };
-use crate::symmetry::{SymmetryOptions, symmetry_map};
+use crate::symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
 /// Weight of an orientation's indecision, 1 − |2f − 1| with f the fraction of X's area whose
-/// orientation a sharpened finalist keeps ([`Orientation::preserved`]), in its final score. A
-/// map that is right, or the right map's mirror image, is consistently oriented (BCICP FAUST
-/// tr_reg_021 → 023: f = 0.87, its mirror 0.12); one turned around — limbs on their twins, the
-/// torso back to front, which D_g and the ball areas rank as well or better — is not (0.70,
-/// 0.31). 0.05 was too little on that pair.
+/// orientation a finalist keeps ([`Orientation::preserved`]), in the choice between finalists.
+/// A map that is right, or the right map's mirror image, is consistently oriented (tuning half,
+/// FAUST tr_reg_021 → 023: f = 0.87, its mirror 0.12); one turned around — limbs on their twins,
+/// the torso back to front, which D_g and the ball areas rank as well or better — is not (0.70,
+/// 0.31). 0.05 was too little on that pair; with 0.1, tr_reg_002 → 007 went from a turned map
+/// (0.549 mean error, flips counted) to 0.097.
 pub const ORIENTATION_WEIGHT: f64 = 0.1;
 
 /// Y's vertices (farthest points by D_Y) among which a sign pattern's sampled vertices find
@@ -231,7 +228,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     let beta = options.balls.coordinates / (y.spectrum.n as f64).sqrt();
     let extras = (balls.0.weighted(beta), balls.1.weighted(beta));
     let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
-    let surface_y = y.surface;
+    let (surface_x, surface_y) = (x.surface, y.surface);
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
     assert_eq!(
@@ -292,18 +289,40 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         let patch = stages.time("patches", || mirror::patches(dx, nx, mirror::PATCHES));
         let votes = mirror::patch_votes(o, &patch, &map);
         if mirror::any_reversed(&votes) {
-            let symmetry = stages.time("symmetry of Y", || {
-                symmetry_map(dy, y, surface_y, SymmetryOptions::for_mirror()).map
+            // Y's symmetry composed after the map (π(p) ← s_Y(π(p))); where Y's search fails
+            // (an asymmetric pose), X's composed before it (π(p) ← π(s_X(p))), which mends a
+            // mirrored whole or swapped parts as well but not a part doubled onto its twin.
+            let plausible = |s: &SymmetryMap, mesh: Option<&TriMesh>| {
+                let reverses = mesh.is_some_and(|m| Orientation::new(m, m).reverses(&s.map));
+                mirror::plausible(s.distortion, &s.map, reverses)
+            };
+            let sym_y = stages.time("symmetry of Y", || {
+                symmetry_map(dy, y, surface_y, SymmetryOptions::for_mirror())
             });
-            let (repaired, moved) = mirror::repair(&votes, &patch, &map, &symmetry);
-            tracing::debug!(
-                moved,
-                preserved = o.preserved(&map),
-                repaired = o.preserved(&repaired),
-                "orientation repair"
-            );
-            mirrored_patches = moved;
-            map = repaired;
+            let repaired = if plausible(&sym_y, surface_y) {
+                Some(mirror::repair(&votes, &patch, &map, &sym_y.map))
+            } else {
+                let sym_x = stages.time("symmetry of X", || {
+                    symmetry_map(dx, x, surface_x, SymmetryOptions::for_mirror())
+                });
+                tracing::debug!(
+                    y_distortion = sym_y.distortion,
+                    x_distortion = sym_x.distortion,
+                    x_plausible = plausible(&sym_x, surface_x),
+                    "Y's symmetry implausible"
+                );
+                plausible(&sym_x, surface_x).then(|| mirror::repair_before(&votes, &patch, &map, &sym_x.map))
+            };
+            if let Some((repaired, moved)) = repaired {
+                tracing::debug!(
+                    moved,
+                    preserved = o.preserved(&map),
+                    repaired = o.preserved(&repaired),
+                    "orientation repair"
+                );
+                mirrored_patches = moved;
+                map = repaired;
+            }
         }
     }
     // Step 6: sharpened locally by distances to each vertex's nearest anchors.
@@ -463,7 +482,7 @@ fn sign_search(
             // is among them more often.
             .take(options.candidates.max(1) * if wanted.is_some() { 2 } else { 1 })
             .map(|(_, signs)| signs),
-        |signs| nearest(&ex.flipped(signs), &ey),
+        |signs| nearest_dense(&ex.flipped(signs), &ey),
         (k0, options.rounds, options.finalists),
         |map| {
             let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);

@@ -72,6 +72,50 @@ pub fn any_reversed(votes: &[f64]) -> bool {
     votes.iter().any(|&v| v < -REVERSED_VOTE)
 }
 
+/// Whether a symmetry map found for the repair can be trusted: it reverses the shape's
+/// orientation (`reverses`, as a reflection does: a map collapsed towards the identity keeps
+/// it), its distortion (relative to the mean distance) is at most [`MAX_SYMMETRY_DISTORTION`],
+/// and at least [`MIN_DISTINCT`] of the vertices are the image of some vertex (a reflection is a
+/// bijection; a failed search folds the shape onto part of itself).
+pub fn plausible(distortion: f64, map: &[u32], reverses: bool) -> bool {
+    let mut hit = vec![false; map.len()];
+    for &q in map {
+        if let Some(h) = hit.get_mut(q as usize) {
+            *h = true;
+        }
+    }
+    let distinct = hit.iter().filter(|&&h| h).count() as f64 / map.len().max(1) as f64;
+    reverses && distortion <= MAX_SYMMETRY_DISTORTION && distinct >= MIN_DISTINCT
+}
+
+/// See [`plausible`]: on the tuning half, right symmetry maps distorted 0.004 (cat0) to 0.088
+/// (cat4), a failed search on cat10 0.23.
+pub const MAX_SYMMETRY_DISTORTION: f64 = 0.15;
+
+/// See [`plausible`]: right symmetry maps of the tuning half hit 0.5–0.7 of the vertices.
+pub const MIN_DISTINCT: f64 = 0.45;
+
+/// `map` with every reversed patch carried over by X's symmetry `symmetry_x` before the map:
+/// π(p) ← π(s_X(p)) (module doc), and how many patches moved.
+pub fn repair_before(
+    votes: &[f64],
+    patch: &[u32],
+    map: &[u32],
+    symmetry_x: &[u32],
+) -> (Vec<u32>, usize) {
+    let reversed: Vec<bool> = votes.iter().map(|&v| v < -REVERSED_VOTE).collect();
+    let repaired = (0..map.len())
+        .map(|p| {
+            if reversed[patch[p] as usize] {
+                map[symmetry_x[p] as usize]
+            } else {
+                map[p]
+            }
+        })
+        .collect();
+    (repaired, reversed.iter().filter(|&&r| r).count())
+}
+
 /// `map` with every reversed patch carried over by Y's symmetry `symmetry_y` (module doc), and
 /// how many patches moved.
 pub fn repair(votes: &[f64], patch: &[u32], map: &[u32], symmetry_y: &[u32]) -> (Vec<u32>, usize) {

@@ -48,9 +48,10 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
     if k == 0 || nt == 0 {
         return vec![0; queries.n];
     }
-    let t = faer::Mat::<f64>::from_fn(nt, k, |q, j| targets.coords[q * k + j]);
-    let norms: Vec<f64> = (0..nt)
-        .map(|q| targets.point(q).iter().map(|v| v * v).sum())
+    // f32 products: twice the speed of f64, and ample for ranking neighbours.
+    let t = faer::Mat::<f32>::from_fn(nt, k, |q, j| targets.coords[q * k + j] as f32);
+    let norms: Vec<f32> = (0..nt)
+        .map(|q| targets.point(q).iter().map(|v| v * v).sum::<f64>() as f32)
         .collect();
     const BLOCK: usize = 64;
     queries
@@ -58,8 +59,8 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
         .par_chunks(BLOCK * k)
         .flat_map_iter(|chunk| {
             let b = chunk.len() / k;
-            let qt = faer::Mat::<f64>::from_fn(k, b, |j, i| chunk[i * k + j]);
-            let mut s = faer::Mat::<f64>::zeros(nt, b);
+            let qt = faer::Mat::<f32>::from_fn(k, b, |j, i| chunk[i * k + j] as f32);
+            let mut s = faer::Mat::<f32>::zeros(nt, b);
             faer::linalg::matmul::matmul(
                 &mut s,
                 faer::Accum::Replace,
@@ -70,18 +71,34 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
             );
             let norms = &norms;
             (0..b).map(move |i| {
-                let column = s.col(i);
-                let mut best = (f64::INFINITY, 0u32);
-                for q in 0..nt {
-                    let d = norms[q] + column[q];
-                    if d < best.0 {
-                        best = (d, q as u32);
-                    }
-                }
-                best.1
+                let column = s.col(i).try_as_col_major().expect("contiguous column");
+                argmin_sum(norms, column.as_slice())
             })
         })
         .collect()
+}
+
+/// The first index of the smallest a[i] + b[i]: the minimum over eight lanes (which the
+/// compiler vectorises), then the first index reaching it.
+fn argmin_sum(a: &[f32], b: &[f32]) -> u32 {
+    const LANES: usize = 8;
+    let n = a.len().min(b.len());
+    let mut lanes = [f32::INFINITY; LANES];
+    let whole = n / LANES * LANES;
+    for (x, y) in a[..whole].chunks_exact(LANES).zip(b[..whole].chunks_exact(LANES)) {
+        for l in 0..LANES {
+            let d = x[l] + y[l];
+            lanes[l] = if d < lanes[l] { d } else { lanes[l] };
+        }
+    }
+    let mut m = lanes.iter().fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
+    for i in whole..n {
+        let d = a[i] + b[i];
+        if d < m {
+            m = d;
+        }
+    }
+    (0..n).find(|&i| a[i] + b[i] <= m).unwrap_or(0) as u32
 }
 
 /// The brute-force search over every target (ties by lower index): the baseline [`nearest`] is

@@ -7,7 +7,7 @@ use crate::coverage::CoverageOptions;
 use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
 use crate::local_refine::LocalRefineOptions;
-use crate::nearest::nearest;
+use crate::nearest::nearest_dense;
 
 /// The first `k` eigenvectors of `spectrum`, unscaled, as an n × k embedding.
 fn basis(spectrum: &Spectrum, k: usize) -> Embedding {
@@ -96,8 +96,8 @@ pub fn refine_map_to(
             }
             let moved = bx.transformed(&c);
             map = match (extra, &by_joined) {
-                (Some((ex, _)), Some(target)) => nearest(&moved.joined(ex), target),
-                _ => nearest(&moved, &by),
+                (Some((ex, _)), Some(target)) => nearest_dense(&moved.joined(ex), target),
+                _ => nearest_dense(&moved, &by),
             };
         }
         if k >= kmax {

@@ -63,7 +63,7 @@ use crate::embedding::Embedding;
 use crate::local_refine::refine_locally;
 use crate::correspondence::PATTERN_TARGETS;
 use crate::distance_refine::farthest_points;
-use crate::nearest::{nearest, nearest_dense};
+use crate::nearest::nearest_dense;
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
@@ -208,7 +208,13 @@ pub fn symmetry_map(
     }
     let results: Vec<(f64, Vec<f64>, Vec<u32>)> = searches
         .into_iter()
-        .map(|search| sign_search(d, spectrum, options, search, (wanted, extra, balls)))
+        .map(|search| {
+            let start = std::time::Instant::now();
+            let r = sign_search(d, spectrum, options, search, (wanted, extra, balls));
+            let seconds = start.elapsed().as_secs_f64();
+            tracing::debug!(k0 = search.k, partial = search.partial, seconds, "symmetry search");
+            r
+        })
         .collect();
     for r in &results {
         tracing::debug!(score = r.0, distinct = distinct_fraction(&r.2), signs = ?r.1, "search");
@@ -229,7 +235,10 @@ pub fn symmetry_map(
     )
     .expect("at least the main search");
     // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
+    let start = std::time::Instant::now();
     let map = refine_locally(d, n, d, n, map, options.local);
+    let seconds = start.elapsed().as_secs_f64();
+    tracing::debug!(seconds, "symmetry: local refinement");
     // The final map's distortion alone (the searches' scores add penalties and ball mismatch).
     let map_pairs = sample_pairs(n, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let final_distortion = distortion(d, n, d, n, &map_pairs, |p| map[p] as usize);
@@ -344,7 +353,7 @@ fn sign_search(
             .into_iter()
             .take(options.candidates.max(1))
             .map(|(_, signs)| signs),
-        |signs| nearest(&emb.flipped(signs), &kept(signs)),
+        |signs| nearest_dense(&emb.flipped(signs), &kept(signs)),
         (search.refine_from, options.rounds, options.finalists),
         // No refinement by distances to anchors here: on a self-map a part left in place is as
         // consistent as the mirrored rest, and it made the maps worse (BCICP TOSCA centaur3
