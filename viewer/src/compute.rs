@@ -190,12 +190,14 @@ pub fn correspondence(
             spectrum: &sx,
             area: ax,
             surface: Some(&*x.mesh),
+            symmetry: None,
         },
         Shape {
             distances: dy.as_slice(),
             spectrum: &sy,
             area: ay,
             surface: Some(&*y.mesh),
+            symmetry: None,
         },
         CorrespondenceOptions::default(),
     );

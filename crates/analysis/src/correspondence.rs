@@ -22,7 +22,7 @@
 //!    of the head; TOSCA cats, whose poses stretch so that the truth distorts as much as a leg
 //!    sent onto the tail). Every map below is scored the same way.
 //! 4. Look at the best `candidates` (8) with one refinement round, refine the best `finalists`
-//!    (4) of those to the end (functional maps, growing k: [`crate::refine::refine_map`],
+//!    (2) of those to the end (functional maps, growing k: [`crate::refine::refine_map`],
 //!    the ball areas appended to both eigenbases as coordinates, weighted by
 //!    [`SearchOptions::balls`]`.coordinates` / √n_Y, so that the nearest neighbour must agree on
 //!    local geometry too: FAUST tr_reg_002 → 003 0.097 → 0.018 mean error, TOSCA cat1 → cat5
@@ -52,6 +52,8 @@
 //!    [`crate::coverage::COVERAGE_SLACK`] and keeps the orientation as the map did.
 //!
 //! [`Correspondence::stages`] has the wall time of each step.
+
+use std::sync::OnceLock;
 
 use isoscope_spectral::Spectrum;
 
@@ -103,6 +105,10 @@ pub struct Shape<'a> {
     /// Its mesh, consistently oriented, for the orientation test (None on either side: the map
     /// may come out as the mirror image).
     pub surface: Option<&'a TriMesh>,
+    /// A cell for its symmetry map as the orientation repair computes it
+    /// ([`SearchOptions::for_mirror`]), filled on first need and reused by later pairs with this
+    /// shape (None: computed each time it is needed).
+    pub symmetry: Option<&'a OnceLock<SymmetryMap>>,
 }
 
 /// A map X → Y and its measures.
@@ -229,6 +235,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     let extras = (balls.0.weighted(beta), balls.1.weighted(beta));
     let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
     let (surface_x, surface_y) = (x.surface, y.surface);
+    let (cell_x, cell_y) = (x.symmetry, y.symmetry);
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
     assert_eq!(
@@ -296,15 +303,19 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
                 let reverses = mesh.is_some_and(|m| Orientation::new(m, m).reverses(&s.map));
                 mirror::plausible(s.distortion, &s.map, reverses)
             };
-            let sym_y = stages.time("symmetry of Y", || {
-                symmetry_map(dy, y, surface_y, SymmetryOptions::for_mirror())
-            });
+            let symmetry_of = |d: &[f32], s: &Spectrum, mesh, cell: Option<&OnceLock<_>>| {
+                let compute = || symmetry_map(d, s, mesh, SymmetryOptions::for_mirror());
+                match cell {
+                    Some(c) => c.get_or_init(compute).clone(),
+                    None => compute(),
+                }
+            };
+            let sym_y = stages.time("symmetry of Y", || symmetry_of(dy, y, surface_y, cell_y));
             let repaired = if plausible(&sym_y, surface_y) {
                 Some(mirror::repair(&votes, &patch, &map, &sym_y.map))
             } else {
-                let sym_x = stages.time("symmetry of X", || {
-                    symmetry_map(dx, x, surface_x, SymmetryOptions::for_mirror())
-                });
+                let sym_x =
+                    stages.time("symmetry of X", || symmetry_of(dx, x, surface_x, cell_x));
                 tracing::debug!(
                     y_distortion = sym_y.distortion,
                     x_distortion = sym_x.distortion,

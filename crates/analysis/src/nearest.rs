@@ -120,3 +120,44 @@ pub fn nearest_brute_force(queries: &Embedding, targets: &Embedding) -> Vec<u32>
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// n points of a wavy surface patch in k dimensions (deterministic).
+    fn cloud(n: usize, k: usize, phase: f64) -> Embedding {
+        let coords = (0..n * k)
+            .map(|i| {
+                let (p, j) = ((i / k) as f64, (i % k) as f64);
+                (p * 0.37 + j * 1.3 + phase).sin() * (1.0 + 0.1 * j) + 0.01 * (p * 7.1).cos()
+            })
+            .collect();
+        Embedding { n, k, coords }
+    }
+
+    #[test]
+    fn dense_search_finds_the_brute_force_neighbours() {
+        for k in [1, 3, 10, 25] {
+            let targets = cloud(700, k, 0.0);
+            let queries = cloud(300, k, 0.4);
+            let exact = nearest_brute_force(&queries, &targets);
+            let dense = nearest_dense(&queries, &targets);
+            // f32 products may break a near-tie the other way: the neighbour found must be as
+            // near as the exact one up to rounding.
+            for (p, (&a, &b)) in exact.iter().zip(&dense).enumerate() {
+                let d = |q: u32| {
+                    crate::kd_tree::squared_euclidean(
+                        queries.point(p),
+                        targets.point(q as usize),
+                        f64::INFINITY,
+                    )
+                };
+                assert!(d(b) <= d(a) + 1e-5 * (1.0 + d(a)), "k {k}, point {p}: {a} vs {b}");
+            }
+            let same = exact.iter().zip(&dense).filter(|(a, b)| a == b).count();
+            assert!(same >= 295, "k {k}: only {same} of 300 identical");
+        }
+        assert_eq!(nearest_dense(&cloud(5, 2, 0.0), &cloud(0, 2, 0.0)), vec![0; 5]);
+    }
+}

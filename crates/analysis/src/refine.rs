@@ -116,7 +116,7 @@ pub struct SearchOptions {
     pub free: usize,
     /// Vertex pairs sampled to score a pattern.
     pub sample_pairs: usize,
-    /// Refinement rounds per basis size.
+    /// Refinement rounds per basis size (correspondence 1, symmetry 2).
     pub rounds: usize,
     /// Patterns (best first by their initial distortion) given a first refinement round.
     pub candidates: usize,
@@ -125,9 +125,9 @@ pub struct SearchOptions {
     pub finalists: usize,
     /// A second sign search on fewer eigenvectors, (k0, free), beside the main one; the better
     /// of the two results wins (correspondence: the less distorted; symmetry: see
-    /// [`crate::symmetry::INJECTIVITY_WEIGHT`]). Default (6, 5): on the decimated TOSCA classes
-    /// of `isoscope reproduce` it took the correspondence from 0.117 to 0.097 mean error with
-    /// flips counted (cats 0.121 → 0.073).
+    /// [`crate::symmetry::INJECTIVITY_WEIGHT`]). Symmetry maps: (6, 5). Correspondence: None —
+    /// with the orientation decided after the search it did not change the tuning half's worst
+    /// cat pairs and doubled the search's time (docs/METHOD.md).
     pub coarse_search: Option<(usize, usize)>,
     /// Symmetry maps only: a third search whose patterns are on this many eigenvectors, each
     /// but the Perron vector +1, −1 or left out of the embedding (3^(k − 1) patterns), refined

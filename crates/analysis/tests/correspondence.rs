@@ -25,6 +25,7 @@ fn shape<'a>(d: &'a [f32], s: &'a Spectrum, mesh: &'a TriMesh) -> Shape<'a> {
         spectrum: s,
         area: mesh.total_area(),
         surface: Some(mesh),
+        symmetry: None,
     }
 }
 

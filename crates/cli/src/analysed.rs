@@ -18,6 +18,7 @@ pub fn shape_of(a: &Analysed) -> isoscope_analysis::Shape<'_> {
         spectrum: &a.spectrum,
         area: a.mesh.mesh.total_area(),
         surface: Some(&a.mesh.mesh),
+        symmetry: None,
     }
 }
 

@@ -69,6 +69,9 @@ struct Prepared {
     area: f64,
     matrix: PathBuf,
     spectrum: Spectrum,
+    /// Its symmetry map for the correspondence's orientation repair, computed once when first
+    /// needed and shared by every pair with this shape.
+    symmetry: std::sync::OnceLock<isoscope_analysis::SymmetryMap>,
 }
 
 #[derive(Serialize)]
@@ -125,6 +128,7 @@ fn prepare(
                 mesh: m.mesh,
                 matrix,
                 spectrum,
+                symmetry: std::sync::OnceLock::new(),
             },
         );
         pb.inc(1);
@@ -151,6 +155,7 @@ fn run_pair(
             spectrum: &s.spectrum,
             area: s.area,
             surface: Some(&s.mesh),
+            symmetry: Some(&s.symmetry),
         }
     }
     let c = correspond(

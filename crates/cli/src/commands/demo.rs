@@ -143,12 +143,14 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             spectrum: &sx,
             area: rest.mesh.total_area(),
             surface: Some(&rest.mesh),
+            symmetry: None,
         },
         Shape {
             distances: dy.as_slice(),
             spectrum: &sy,
             area: bent.total_area(),
             surface: Some(&bent),
+            symmetry: None,
         },
         CorrespondenceOptions::default(),
     );

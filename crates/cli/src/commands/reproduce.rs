@@ -263,12 +263,14 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
                     spectrum: &x.spectrum,
                     area: ax,
                     surface: Some(&x.mesh),
+                    symmetry: None,
                 },
                 Shape {
                     distances: dy.as_slice(),
                     spectrum: &y.spectrum,
                     area: ay,
                     surface: Some(&y.mesh),
+                    symmetry: None,
                 },
                 CorrespondenceOptions::default(),
             );
