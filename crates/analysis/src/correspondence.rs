@@ -60,19 +60,18 @@ use isoscope_spectral::Spectrum;
 use crate::ball_area::BallAreas;
 use crate::coverage::{COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered, uncovered_fraction};
 use crate::distance_refine::{farthest_points, refine_by_distances};
-use crate::mirror;
-use crate::stages::Stages;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
 use crate::local_refine::{LocalRefineOptions, refine_locally};
+use crate::mirror;
 use crate::nearest::nearest_dense;
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, refine_candidates,
-    refine_map,
+    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, refine_candidates, refine_map,
 };
+use crate::stages::Stages;
 use crate::symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
@@ -314,15 +313,15 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             let repaired = if plausible(&sym_y, surface_y) {
                 Some(mirror::repair(&votes, &patch, &map, &sym_y.map))
             } else {
-                let sym_x =
-                    stages.time("symmetry of X", || symmetry_of(dx, x, surface_x, cell_x));
+                let sym_x = stages.time("symmetry of X", || symmetry_of(dx, x, surface_x, cell_x));
                 tracing::debug!(
                     y_distortion = sym_y.distortion,
                     x_distortion = sym_x.distortion,
                     x_plausible = plausible(&sym_x, surface_x),
                     "Y's symmetry implausible"
                 );
-                plausible(&sym_x, surface_x).then(|| mirror::repair_before(&votes, &patch, &map, &sym_x.map))
+                plausible(&sym_x, surface_x)
+                    .then(|| mirror::repair_before(&votes, &patch, &map, &sym_x.map))
             };
             if let Some((repaired, moved)) = repaired {
                 tracing::debug!(

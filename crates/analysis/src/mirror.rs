@@ -166,11 +166,21 @@ mod tests {
         // Mirrored in part: one side (x < 0) mirrored, the other right; only the mirrored
         // patches move back.
         let half: Vec<u32> = (0..n)
-            .map(|v| if p[v][0] < 0.0 { s.symmetry[v] } else { v as u32 })
+            .map(|v| {
+                if p[v][0] < 0.0 {
+                    s.symmetry[v]
+                } else {
+                    v as u32
+                }
+            })
             .collect();
         let votes = patch_votes(&o, &patch, &half);
         let (fixed, _) = repair(&votes, &patch, &half, &s.symmetry);
-        let right = fixed.iter().enumerate().filter(|&(v, &q)| q == v as u32).count();
+        let right = fixed
+            .iter()
+            .enumerate()
+            .filter(|&(v, &q)| q == v as u32)
+            .count();
         assert!(right as f64 > 0.9 * n as f64, "{right} of {n} right");
     }
 }

@@ -85,13 +85,18 @@ fn argmin_sum(a: &[f32], b: &[f32]) -> u32 {
     let n = a.len().min(b.len());
     let mut lanes = [f32::INFINITY; LANES];
     let whole = n / LANES * LANES;
-    for (x, y) in a[..whole].chunks_exact(LANES).zip(b[..whole].chunks_exact(LANES)) {
+    for (x, y) in a[..whole]
+        .chunks_exact(LANES)
+        .zip(b[..whole].chunks_exact(LANES))
+    {
         for l in 0..LANES {
             let d = x[l] + y[l];
             lanes[l] = if d < lanes[l] { d } else { lanes[l] };
         }
     }
-    let mut m = lanes.iter().fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
+    let mut m = lanes
+        .iter()
+        .fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
     for i in whole..n {
         let d = a[i] + b[i];
         if d < m {
@@ -153,11 +158,17 @@ mod tests {
                         f64::INFINITY,
                     )
                 };
-                assert!(d(b) <= d(a) + 1e-5 * (1.0 + d(a)), "k {k}, point {p}: {a} vs {b}");
+                assert!(
+                    d(b) <= d(a) + 1e-5 * (1.0 + d(a)),
+                    "k {k}, point {p}: {a} vs {b}"
+                );
             }
             let same = exact.iter().zip(&dense).filter(|(a, b)| a == b).count();
             assert!(same >= 295, "k {k}: only {same} of 300 identical");
         }
-        assert_eq!(nearest_dense(&cloud(5, 2, 0.0), &cloud(0, 2, 0.0)), vec![0; 5]);
+        assert_eq!(
+            nearest_dense(&cloud(5, 2, 0.0), &cloud(0, 2, 0.0)),
+            vec![0; 5]
+        );
     }
 }

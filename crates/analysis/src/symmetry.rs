@@ -56,13 +56,13 @@
 //!    in place — unlike the global refinement by distances, which is not used here).
 
 use crate::ball_area::{BallAreas, BallWeights};
+use crate::correspondence::PATTERN_TARGETS;
+use crate::distance_refine::farthest_points;
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, pattern_groups, sample_pairs, sampled_vertices,
 };
 use crate::embedding::Embedding;
 use crate::local_refine::refine_locally;
-use crate::correspondence::PATTERN_TARGETS;
-use crate::distance_refine::farthest_points;
 use crate::nearest::nearest_dense;
 use crate::orientation::Orientation;
 use crate::refine::{
@@ -212,7 +212,12 @@ pub fn symmetry_map(
             let start = std::time::Instant::now();
             let r = sign_search(d, spectrum, options, search, (wanted, extra, balls));
             let seconds = start.elapsed().as_secs_f64();
-            tracing::debug!(k0 = search.k, partial = search.partial, seconds, "symmetry search");
+            tracing::debug!(
+                k0 = search.k,
+                partial = search.partial,
+                seconds,
+                "symmetry search"
+            );
             r
         })
         .collect();

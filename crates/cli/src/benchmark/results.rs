@@ -274,7 +274,10 @@ pub fn by_half(
 ) -> BTreeMap<String, Aggregate> {
     let mut halves: BTreeMap<String, Vec<&Row>> = BTreeMap::new();
     for r in rows {
-        halves.entry(half(r).name().to_string()).or_default().push(r);
+        halves
+            .entry(half(r).name().to_string())
+            .or_default()
+            .push(r);
     }
     halves
         .into_iter()

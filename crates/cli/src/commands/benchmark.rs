@@ -158,11 +158,7 @@ fn run_pair(
             symmetry: Some(&s.symmetry),
         }
     }
-    let c = correspond(
-        side(x, &dx),
-        side(y, &dy),
-        CorrespondenceOptions::default(),
-    );
+    let c = correspond(side(x, &dx), side(y, &dy), CorrespondenceOptions::default());
     let (points, truth, flip) = if gt == "identity" {
         if x.n != y.n {
             return Err(UsageError(format!(
