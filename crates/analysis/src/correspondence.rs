@@ -280,12 +280,27 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         }
         _ => 0.0,
     };
-    for f in &finished {
-        tracing::debug!(score = f.0, indecision = indecision(&f.2), "finalist");
-    }
+    // With the meshes, each finalist is sharpened (step 6) before the choice and scored again:
+    // a map's orientation is decisive only once it is precise (tuning half: the seven worst
+    // FAUST pairs 0.307 → 0.222 mean error with flips counted, every fourth TOSCA pair 0.049 →
+    // 0.046).
+    let sharpen = orientation.is_some();
+    let finished: Vec<(f64, Vec<u32>)> = stages.time("finalists sharpened", || {
+        finished
+            .into_iter()
+            .map(|(score, _, map)| {
+                if !sharpen {
+                    return (score + indecision(&map), map);
+                }
+                let map = refine_locally(dx, nx, dy, ny, map, options.local);
+                let sharpened = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map);
+                tracing::debug!(score, sharpened, indecision = indecision(&map), "finalist");
+                (sharpened + indecision(&map), map)
+            })
+            .collect()
+    });
     let (_, mut map) = finished
         .into_iter()
-        .map(|(score, _, map)| (score + indecision(&map), map))
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .expect("at least the main search");
     // Step 5: the patches of the map that reverse the orientation are carried over by Y's
@@ -335,10 +350,13 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             }
         }
     }
-    // Step 6: sharpened locally by distances to each vertex's nearest anchors.
-    map = stages.time("local refinement", || {
-        refine_locally(dx, nx, dy, ny, map, options.local)
-    });
+    // Step 6: sharpened locally by distances to each vertex's nearest anchors (again where
+    // step 5 moved patches or the finalists were not sharpened).
+    if mirrored_patches > 0 || !sharpen {
+        map = stages.time("local refinement", || {
+            refine_locally(dx, nx, dy, ny, map, options.local)
+        });
+    }
     // A finished map's score and whether it keeps the orientation.
     let final_score = |map: &[u32]| {
         let score = map_score((dx, nx, dy, ny), scored_balls, &pairs, map);
