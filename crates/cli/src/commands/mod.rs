@@ -73,7 +73,7 @@ pub struct SearchArgs {
     /// `symmetry`].
     #[arg(long)]
     pub candidates: Option<usize>,
-    /// The best of those refined to the end, the least distorted result winning [default: 4
+    /// The best of those refined to the end, the least distorted result winning [default: 2
     /// for `correspond`, 8 for `symmetry`].
     #[arg(long)]
     pub finalists: Option<usize>,
