@@ -69,7 +69,7 @@ use crate::mirror;
 use crate::nearest::nearest_dense;
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, refine_candidates, refine_map,
+    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
 };
 use crate::stages::Stages;
 use crate::symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};
@@ -263,7 +263,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
                     scored_balls,
                     options,
                     (k, free),
-                    (None, extra),
+                    extra,
                 );
                 let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
                 tracing::debug!(k0 = k, free, score = best, "correspondence search");
@@ -458,7 +458,7 @@ fn sign_search(
     balls: Balls<'_>,
     options: CorrespondenceOptions,
     (k0, free_count): (usize, usize),
-    (wanted, extra): (Wanted<'_>, Extra<'_>),
+    extra: Extra<'_>,
 ) -> Vec<Scored<Vec<u32>>> {
     let (nx, ny) = (x.n, y.n);
     let matched = match_eigenvectors(x, y, k0);
@@ -506,9 +506,7 @@ fn sign_search(
         y,
         scored
             .into_iter()
-            // With an orientation wanted, twice as many: the mirror image of the best pattern
-            // is among them more often.
-            .take(options.candidates.max(1) * if wanted.is_some() { 2 } else { 1 })
+            .take(options.candidates.max(1))
             .map(|(_, signs)| signs),
         |signs| nearest_dense(&ex.flipped(signs), &ey),
         (k0, options.rounds, options.finalists),
@@ -517,7 +515,7 @@ fn sign_search(
             refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
-        (wanted, extra, false),
+        (None, extra, false),
     );
     finished
         .into_iter()

@@ -22,6 +22,7 @@ use rayon::prelude::*;
 
 use crate::distance_refine::farthest_points;
 use crate::orientation::Orientation;
+use crate::symmetry::distinct_fraction;
 
 /// Patches the map is cut into (geodesic Voronoi cells of farthest points on X).
 pub const PATCHES: usize = 64;
@@ -67,9 +68,14 @@ pub fn patch_votes(orientation: &Orientation<'_>, patch: &[u32], map: &[u32]) ->
         .collect()
 }
 
+/// Per patch, whether it is reversed (vote below −[`REVERSED_VOTE`]).
+fn reversed(votes: &[f64]) -> Vec<bool> {
+    votes.iter().map(|&v| v < -REVERSED_VOTE).collect()
+}
+
 /// Whether any patch of `map` is reversed (vote below −[`REVERSED_VOTE`]).
 pub fn any_reversed(votes: &[f64]) -> bool {
-    votes.iter().any(|&v| v < -REVERSED_VOTE)
+    reversed(votes).contains(&true)
 }
 
 /// Whether a symmetry map found for the repair can be trusted: it reverses the shape's
@@ -78,14 +84,7 @@ pub fn any_reversed(votes: &[f64]) -> bool {
 /// and at least [`MIN_DISTINCT`] of the vertices are the image of some vertex (a reflection is a
 /// bijection; a failed search folds the shape onto part of itself).
 pub fn plausible(distortion: f64, map: &[u32], reverses: bool) -> bool {
-    let mut hit = vec![false; map.len()];
-    for &q in map {
-        if let Some(h) = hit.get_mut(q as usize) {
-            *h = true;
-        }
-    }
-    let distinct = hit.iter().filter(|&&h| h).count() as f64 / map.len().max(1) as f64;
-    reverses && distortion <= MAX_SYMMETRY_DISTORTION && distinct >= MIN_DISTINCT
+    reverses && distortion <= MAX_SYMMETRY_DISTORTION && distinct_fraction(map) >= MIN_DISTINCT
 }
 
 /// See [`plausible`]: on the tuning half, right symmetry maps distorted 0.004 (cat0) to 0.088
@@ -103,7 +102,7 @@ pub fn repair_before(
     map: &[u32],
     symmetry_x: &[u32],
 ) -> (Vec<u32>, usize) {
-    let reversed: Vec<bool> = votes.iter().map(|&v| v < -REVERSED_VOTE).collect();
+    let reversed = reversed(votes);
     let repaired = (0..map.len())
         .map(|p| {
             if reversed[patch[p] as usize] {
@@ -119,7 +118,7 @@ pub fn repair_before(
 /// `map` with every reversed patch carried over by Y's symmetry `symmetry_y` (module doc), and
 /// how many patches moved.
 pub fn repair(votes: &[f64], patch: &[u32], map: &[u32], symmetry_y: &[u32]) -> (Vec<u32>, usize) {
-    let reversed: Vec<bool> = votes.iter().map(|&v| v < -REVERSED_VOTE).collect();
+    let reversed = reversed(votes);
     let repaired = map
         .iter()
         .zip(patch)

@@ -103,7 +103,7 @@ pub const MAX_STILL_START: f64 = 1.0 / 3.0;
 pub const INJECTIVITY_WEIGHT: f64 = 0.3;
 
 /// The fraction of vertices that are the image of some vertex under `map`.
-fn distinct_fraction(map: &[u32]) -> f64 {
+pub(crate) fn distinct_fraction(map: &[u32]) -> f64 {
     let mut hit = vec![false; map.len()];
     for &q in map {
         if let Some(h) = hit.get_mut(q as usize) {
