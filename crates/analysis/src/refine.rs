@@ -136,8 +136,8 @@ pub struct SearchOptions {
     /// Symmetry maps only: refine them as order-2 symmetries, each C projected onto the nearest
     /// orthogonal involution (on in [`SearchOptions::for_symmetry`]).
     pub involution: bool,
-    /// Where the meshes are given, prefer correspondences that keep their orientation over
-    /// their mirror images ([`crate::correspondence`] step 5), and symmetry maps that reverse it
+    /// Where the meshes are given, repair the patches of a correspondence that reverse the
+    /// orientation ([`crate::correspondence`] step 5, [`crate::mirror`]), and prefer symmetry maps that reverse it
     /// as a reflection does ([`crate::symmetry`] step 5; off in [`SearchOptions::for_symmetry`]).
     pub orientation: bool,
     /// The correspondence's last step: refinement by geodesic distances to anchors
@@ -236,12 +236,11 @@ impl SearchOptions {
 /// 10,000 the one at 0.068.)
 pub const MAP_SAMPLE_FACTOR: usize = 25;
 
-/// A map with the orientation wanted (correspondence: kept, [`crate::orientation`]) wins over a
-/// less distorted one without it while its distortion is at most this many times the other's.
-/// The mirror image of a map distorts about as much as the map (BCICP TOSCA: 0.98–1.07 times
-/// on 11 of 12 pairs whose flip it fixed); wrong maps that keep the orientation, such as a
-/// quadruped turned head to tail, distort more, but on the cats only 1.1–1.4 times as much
-/// (with 1.5, five cat pairs went from 0.06–0.15 to 0.51–0.57 mean error).
+/// A map with the orientation wanted (symmetry maps with [`SearchOptions::orientation`]:
+/// reversed, [`crate::orientation`]) wins over a less distorted one without it while its
+/// distortion is at most this many times the other's. (Chosen when the correspondence still
+/// used it: the mirror image of a map distorted 0.98–1.07 times as much as the map on BCICP
+/// TOSCA, a quadruped turned head to tail 1.1–1.4 times on the cats.)
 pub const ORIENTATION_SLACK: f64 = 1.1;
 
 /// Which maps have the orientation wanted (None: no preference).
