@@ -8,8 +8,8 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result};
 use isoscope_analysis::{
-    Correspondence, CorrespondenceOptions, Shape, StableRegions, SymmetryMap, SymmetryOptions,
-    correspond, stable_regions, symmetry_map,
+    Correspondence, CorrespondenceOptions, Shape, StableOptions, StableRegions, SymmetryMap,
+    SymmetryOptions, correspond, stable_regions, symmetry_map,
 };
 use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
 use isoscope_mesh::{Topology, TriMesh};
@@ -171,8 +171,8 @@ pub fn symmetry(shape: &ShapeInput, progress: &Progress, tx: &Sender<Outcome>) -
     Ok(())
 }
 
-/// The correspondence X → Y and its stable regions (ε the median stability, local distortion
-/// within 0.05 √area(X), as `isoscope stable` does by default).
+/// The correspondence X → Y and its stable regions (the defaults of `isoscope stable`: ε from
+/// Y's spectrum, local distortion on rings of 0.1 √area(X)).
 pub fn correspondence(
     x: &ShapeInput,
     y: &ShapeInput,
@@ -203,13 +203,11 @@ pub fn correspondence(
     );
     let stable = stable_regions(
         dx.as_slice(),
-        dx.rows(),
         dy.as_slice(),
-        dy.rows(),
+        &sy,
         &result.map,
         &result.stability,
-        None,
-        0.05 * ax.sqrt(),
+        StableOptions::for_areas(ax, ay),
     );
     let _ = tx.send(Outcome::Correspondence {
         result: Arc::new(result),

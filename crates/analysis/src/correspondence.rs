@@ -22,7 +22,9 @@
 //!    of the head; TOSCA cats, whose poses stretch so that the truth distorts as much as a leg
 //!    sent onto the tail). Every map below is scored the same way.
 //! 4. Look at the best `candidates` (8) with one refinement round, refine the best `finalists`
-//!    (2) of those to the end (functional maps, growing k: [`crate::refine::refine_map`],
+//!    (2) of those — and, with the meshes, the best by score plus [`ORIENTATION_WEIGHT`] times
+//!    the orientation's indecision where it is not one of them — to the end (functional maps,
+//!    growing k: [`crate::refine::refine_map`],
 //!    the ball areas appended to both eigenbases as coordinates, weighted by
 //!    [`SearchOptions::balls`]`.coordinates` / √n_Y, so that the nearest neighbour must agree on
 //!    local geometry too: FAUST tr_reg_002 → 003 0.097 → 0.018 mean error, TOSCA cat1 → cat5
@@ -69,7 +71,7 @@ use crate::mirror;
 use crate::nearest::nearest_dense;
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
+    Also, Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
 };
 use crate::stages::Stages;
 use crate::symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};
@@ -82,6 +84,11 @@ use isoscope_mesh::{TriMesh, VertexAreaKind};
 /// the torso back to front, which D_g and the ball areas rank as well or better — is not (0.70,
 /// 0.31). 0.05 was too little on that pair; with 0.1, tr_reg_002 → 007 went from a turned map
 /// (0.549 mean error, flips counted) to 0.097.
+/// The same sum picks one more finalist among the candidates (step 4): a body turned around can
+/// fill both finalists' places (tuning half, FAUST: 32 pairs 0.072 → 0.047 mean error with flips
+/// counted, 3 → 1 flips; TOSCA unchanged, 0.051). Ranking the candidates by it alone was worse:
+/// a coarse map's orientation is noisy, and the right candidate of tr_reg_000 → 020 lost its
+/// place (0.017 → 0.373).
 pub const ORIENTATION_WEIGHT: f64 = 0.1;
 
 /// Y's vertices (farthest points by D_Y) among which a sign pattern's sampled vertices find
@@ -252,6 +259,14 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     let scored_balls = (&balls.0, &balls.1, options.balls.score);
     // Steps 2–4: the sign searches decide the map up to its mirror image; orientation plays no
     // part in them (step 5 decides it).
+    // How undecided a map's orientation is, weighted (0 without the meshes).
+    let indecision = |map: &[u32]| match orientation.as_ref() {
+        Some(o) => {
+            let f = o.preserved(map);
+            ORIENTATION_WEIGHT * (1.0 - (2.0 * f - 1.0).abs())
+        }
+        _ => 0.0,
+    };
     let finished: Vec<Scored<Vec<u32>>> = stages.time("search", || {
         options
             .searches(x.k().min(y.k()))
@@ -263,7 +278,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
                     scored_balls,
                     options,
                     (k, free),
-                    extra,
+                    (extra, Some(&indecision)),
                 );
                 let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
                 tracing::debug!(k0 = k, free, score = best, "correspondence search");
@@ -273,13 +288,6 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     });
     // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
     // indecision of the orientation (either orientation is fine: step 5 mends a mirror image).
-    let indecision = |map: &[u32]| match orientation.as_ref() {
-        Some(o) => {
-            let f = o.preserved(map);
-            ORIENTATION_WEIGHT * (1.0 - (2.0 * f - 1.0).abs())
-        }
-        _ => 0.0,
-    };
     // With the meshes, each finalist is sharpened (step 6) before the choice and scored again:
     // a map's orientation is decisive only once it is precise (tuning half: the seven worst
     // FAUST pairs 0.307 → 0.222 mean error with flips counted, every fourth TOSCA pair 0.049 →
@@ -458,7 +466,7 @@ fn sign_search(
     balls: Balls<'_>,
     options: CorrespondenceOptions,
     (k0, free_count): (usize, usize),
-    extra: Extra<'_>,
+    (extra, indecision): (Extra<'_>, Also<'_>),
 ) -> Vec<Scored<Vec<u32>>> {
     let (nx, ny) = (x.n, y.n);
     let matched = match_eigenvectors(x, y, k0);
@@ -515,7 +523,7 @@ fn sign_search(
             refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
-        (None, extra, false),
+        (None, extra, false, indecision),
     );
     finished
         .into_iter()

@@ -88,6 +88,34 @@ pub fn map_error_at(
     }
 }
 
+/// ROC AUC of `scores` as a detector of `positive`: the probability that a positive item scores
+/// above a negative one, ties counting half (the Mann–Whitney U over P·N). None where either
+/// class is empty.
+pub fn roc_auc(scores: &[f64], positive: &[bool]) -> Option<f64> {
+    assert_eq!(scores.len(), positive.len(), "a label per score");
+    let pos = positive.iter().filter(|&&p| p).count();
+    let neg = positive.len() - pos;
+    if pos == 0 || neg == 0 {
+        return None;
+    }
+    let mut order: Vec<usize> = (0..scores.len()).collect();
+    order.sort_by(|&a, &b| scores[a].total_cmp(&scores[b]));
+    // Sum of the positives' ranks (1-based), tied scores sharing their mean rank.
+    let mut rank_sum = 0.0f64;
+    let mut i = 0;
+    while i < order.len() {
+        let mut j = i;
+        while j + 1 < order.len() && scores[order[j + 1]] == scores[order[i]] {
+            j += 1;
+        }
+        let mean_rank = (i + j) as f64 / 2.0 + 1.0;
+        rank_sum += mean_rank * order[i..=j].iter().filter(|&&o| positive[o]).count() as f64;
+        i = j + 1;
+    }
+    let (p, n) = (pos as f64, neg as f64);
+    Some((rank_sum - p * (p + 1.0) / 2.0) / (p * n))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,5 +140,16 @@ mod tests {
         let e = map_error(&d, n, 4.0, &[1, 1, 2, 3], &truth, None);
         assert_eq!(e.per_point, vec![0.5, 0.0, 0.0, 0.0]);
         assert_eq!(e.curve.len(), 26);
+    }
+
+    #[test]
+    fn roc_auc_counts_ordered_pairs_and_ties_half() {
+        let pos = [false, false, true, true];
+        assert_eq!(roc_auc(&[0.1, 0.2, 0.3, 0.4], &pos), Some(1.0));
+        assert_eq!(roc_auc(&[0.4, 0.3, 0.2, 0.1], &pos), Some(0.0));
+        // Of the four (positive, negative) pairs two ordered, one inverted, one tied.
+        assert_eq!(roc_auc(&[0.1, 0.3, 0.3, 0.2], &pos), Some(0.625));
+        assert_eq!(roc_auc(&[1.0; 4], &pos), Some(0.5));
+        assert_eq!(roc_auc(&[0.1, 0.2], &[true, true]), None);
     }
 }

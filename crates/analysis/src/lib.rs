@@ -29,9 +29,12 @@ pub use correspondence::{Correspondence, CorrespondenceOptions, Shape, correspon
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
-pub use evaluate::{MapError, map_error, map_error_at};
+pub use evaluate::{MapError, map_error, map_error_at, roc_auc};
 pub use local_refine::{LocalRefineOptions, refine_locally};
 pub use orientation::Orientation;
 pub use refine::SearchOptions;
-pub use stable::{StableRegions, stability_under_map, stable_regions};
+pub use stable::{
+    StableOptions, StableRegions, StableValidation, displacement_epsilon, local_distortion,
+    stability_under_map, stable_regions, validate as validate_stable,
+};
 pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};

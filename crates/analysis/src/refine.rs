@@ -246,6 +246,10 @@ pub const ORIENTATION_SLACK: f64 = 1.1;
 /// Which maps have the orientation wanted (None: no preference).
 pub type Wanted<'a> = Option<&'a (dyn Fn(&[u32]) -> bool + Sync)>;
 
+/// A penalty on candidate maps that picks one more finalist in [`refine_candidates`] (None: no
+/// more).
+pub type Also<'a> = Option<&'a (dyn Fn(&[u32]) -> f64 + Sync)>;
+
 /// A scored item: (score, whether it has the orientation wanted, the item).
 pub type Scored<T> = (f64, bool, T);
 
@@ -274,8 +278,9 @@ pub fn pick_oriented<T>(items: Vec<Scored<T>>) -> Option<(f64, T)> {
 /// nearest-neighbour map (`first(signs)`) gets one refinement round in the k0 basis, the
 /// `finalists` least distorted of those (by `score`; with a `wanted` orientation, at least half
 /// of them having it where enough do) the whole [`refine_map`] and then `finish`; returns them
-/// as (score, wanted, (signs, map)), to be picked from by [`pick_oriented`]. `patterns` must not
-/// be empty.
+/// as (score, wanted, (signs, map)), to be picked from by [`pick_oriented`]. With `also`, one
+/// more finalist where it is not among them already: the candidate with the least score plus
+/// `also(map)`. `patterns` must not be empty.
 #[allow(clippy::too_many_arguments)]
 pub fn refine_candidates(
     x: &Spectrum,
@@ -285,7 +290,7 @@ pub fn refine_candidates(
     (k0, rounds, finalists): (usize, usize, usize),
     finish: impl Fn(Vec<u32>) -> Vec<u32>,
     score: impl Fn(&[u32]) -> f64,
-    (wanted, extra, involution): (Wanted<'_>, Extra<'_>, bool),
+    (wanted, extra, involution, also): (Wanted<'_>, Extra<'_>, bool, Also<'_>),
 ) -> Vec<Scored<(Vec<f64>, Vec<u32>)>> {
     let has = |map: &[u32]| wanted.is_none_or(|w| w(map));
     let mut looked: Vec<(f64, bool, Vec<f64>, Vec<u32>)> = patterns
@@ -319,6 +324,13 @@ pub fn refine_candidates(
             }
             take[i] = true;
             with += 1;
+        }
+    }
+    if let Some(also) = also {
+        let key = |l: &(f64, bool, Vec<f64>, Vec<u32>)| l.0 + also(&l.3);
+        let best = (0..looked.len()).min_by(|&a, &b| key(&looked[a]).total_cmp(&key(&looked[b])));
+        if let Some(best) = best {
+            take[best] = true;
         }
     }
     looked

@@ -376,7 +376,7 @@ fn sign_search(
                 + penalty
                 + local(&|p| map[p] as usize, &mut (0..n))
         },
-        (wanted, extra, options.involution),
+        (wanted, extra, options.involution, None),
     );
     for (sc, _, (signs, map)) in &finished {
         tracing::trace!(

@@ -927,7 +927,7 @@ fn correspond_evaluate_and_stable_on_two_poses() {
     ]);
     let ev: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(ev["mean_error"], e["mean_error"]);
-    // Stable regions under the identity (the truth): half the vertices by default.
+    // Stable regions under the identity (the truth) and under a scrambled map.
     let n = std::fs::read_to_string(p("map.txt"))
         .unwrap()
         .lines()
@@ -944,10 +944,26 @@ fn correspond_evaluate_and_stable_on_two_poses() {
         &p("st.ply"),
         "--json",
     ]);
+    // The truth of an isometric pair is stable nearly everywhere (ε from Y's spectrum, not the
+    // median that put half of X in S_XY whatever the map), a scrambled map nearly nowhere.
     let st: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let share = st["stable_share"].as_f64().unwrap();
-    assert!((0.45..=0.55).contains(&share), "{st}");
-    assert!(st["mean_local_distortion"].as_f64().unwrap() < 0.1, "{st}");
+    assert!(st["stable_share"].as_f64().unwrap() >= 0.95, "{st}");
+    assert!(st["mean_local_distortion"].as_f64().unwrap() < 0.05, "{st}");
+    let scrambled: String = (0..n).map(|i| format!("{}\n", (i * 7919) % n)).collect();
+    std::fs::write(p("scrambled.txt"), scrambled).unwrap();
+    let o = run(&[
+        "stable",
+        &p("x.off"),
+        &p("y.off"),
+        "--map",
+        &p("scrambled.txt"),
+        "-o",
+        &p("st2.ply"),
+        "--json",
+    ]);
+    let st: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(st["stable_share"].as_f64().unwrap() <= 0.2, "{st}");
+    assert!(st["mean_local_distortion"].as_f64().unwrap() > 0.3, "{st}");
     // A map of the wrong length is refused.
     std::fs::write(p("short.txt"), "0\n").unwrap();
     let bad = isoscope(&[
@@ -1068,6 +1084,13 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     assert!(s["all"]["epsilon"].is_null(), "{s}");
     let classes = s["symmetry_classes"].as_object().unwrap();
     assert!(!classes.is_empty() && classes.values().all(|c| c["epsilon"].as_f64().is_some()));
+    // The stable regions of poses bent isometrically: nothing distorted by the truth (so no
+    // AUC), a good part of X stable under the map found (0.48 when written).
+    let st = &s["all"]["stable"];
+    assert_eq!(st["distorted"].as_f64(), Some(0.0), "{st}");
+    assert!(st["auc_stability"].is_null(), "{st}");
+    assert!(st["share"].as_f64().unwrap() >= 0.3, "{st}");
+    assert_eq!(st["precision"].as_f64(), Some(1.0), "{st}");
     for f in [
         "pairs.csv",
         "symmetry.csv",

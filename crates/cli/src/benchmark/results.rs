@@ -45,6 +45,80 @@ pub struct Row {
     /// The shape's symmetry bound ε (symmetry maps; `None` for a correspondence and for rows
     /// written before the column existed).
     pub epsilon: Option<f64>,
+    /// The correspondence's stable regions against the truth (`None` for a symmetry map and for
+    /// rows written before the columns existed).
+    pub stable: Option<Stable>,
+}
+
+/// A correspondence's stable regions (S_XY at the default ε) validated against the true map
+/// ([`isoscope_analysis::validate_stable`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Stable {
+    /// Share of X in S_XY.
+    pub share: f64,
+    /// Share of the listed points that the true map distorts.
+    pub distorted: f64,
+    /// ROC AUC of the spectral stability field as a detector of the distorted points.
+    pub auc_stability: Option<f64>,
+    /// ROC AUC of the local distortion under the map found.
+    pub auc_local_distortion: Option<f64>,
+    /// Share of the points in S_XY that the truth keeps undistorted.
+    pub precision: Option<f64>,
+    /// Share of the undistorted points that are in S_XY.
+    pub recall: Option<f64>,
+}
+
+/// The stable-region columns, after ε.
+const STABLE_COLUMNS: [&str; 6] = [
+    "stable_share",
+    "distorted",
+    "auc_stability",
+    "auc_local_distortion",
+    "stable_precision",
+    "stable_recall",
+];
+
+impl Stable {
+    fn fields(&self) -> [Option<f64>; 6] {
+        [
+            Some(self.share),
+            Some(self.distorted),
+            self.auc_stability,
+            self.auc_local_distortion,
+            self.precision,
+            self.recall,
+        ]
+    }
+
+    fn from_fields(f: &[&str]) -> Option<Option<Stable>> {
+        let v: Vec<Option<f64>> = f
+            .iter()
+            .map(|s| {
+                if s.is_empty() {
+                    Ok(None)
+                } else {
+                    s.parse().map(Some)
+                }
+            })
+            .collect::<Result<_, _>>()
+            .ok()?;
+        Some(match (v[0], v[1]) {
+            (Some(share), Some(distorted)) => Some(Stable {
+                share,
+                distorted,
+                auc_stability: v[2],
+                auc_local_distortion: v[3],
+                precision: v[4],
+                recall: v[5],
+            }),
+            _ => None,
+        })
+    }
+}
+
+/// `v` as a CSV field (empty for None).
+fn field(v: Option<f64>) -> String {
+    v.map_or_else(String::new, |e| e.to_string())
 }
 
 /// Columns before the two curves.
@@ -71,6 +145,7 @@ fn header() -> String {
     h.extend((0..CURVE_POINTS).map(|i| format!("counted_{i:02}")));
     h.extend((0..CURVE_POINTS).map(|i| format!("forgiven_{i:02}")));
     h.push("epsilon".into());
+    h.extend(STABLE_COLUMNS.iter().map(|c| c.to_string()));
     h.join(",")
 }
 
@@ -92,23 +167,30 @@ impl Row {
         ];
         f.extend(self.curve_counted.iter().map(|v| v.to_string()));
         f.extend(self.curve_forgiven.iter().map(|v| v.to_string()));
-        f.push(self.epsilon.map_or_else(String::new, |e| e.to_string()));
+        f.push(field(self.epsilon));
+        match &self.stable {
+            Some(st) => f.extend(st.fields().into_iter().map(field)),
+            None => f.extend(STABLE_COLUMNS.iter().map(|_| String::new())),
+        }
         f.join(",")
     }
 
     fn from_csv(line: &str) -> Option<Row> {
         let f: Vec<&str> = line.split(',').collect();
-        // Rows of earlier builds end with the curves; later ones add ε (empty when none).
+        // Rows of earlier builds end with the curves or with ε; later ones add the stable
+        // regions (empty fields: none).
         let base = FIXED + 2 * CURVE_POINTS;
-        let epsilon = if f.len() == base {
-            None
-        } else if f.len() == base + 1 {
-            match f[base] {
-                "" => None,
-                e => Some(e.parse::<f64>().ok()?),
-            }
-        } else {
+        let full = base + 1 + STABLE_COLUMNS.len();
+        if f.len() != base && f.len() != base + 1 && f.len() != full {
             return None;
+        }
+        let epsilon = match f.get(base) {
+            None | Some(&"") => None,
+            Some(e) => Some(e.parse::<f64>().ok()?),
+        };
+        let stable = match f.len() == full {
+            true => Stable::from_fields(&f[base + 1..])?,
+            false => None,
         };
         let num = |i: usize| f[i].parse::<f64>().ok();
         let curve = |from: usize| {
@@ -132,6 +214,7 @@ impl Row {
             curve_counted: curve(FIXED)?,
             curve_forgiven: curve(FIXED + CURVE_POINTS)?,
             epsilon,
+            stable,
         })
     }
 }
@@ -214,6 +297,26 @@ pub struct Aggregate {
     pub curve_forgiven: Vec<f64>,
     /// Mean ε over the rows that have one (symmetry maps), `None` when none has.
     pub epsilon: Option<f64>,
+    /// Means of the stable-region columns over the rows that have them (each AUC, precision and
+    /// recall over the rows where it is defined), `None` when none has.
+    pub stable: Option<Stable>,
+}
+
+/// The means of the rows' stable-region columns (see [`Aggregate::stable`]).
+fn stable_means(rows: &[&Row]) -> Option<Stable> {
+    let st: Vec<&Stable> = rows.iter().filter_map(|r| r.stable.as_ref()).collect();
+    let mean = |f: &dyn Fn(&Stable) -> Option<f64>| {
+        let v: Vec<f64> = st.iter().filter_map(|s| f(s)).collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    };
+    Some(Stable {
+        share: mean(&|s| Some(s.share))?,
+        distorted: mean(&|s| Some(s.distorted))?,
+        auc_stability: mean(&|s| s.auc_stability),
+        auc_local_distortion: mean(&|s| s.auc_local_distortion),
+        precision: mean(&|s| s.precision),
+        recall: mean(&|s| s.recall),
+    })
 }
 
 /// The aggregate of `rows` (every map weighs the same, as benchmark tables report).
@@ -248,6 +351,7 @@ pub fn aggregate(rows: &[&Row]) -> Aggregate {
             let e: Vec<f64> = rows.iter().filter_map(|r| r.epsilon).collect();
             (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64)
         },
+        stable: stable_means(rows),
     }
 }
 
@@ -306,6 +410,14 @@ mod tests {
             curve_counted: vec![0.5; CURVE_POINTS],
             curve_forgiven: vec![1.0; CURVE_POINTS],
             epsilon: (m < 0.1).then_some(m),
+            stable: (m > 0.1).then_some(Stable {
+                share: 0.4,
+                distorted: 0.2,
+                auc_stability: Some(0.7),
+                auc_local_distortion: None,
+                precision: Some(0.9),
+                recall: Some(0.5),
+            }),
         }
     }
 
@@ -333,10 +445,27 @@ mod tests {
         // ε: the mean over the rows that carry one (wolf0's 0.05; cat0's is None).
         assert_eq!(all.epsilon, Some(0.05));
         assert_eq!(classes["cat"].epsilon, None);
-        // A row of an earlier build (no ε column) still reads, with no ε.
-        let old = row("cat0", 0.2).to_csv();
-        let old = old.strip_suffix(',').unwrap();
-        assert_eq!(Row::from_csv(old), Some(row("cat0", 0.2)));
-        assert_eq!(Row::from_csv(&format!("{old},x")), None);
+        // The stable regions: cat0's alone, AUC of the local distortion undefined.
+        let st = all.stable.unwrap();
+        assert_eq!(
+            (st.share, st.auc_stability, st.auc_local_distortion),
+            (0.4, Some(0.7), None)
+        );
+        assert_eq!(classes["wolf"].stable, None);
+        // Rows of earlier builds (no stable columns; no ε column either) still read, without.
+        let line = row("cat0", 0.2).to_csv();
+        let fields: Vec<&str> = line.split(',').collect();
+        let n = fields.len();
+        let earlier = Row {
+            stable: None,
+            ..row("cat0", 0.2)
+        };
+        assert_eq!(
+            Row::from_csv(&fields[..n - 6].join(",")),
+            Some(earlier.clone())
+        );
+        let oldest = fields[..n - 7].join(",");
+        assert_eq!(Row::from_csv(&oldest), Some(earlier));
+        assert_eq!(Row::from_csv(&format!("{oldest},0.1,x")), None);
     }
 }

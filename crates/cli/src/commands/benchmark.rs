@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result};
 use isoscope_analysis::{
-    CorrespondenceOptions, Shape, SymmetryOptions, correspond, map_error_at, symmetry_map,
+    CorrespondenceOptions, Shape, StableOptions, SymmetryOptions, correspond, map_error_at,
+    stable_regions, symmetry_map, validate_stable,
 };
 use isoscope_geodesic::DistanceMatrix;
 use isoscope_mesh::io::read_ids;
@@ -19,7 +20,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Context, UsageError};
-use crate::benchmark::results::{Aggregate, Appender, Row, by_class, by_half, read_rows};
+use crate::benchmark::results::{Aggregate, Appender, Row, Stable, by_class, by_half, read_rows};
 use crate::benchmark::{cache, pairs, plots, report, split};
 
 /// Arguments of `isoscope benchmark`.
@@ -179,6 +180,22 @@ fn run_pair(
             .transpose()?;
         (points, truth, flip)
     };
+    let stable = stable_regions(
+        dx.as_slice(),
+        dy.as_slice(),
+        &y.spectrum,
+        &c.map,
+        &c.stability,
+        StableOptions::for_areas(x.area, y.area),
+    );
+    let valid = validate_stable(
+        dx.as_slice(),
+        dy.as_slice(),
+        (x.n, y.n),
+        (&points, &truth),
+        (&c.stability, &stable),
+        (x.area, y.area),
+    );
     let counted = map_error_at(dy.as_slice(), y.n, y.area, &c.map, &points, &truth, None);
     let forgiven = map_error_at(
         dy.as_slice(),
@@ -205,6 +222,14 @@ fn run_pair(
         curve_counted: counted.curve.iter().map(|p| p.1).collect(),
         curve_forgiven: forgiven.curve.iter().map(|p| p.1).collect(),
         epsilon: None,
+        stable: Some(Stable {
+            share: stable.share,
+            distorted: valid.distorted,
+            auc_stability: valid.auc_stability,
+            auc_local_distortion: valid.auc_local_distortion,
+            precision: valid.precision,
+            recall: valid.recall,
+        }),
     })
 }
 
@@ -239,6 +264,7 @@ fn run_symmetry(a: &str, shapes: &HashMap<String, Prepared>, data: &Path) -> Res
         curve_counted: curve.clone(),
         curve_forgiven: curve,
         epsilon: Some(s.epsilon),
+        stable: None,
     })
 }
 
@@ -541,6 +567,9 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     for (c, a) in &classes {
         line(c, a);
     }
+    if all.stable.is_some() {
+        println!("\n{}", stable_table(&all, &halves, &classes));
+    }
     if let (Some(all), Some(classes)) = (&sym_all, &sym_classes) {
         println!("\n| symmetry maps | shapes | mean error | ≤ 0.25 | mean ε |");
         println!("|---|---|---|---|---|");
@@ -563,4 +592,35 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         args.output.display()
     );
     Ok(())
+}
+
+/// The stable-region table (Markdown): S_XY's share and its validation against the truth, over
+/// all maps, per half and per class.
+fn stable_table(
+    all: &Aggregate,
+    halves: &std::collections::BTreeMap<String, Aggregate>,
+    classes: &std::collections::BTreeMap<String, Aggregate>,
+) -> String {
+    let mut t = String::from(
+        "| stable regions | maps | S_XY | distorted by the truth | AUC stability | AUC local distortion | precision | recall |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let opt = |v: Option<f64>| v.map_or_else(|| "–".into(), |v| format!("{v:.3}"));
+    let rows = std::iter::once(("all".to_string(), all))
+        .chain(halves.iter().map(|(h, a)| (format!("{h} half"), a)))
+        .chain(classes.iter().map(|(c, a)| (c.clone(), a)));
+    for (name, a) in rows {
+        if let Some(s) = &a.stable {
+            t.push_str(&format!(
+                "| {name} | {} | {:.1} % | {:.1} % | {} | {} | {} | {} |\n",
+                a.maps,
+                100.0 * s.share,
+                100.0 * s.distorted,
+                opt(s.auc_stability),
+                opt(s.auc_local_distortion),
+                opt(s.precision),
+                opt(s.recall)
+            ));
+        }
+    }
+    t.trim_end().to_string()
 }

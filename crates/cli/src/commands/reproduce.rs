@@ -11,8 +11,8 @@ use std::time::Instant;
 
 use anyhow::{Context as _, Result};
 use isoscope_analysis::{
-    CorrespondenceOptions, Shape, SymmetryOptions, correspond, map_error_at, stable_regions,
-    symmetry_map,
+    CorrespondenceOptions, Shape, StableOptions, SymmetryOptions, correspond, map_error_at,
+    stable_regions, symmetry_map,
 };
 use isoscope_geodesic::DistanceMatrix;
 use isoscope_mesh::{RepairOptions, Topology, TriMesh};
@@ -280,13 +280,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             let forgiven = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, Some(sym));
             let st = stable_regions(
                 dx.as_slice(),
-                n,
                 dy.as_slice(),
-                n,
+                &y.spectrum,
                 &c.map,
                 &c.stability,
-                None,
-                0.05 * ax.sqrt(),
+                StableOptions::for_areas(ax, ay),
             );
             pairs.push(PairResult {
                 pose: y.name.clone(),

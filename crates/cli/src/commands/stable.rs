@@ -4,7 +4,10 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use isoscope_analysis::{CorrespondenceOptions, correspond, stability_under_map, stable_regions};
+use isoscope_analysis::stable::STABLE_RADIUS;
+use isoscope_analysis::{
+    CorrespondenceOptions, StableOptions, correspond, stability_under_map, stable_regions,
+};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
@@ -26,11 +29,13 @@ pub struct Args {
     /// A map X → Y to use (one 0-based Y vertex per line) instead of computing one.
     #[arg(long)]
     map: Option<PathBuf>,
-    /// ε of S_XY (default: the median stability, so S_XY is the better-matching half).
+    /// ε of S_XY (default: from Y's spectrum, the stability a displacement of the image by
+    /// the radius would cause).
     #[arg(long)]
     epsilon: Option<f64>,
-    /// Neighbourhood radius of the local distortion, as a fraction of √area(X).
-    #[arg(long, default_value_t = 0.05)]
+    /// Scale of the stable regions as a fraction of √area(X): the local distortion compares
+    /// distances between half of it and it, and the default ε is a displacement by it.
+    #[arg(long, default_value_t = STABLE_RADIUS)]
     radius: f64,
     /// Cached distance matrix of X.
     #[arg(long)]
@@ -81,16 +86,18 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             (c.map, c.stability)
         }
     };
-    let radius = args.radius * x.mesh.mesh.total_area().sqrt();
+    let options = StableOptions {
+        epsilon: args.epsilon,
+        radius: args.radius * x.mesh.mesh.total_area().sqrt(),
+        ..StableOptions::for_areas(x.mesh.mesh.total_area(), y.mesh.mesh.total_area())
+    };
     let s = stable_regions(
         x.distances.as_slice(),
-        nx,
         y.distances.as_slice(),
-        ny,
+        &y.spectrum,
         &map,
         &stability,
-        args.epsilon,
-        radius,
+        options,
     );
     let opts = SaveOptions {
         fields: vec![
