@@ -9,13 +9,13 @@ use std::time::Instant;
 use anyhow::{Context as _, Result};
 use isoscope_analysis::{
     Correspondence, CorrespondenceOptions, Shape, StableOptions, StableRegions, SymmetryMap,
-    SymmetryOptions, correspond, stable_regions, symmetry_map,
+    SymmetryOptions, correspond_with, stable_regions, symmetry_map_with,
 };
 use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
 use isoscope_mesh::{Topology, TriMesh};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 
-use crate::jobs::Progress;
+use crate::jobs::{Cancelled, Progress};
 
 /// Eigenpairs computed per shape (the panels show the first ones).
 pub const SPECTRUM_K: usize = 20;
@@ -158,12 +158,14 @@ pub fn symmetry(shape: &ShapeInput, progress: &Progress, tx: &Sender<Outcome>) -
     let (d, s) = analyse(shape, progress, tx)?;
     progress.check()?;
     progress.stage("symmetry map", 0);
-    let map = symmetry_map(
+    let map = symmetry_map_with(
         d.as_slice(),
         &s,
         Some(&*shape.mesh),
         SymmetryOptions::for_symmetry(),
-    );
+        progress,
+    )
+    .map_err(|_| Cancelled)?;
     let _ = tx.send(Outcome::Symmetry {
         shape: shape.index,
         map: Arc::new(map),
@@ -184,7 +186,7 @@ pub fn correspondence(
     progress.check()?;
     progress.stage("correspondence", 0);
     let (ax, ay) = (x.mesh.total_area(), y.mesh.total_area());
-    let result = correspond(
+    let result = correspond_with(
         Shape {
             distances: dx.as_slice(),
             spectrum: &sx,
@@ -200,7 +202,9 @@ pub fn correspondence(
             symmetry: None,
         },
         CorrespondenceOptions::default(),
-    );
+        progress,
+    )
+    .map_err(|_| Cancelled)?;
     let stable = stable_regions(
         dx.as_slice(),
         dy.as_slice(),

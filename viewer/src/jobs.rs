@@ -57,6 +57,17 @@ impl Progress {
     }
 }
 
+/// The analyses report their stages to the job's progress and stop when it is cancelled.
+impl isoscope_analysis::Control for Progress {
+    fn stage(&self, name: &str) {
+        Progress::stage(self, name, 0);
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
 /// A running job.
 pub struct Job {
     /// What it computes, for the status bar.

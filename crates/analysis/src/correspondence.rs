@@ -60,6 +60,7 @@ use std::sync::OnceLock;
 use isoscope_spectral::Spectrum;
 
 use crate::ball_area::BallAreas;
+use crate::control::{Cancelled, Control, Unattended};
 use crate::coverage::{COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered, uncovered_fraction};
 use crate::distance_refine::{farthest_points, refine_by_distances};
 use crate::distortion::{
@@ -221,6 +222,19 @@ fn match_eigenvectors(x: &Spectrum, y: &Spectrum, k0: usize) -> Spectrum {
 
 /// The correspondence from X to Y (module doc).
 pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) -> Correspondence {
+    match correspond_with(x, y, options, &Unattended) {
+        Ok(c) => c,
+        Err(Cancelled) => unreachable!("an unattended correspondence is never cancelled"),
+    }
+}
+
+/// [`correspond`] reporting each stage to `control` and stopping between stages when it asks.
+pub fn correspond_with(
+    x: Shape<'_>,
+    y: Shape<'_>,
+    options: CorrespondenceOptions,
+    control: &dyn Control,
+) -> Result<Correspondence, Cancelled> {
     let mut stages = Stages::default();
     let (dx, dy) = (x.distances, y.distances);
     let (area_x, area_y) = (x.area, y.area);
@@ -236,7 +250,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         ),
         None => BallAreas::uniform(shape.distances, shape.spectrum.n, shape.area),
     };
-    let balls = stages.time("ball areas", || (balls(&x), balls(&y)));
+    let balls = stages.step(control, "ball areas", || (balls(&x), balls(&y)))?;
     let beta = options.balls.coordinates / (y.spectrum.n as f64).sqrt();
     let extras = (balls.0.weighted(beta), balls.1.weighted(beta));
     let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
@@ -267,7 +281,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         }
         _ => 0.0,
     };
-    let finished: Vec<Scored<Vec<u32>>> = stages.time("search", || {
+    let finished: Vec<Scored<Vec<u32>>> = stages.step(control, "search", || {
         options
             .searches(x.k().min(y.k()))
             .into_iter()
@@ -285,7 +299,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
                 finished
             })
             .collect()
-    });
+    })?;
     // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
     // indecision of the orientation (either orientation is fine: step 5 mends a mirror image).
     // With the meshes, each finalist is sharpened (step 6) before the choice and scored again:
@@ -293,7 +307,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     // FAUST pairs 0.307 → 0.222 mean error with flips counted, every fourth TOSCA pair 0.049 →
     // 0.046).
     let sharpen = orientation.is_some();
-    let finished: Vec<(f64, Vec<u32>)> = stages.time("finalists sharpened", || {
+    let finished: Vec<(f64, Vec<u32>)> = stages.step(control, "finalists sharpened", || {
         finished
             .into_iter()
             .map(|(score, _, map)| {
@@ -306,7 +320,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
                 (sharpened + indecision(&map), map)
             })
             .collect()
-    });
+    })?;
     let (_, mut map) = finished
         .into_iter()
         .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -315,7 +329,9 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     // symmetry (crate::mirror).
     let mut mirrored_patches = 0;
     if let Some(o) = orientation.as_ref() {
-        let patch = stages.time("patches", || mirror::patches(dx, nx, mirror::PATCHES));
+        let patch = stages.step(control, "patches", || {
+            mirror::patches(dx, nx, mirror::PATCHES)
+        })?;
         let votes = mirror::patch_votes(o, &patch, &map);
         if mirror::any_reversed(&votes) {
             // Y's symmetry composed after the map (π(p) ← s_Y(π(p))); where Y's search fails
@@ -332,11 +348,15 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
                     None => compute(),
                 }
             };
-            let sym_y = stages.time("symmetry of Y", || symmetry_of(dy, y, surface_y, cell_y));
+            let sym_y = stages.step(control, "symmetry of Y", || {
+                symmetry_of(dy, y, surface_y, cell_y)
+            })?;
             let repaired = if plausible(&sym_y, surface_y) {
                 Some(mirror::repair(&votes, &patch, &map, &sym_y.map))
             } else {
-                let sym_x = stages.time("symmetry of X", || symmetry_of(dx, x, surface_x, cell_x));
+                let sym_x = stages.step(control, "symmetry of X", || {
+                    symmetry_of(dx, x, surface_x, cell_x)
+                })?;
                 tracing::debug!(
                     y_distortion = sym_y.distortion,
                     x_distortion = sym_x.distortion,
@@ -361,9 +381,9 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     // Step 6: sharpened locally by distances to each vertex's nearest anchors (again where
     // step 5 moved patches or the finalists were not sharpened).
     if mirrored_patches > 0 || !sharpen {
-        map = stages.time("local refinement", || {
+        map = stages.step(control, "local refinement", || {
             refine_locally(dx, nx, dy, ny, map, options.local)
-        });
+        })?;
     }
     // A finished map's score and whether it keeps the orientation.
     let final_score = |map: &[u32]| {
@@ -373,7 +393,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     // Step 7: the parts of Y left uncovered are filled where X's vertices fit there better; the
     // result, sharpened without drifting back, is kept if it covers more of Y, scores within the
     // slack and keeps the orientation as the map did.
-    map = stages.time("coverage", || {
+    map = stages.step(control, "coverage", || {
         let Some(filled) = fill_uncovered(dx, nx, dy, ny, &map, options.coverage) else {
             return map;
         };
@@ -397,7 +417,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
             "coverage"
         );
         if taken { filled } else { map }
-    });
+    })?;
     let matched = match_eigenvectors(x, y, k0);
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;
@@ -426,7 +446,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
     }
     stability.iter_mut().for_each(|s| *s = s.sqrt());
     tracing::debug!(distortion = dist, c_xy, "correspondence");
-    Correspondence {
+    Ok(Correspondence {
         map,
         signs,
         distortion: dist,
@@ -434,7 +454,7 @@ pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) ->
         stability,
         mirrored_patches,
         stages,
-    }
+    })
 }
 
 /// The two shapes' ball areas ([`crate::ball_area`]) and the weight of their mismatch in a score.

@@ -8,6 +8,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod ball_area;
+pub mod control;
 pub mod correspondence;
 pub mod coverage;
 pub mod distance_refine;
@@ -25,7 +26,10 @@ pub mod stages;
 pub mod symmetry;
 
 pub use ball_area::{BallAreas, BallWeights};
-pub use correspondence::{Correspondence, CorrespondenceOptions, Shape, correspond};
+pub use control::{Cancelled, Control, Unattended};
+pub use correspondence::{
+    Correspondence, CorrespondenceOptions, Shape, correspond, correspond_with,
+};
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
@@ -37,4 +41,4 @@ pub use stable::{
     StableOptions, StableRegions, StableValidation, displacement_epsilon, local_distortion,
     stability_under_map, stable_regions, validate as validate_stable,
 };
-pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};
+pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map, symmetry_map_with};

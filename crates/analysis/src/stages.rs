@@ -2,6 +2,8 @@
 
 use std::time::Instant;
 
+use crate::control::{Cancelled, Control};
+
 /// Stage names and their seconds, in the order they ran (a stage run twice appears twice).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Stages {
@@ -18,6 +20,19 @@ impl Stages {
         tracing::debug!(stage = name, seconds, "stage");
         self.entries.push((name.to_string(), seconds));
         out
+    }
+
+    /// [`Stages::time`] under a [`Control`]: Err without running `f` when the caller has asked to
+    /// stop, else `f` reported to it as stage `name` and timed.
+    pub fn step<T>(
+        &mut self,
+        control: &dyn Control,
+        name: &str,
+        f: impl FnOnce() -> T,
+    ) -> Result<T, Cancelled> {
+        control.check()?;
+        control.stage(name);
+        Ok(self.time(name, f))
     }
 
     /// The seconds of every stage called `name`, added up.
@@ -59,5 +74,29 @@ mod tests {
         );
         assert!((s.total("a") - merged[0].1).abs() < 1e-12);
         assert_eq!(s.total("c"), 0.0);
+    }
+
+    #[test]
+    fn a_step_reports_its_stage_and_a_cancelled_one_does_not_run() {
+        use std::sync::Mutex;
+        use std::sync::atomic::{AtomicBool, Ordering};
+        struct Log(Mutex<Vec<String>>, AtomicBool);
+        impl Control for Log {
+            fn stage(&self, name: &str) {
+                self.0.lock().unwrap().push(name.into());
+            }
+            fn cancelled(&self) -> bool {
+                self.1.load(Ordering::Relaxed)
+            }
+        }
+        let log = Log(Mutex::new(Vec::new()), AtomicBool::new(false));
+        let mut s = Stages::default();
+        assert_eq!(s.step(&log, "a", || 3), Ok(3));
+        log.1.store(true, Ordering::Relaxed);
+        let mut ran = false;
+        assert_eq!(s.step(&log, "b", || ran = true), Err(Cancelled));
+        assert!(!ran);
+        assert_eq!(*log.0.lock().unwrap(), ["a"]);
+        assert_eq!(s.entries.len(), 1);
     }
 }

@@ -56,6 +56,7 @@
 //!    in place — unlike the global refinement by distances, which is not used here).
 
 use crate::ball_area::{BallAreas, BallWeights};
+use crate::control::{Cancelled, Control, Unattended};
 use crate::correspondence::PATTERN_TARGETS;
 use crate::distance_refine::farthest_points;
 use crate::distortion::{
@@ -164,6 +165,20 @@ pub fn symmetry_map(
     surface: Option<&TriMesh>,
     options: SymmetryOptions,
 ) -> SymmetryMap {
+    match symmetry_map_with(d, spectrum, surface, options, &Unattended) {
+        Ok(s) => s,
+        Err(Cancelled) => unreachable!("an unattended symmetry search is never cancelled"),
+    }
+}
+
+/// [`symmetry_map`] reporting each search to `control` and stopping between them when it asks.
+pub fn symmetry_map_with(
+    d: &[f32],
+    spectrum: &Spectrum,
+    surface: Option<&TriMesh>,
+    options: SymmetryOptions,
+    control: &dyn Control,
+) -> Result<SymmetryMap, Cancelled> {
     let n = spectrum.n;
     let orientation = surface
         .filter(|_| options.orientation)
@@ -206,21 +221,21 @@ pub fn symmetry_map(
             refine_from: main_k0.max(k),
         });
     }
-    let results: Vec<(f64, Vec<f64>, Vec<u32>)> = searches
-        .into_iter()
-        .map(|search| {
-            let start = std::time::Instant::now();
-            let r = sign_search(d, spectrum, options, search, (wanted, extra, balls));
-            let seconds = start.elapsed().as_secs_f64();
-            tracing::debug!(
-                k0 = search.k,
-                partial = search.partial,
-                seconds,
-                "symmetry search"
-            );
-            r
-        })
-        .collect();
+    let mut results: Vec<(f64, Vec<f64>, Vec<u32>)> = Vec::new();
+    for search in searches {
+        control.check()?;
+        control.stage("symmetry search");
+        let start = std::time::Instant::now();
+        let r = sign_search(d, spectrum, options, search, (wanted, extra, balls));
+        let seconds = start.elapsed().as_secs_f64();
+        tracing::debug!(
+            k0 = search.k,
+            partial = search.partial,
+            seconds,
+            "symmetry search"
+        );
+        results.push(r);
+    }
     for r in &results {
         tracing::debug!(score = r.0, distinct = distinct_fraction(&r.2), signs = ?r.1, "search");
     }
@@ -240,6 +255,8 @@ pub fn symmetry_map(
     )
     .expect("at least the main search");
     // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
+    control.check()?;
+    control.stage("local refinement");
     let start = std::time::Instant::now();
     let map = refine_locally(d, n, d, n, map, options.local);
     let seconds = start.elapsed().as_secs_f64();
@@ -262,14 +279,14 @@ pub fn symmetry_map(
         epsilon,
         "symmetry map"
     );
-    SymmetryMap {
+    Ok(SymmetryMap {
         map,
         signs,
         asymmetry: asym,
         distortion: final_distortion,
         measure,
         epsilon,
-    }
+    })
 }
 
 /// One sign search's patterns and where their refinement starts.

@@ -107,3 +107,42 @@ fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
         "{same} of {n} agree after renumbering Y"
     );
 }
+
+#[test]
+fn a_cancelled_correspondence_stops_between_stages() {
+    use isoscope_analysis::{Cancelled, Control, correspond_with};
+    use std::sync::Mutex;
+    /// Records the stages and cancels once the search has begun.
+    struct CancelAfterSearch(Mutex<Vec<String>>);
+    impl Control for CancelAfterSearch {
+        fn stage(&self, name: &str) {
+            self.0.lock().unwrap().push(name.into());
+        }
+        fn cancelled(&self) -> bool {
+            self.0.lock().unwrap().iter().any(|s| s == "search")
+        }
+    }
+    let x = shapes::creature_with_vertices(600, 0.0);
+    let y = shapes::creature_with_vertices(600, 1.0);
+    let n = x.mesh.vertex_count();
+    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let (sx, sy) = (spectrum(&dx, n), spectrum(&dy, n));
+    let control = CancelAfterSearch(Mutex::new(Vec::new()));
+    let c = correspond_with(
+        shape(&dx, &sx, &x.mesh),
+        shape(&dy, &sy, &y.mesh),
+        CorrespondenceOptions::default(),
+        &control,
+    );
+    assert_eq!(c, Err(Cancelled));
+    assert_eq!(*control.0.lock().unwrap(), ["ball areas", "search"]);
+    // Not cancelled, the same call finishes and reports every stage it ran.
+    let c = correspond_with(
+        shape(&dx, &sx, &x.mesh),
+        shape(&dy, &sy, &y.mesh),
+        CorrespondenceOptions::default(),
+        &isoscope_analysis::Unattended,
+    )
+    .unwrap();
+    assert!(c.stages.total("search") > 0.0);
+}
