@@ -67,7 +67,7 @@ use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
-use crate::local_refine::{LocalRefineOptions, refine_locally};
+use crate::local_refine::LocalRefiner;
 use crate::mirror;
 use crate::nearest::nearest_dense;
 use crate::orientation::Orientation;
@@ -307,6 +307,10 @@ pub fn correspond_with(
     // FAUST pairs 0.307 → 0.222 mean error with flips counted, every fourth TOSCA pair 0.049 →
     // 0.046).
     let sharpen = orientation.is_some();
+    // Step 6's neighbourhoods, shared by every local refinement below.
+    let local = stages.step(control, "local neighbourhoods", || {
+        LocalRefiner::new((dx, nx), (dy, ny), options.local)
+    })?;
     let finished: Vec<(f64, Vec<u32>)> = stages.step(control, "finalists sharpened", || {
         finished
             .into_iter()
@@ -314,7 +318,7 @@ pub fn correspond_with(
                 if !sharpen {
                     return (score + indecision(&map), map);
                 }
-                let map = refine_locally(dx, nx, dy, ny, map, options.local);
+                let map = local.refine(map, false);
                 let sharpened = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map);
                 tracing::debug!(score, sharpened, indecision = indecision(&map), "finalist");
                 (sharpened + indecision(&map), map)
@@ -381,9 +385,7 @@ pub fn correspond_with(
     // Step 6: sharpened locally by distances to each vertex's nearest anchors (again where
     // step 5 moved patches or the finalists were not sharpened).
     if mirrored_patches > 0 || !sharpen {
-        map = stages.step(control, "local refinement", || {
-            refine_locally(dx, nx, dy, ny, map, options.local)
-        })?;
+        map = stages.step(control, "local refinement", || local.refine(map, false))?;
     }
     // A finished map's score and whether it keeps the orientation.
     let final_score = |map: &[u32]| {
@@ -397,11 +399,7 @@ pub fn correspond_with(
         let Some(filled) = fill_uncovered(dx, nx, dy, ny, &map, options.coverage) else {
             return map;
         };
-        let tethered = LocalRefineOptions {
-            tethered: true,
-            ..options.local
-        };
-        let filled = refine_locally(dx, nx, dy, ny, filled, tethered);
+        let filled = local.refine(filled, true);
         let bare = |map: &[u32]| uncovered_fraction(dy, ny, map, options.coverage.radius);
         let (was, now) = (bare(&map), bare(&filled));
         let (before, after) = (final_score(&map), final_score(&filled));

@@ -84,55 +84,116 @@ pub fn refine_locally(
     nx: usize,
     dy: &[f32],
     ny: usize,
-    mut map: Vec<u32>,
+    map: Vec<u32>,
     options: LocalRefineOptions,
 ) -> Vec<u32> {
     check_inputs(dx, nx, dy, ny, &map);
-    let anchors = farthest_points(dx, nx, options.anchors.min(nx));
-    let k = options.nearest.min(anchors.len());
-    let c = options.candidates.min(ny);
-    if k == 0 || c == 0 || options.rounds == 0 {
-        return map;
-    }
-    let scale = (mean(dx) / mean(dy)) as f32;
-    // Per vertex of X: its k nearest anchors (as indices into `anchors`) and the distances.
-    let m = anchors.len();
-    let by_anchor: Vec<f32> = (0..nx)
-        .flat_map(|p| anchors.iter().map(move |&a| dx[p * nx + a]))
-        .collect();
-    let near = smallest_in_rows(&by_anchor, m, k);
-    let around = smallest_in_rows(dy, ny, c);
-    let start = map.clone();
-    for round in 0..options.rounds {
-        // Y's distances to the anchors' images, ny × anchors, scaled to X's.
-        let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
-        let to_images = scaled_distances_to(dy, ny, &images, scale);
-        let next: Vec<u32> = (0..nx)
-            .into_par_iter()
-            .map(|p| {
-                let mine = &near[p * k..(p + 1) * k];
-                let own = &by_anchor[p * m..(p + 1) * m];
-                let mut best = (f32::INFINITY, map[p]);
-                let centre = if options.tethered { start[p] } else { map[p] } as usize;
-                for &q in &around[centre * c..(centre + 1) * c] {
-                    let theirs = &to_images[q as usize * m..(q as usize + 1) * m];
-                    let cost: f32 = mine
-                        .iter()
-                        .map(|&i| (own[i as usize] - theirs[i as usize]).abs())
-                        .sum();
-                    if cost < best.0 {
-                        best = (cost, q);
-                    }
-                }
-                best.1
-            })
-            .collect();
-        let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
-        tracing::debug!(round, changed, "local refinement");
-        map = next;
-        if changed == 0 {
-            break;
+    LocalRefiner::new((dx, nx), (dy, ny), options).refine(map, options.tethered)
+}
+
+/// What [`refine_locally`] precomputes for a pair of shapes (X's anchors and each vertex's
+/// nearest ones, each vertex of Y's nearest vertices), built once and reused by every local
+/// refinement of maps between them: a correspondence sharpens each finalist, the repaired map
+/// and the filled one, and the neighbour lists of Y cost more than a refinement's rounds.
+pub struct LocalRefiner<'a> {
+    dx: &'a [f32],
+    nx: usize,
+    dy: &'a [f32],
+    ny: usize,
+    options: LocalRefineOptions,
+    /// X's anchors (farthest points).
+    anchors: Vec<usize>,
+    /// nx × anchors: X's distances to them.
+    by_anchor: Vec<f32>,
+    /// nx × k: each vertex's nearest anchors, as indices into `anchors`.
+    near: Vec<u32>,
+    /// ny × candidates: each vertex of Y's nearest vertices.
+    around: Vec<u32>,
+    /// mean D_X / mean D_Y.
+    scale: f32,
+}
+
+impl<'a> LocalRefiner<'a> {
+    /// The precomputation for maps from X (`dx`, n_X × n_X) to Y with these settings
+    /// (`options.tethered` is chosen per [`LocalRefiner::refine`]).
+    pub fn new(
+        (dx, nx): (&'a [f32], usize),
+        (dy, ny): (&'a [f32], usize),
+        options: LocalRefineOptions,
+    ) -> Self {
+        assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n_X × n_X");
+        assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n_Y × n_Y");
+        let anchors = farthest_points(dx, nx, options.anchors.min(nx));
+        let k = options.nearest.min(anchors.len());
+        let c = options.candidates.min(ny);
+        let idle = k == 0 || c == 0 || options.rounds == 0;
+        let m = anchors.len();
+        let (by_anchor, near, around) = if idle {
+            (Vec::new(), Vec::new(), Vec::new())
+        } else {
+            let by_anchor: Vec<f32> = (0..nx)
+                .flat_map(|p| anchors.iter().map(move |&a| dx[p * nx + a]))
+                .collect();
+            let near = smallest_in_rows(&by_anchor, m, k);
+            (by_anchor, near, smallest_in_rows(dy, ny, c))
+        };
+        LocalRefiner {
+            dx,
+            nx,
+            dy,
+            ny,
+            options,
+            anchors,
+            by_anchor,
+            near,
+            around,
+            scale: (mean(dx) / mean(dy)) as f32,
         }
     }
-    map
+
+    /// `map` refined locally (module doc); `tethered` as [`LocalRefineOptions::tethered`].
+    pub fn refine(&self, mut map: Vec<u32>, tethered: bool) -> Vec<u32> {
+        let (nx, ny) = (self.nx, self.ny);
+        check_inputs(self.dx, nx, self.dy, ny, &map);
+        if self.around.is_empty() {
+            return map;
+        }
+        let m = self.anchors.len();
+        let k = self.options.nearest.min(m);
+        let c = self.options.candidates.min(ny);
+        let (near, by_anchor, around) = (&self.near, &self.by_anchor, &self.around);
+        let start = map.clone();
+        for round in 0..self.options.rounds {
+            // Y's distances to the anchors' images, ny × anchors, scaled to X's.
+            let images: Vec<usize> = self.anchors.iter().map(|&a| map[a] as usize).collect();
+            let to_images = scaled_distances_to(self.dy, ny, &images, self.scale);
+            let next: Vec<u32> = (0..nx)
+                .into_par_iter()
+                .map(|p| {
+                    let mine = &near[p * k..(p + 1) * k];
+                    let own = &by_anchor[p * m..(p + 1) * m];
+                    let mut best = (f32::INFINITY, map[p]);
+                    let centre = if tethered { start[p] } else { map[p] } as usize;
+                    for &q in &around[centre * c..(centre + 1) * c] {
+                        let theirs = &to_images[q as usize * m..(q as usize + 1) * m];
+                        let cost: f32 = mine
+                            .iter()
+                            .map(|&i| (own[i as usize] - theirs[i as usize]).abs())
+                            .sum();
+                        if cost < best.0 {
+                            best = (cost, q);
+                        }
+                    }
+                    best.1
+                })
+                .collect();
+            let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
+            tracing::debug!(round, changed, "local refinement");
+            map = next;
+            if changed == 0 {
+                break;
+            }
+        }
+        map
+    }
 }
