@@ -1103,7 +1103,7 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let html = std::fs::read_to_string(&report).unwrap();
-    assert!(html.contains("<svg") && html.contains("crit0"));
+    assert!(html.contains("<svg") && html.contains("crit0") && html.contains("Stable regions"));
     // A rerun computes nothing and reports the same numbers.
     let o2 = isoscope(&args);
     let s2: serde_json::Value = serde_json::from_slice(&o2.stdout).unwrap();
