@@ -21,7 +21,7 @@
 //!    distort the global distances alike (BCICP FAUST: a body turned around, face onto the back
 //!    of the head; TOSCA cats, whose poses stretch so that the truth distorts as much as a leg
 //!    sent onto the tail). Every map below is scored the same way.
-//! 4. Look at the best `candidates` (8) with one refinement round, refine the best `finalists`
+//! 4. Look at the best `candidates` (16) with one refinement round, refine the best `finalists`
 //!    (2) of those — and, with the meshes, the best by score plus [`ORIENTATION_WEIGHT`] times
 //!    the orientation's indecision where it is not one of them — to the end (functional maps,
 //!    growing k: [`crate::refine::refine_map`],

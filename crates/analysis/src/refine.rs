@@ -118,7 +118,10 @@ pub struct SearchOptions {
     pub sample_pairs: usize,
     /// Refinement rounds per basis size (correspondence 1, symmetry 2).
     pub rounds: usize,
-    /// Patterns (best first by their initial distortion) given a first refinement round.
+    /// Patterns (best first by their initial distortion) given a first refinement round
+    /// (correspondence 16: with 8, a body turned around could fill every place the right map
+    /// needed — tuning half, FAUST 32 pairs 0.047 → 0.033 mean error with flips counted, 1 → 0
+    /// flips; TOSCA 83 pairs 0.051 → 0.050 — for 0.5–1 s a pair).
     pub candidates: usize,
     /// The best of those refined to the end (functional maps, then distances to anchors); the
     /// least distorted result wins.
@@ -161,7 +164,7 @@ impl Default for SearchOptions {
             free: 8,
             sample_pairs: 400,
             rounds: 1,
-            candidates: 8,
+            candidates: 16,
             finalists: 2,
             coarse_search: None,
             partial_search: None,
@@ -190,8 +193,8 @@ impl SearchOptions {
         searches
     }
 
-    /// The symmetry search's defaults: twice the candidates and finalists of the correspondence's
-    /// (16 and 8), and, like it, a coarse second search on 6 eigenvectors, 5 free. A symmetry map is one
+    /// The symmetry search's defaults: 16 candidates as the correspondence, 8 finalists, and a
+    /// coarse second search on 6 eigenvectors, 5 free. A symmetry map is one
     /// search per shape, and its right sign pattern is more often outside the first few (BCICP
     /// TOSCA, 28 shapes: mean error 0.110 with 8 and 4, 0.092 with 16 and 8) or not among the
     /// patterns of 10 eigenvectors at all (FAUST: 12 of 50 shapes at 0.47–0.55; the 6-eigenvector

@@ -208,9 +208,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         // the local refinement; v9: correspondences scored and refined with ball areas; v10:
         // their finalists sharpened and scored with the orientation's decisiveness; v11:
         // symmetry maps refined as involutions, with a partial sign search; v12: the parts of Y
-        // a correspondence leaves uncovered filled).
+        // a correspondence leaves uncovered filled; v13: the mirror decided after the search by
+        // the patch repair, 16 candidates and the indecision's finalist, stable regions with ε
+        // from Y's spectrum).
         let key = {
-            let mut b = format!("reproduce v12 k={} ", args.k).into_bytes();
+            let mut b = format!("reproduce v13 k={} ", args.k).into_bytes();
             for d in &decimated {
                 b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
             }
