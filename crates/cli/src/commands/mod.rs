@@ -69,12 +69,12 @@ pub struct SearchArgs {
     /// Eigenvectors taking both signs in the search (2^free sign patterns).
     #[arg(long, default_value_t = 8)]
     pub free: usize,
-    /// Sign patterns given a first refinement round [default: 8 for `correspond`, 16 for
-    /// `symmetry`].
+    /// Sign patterns given a first refinement round [default: 16].
     #[arg(long)]
     pub candidates: Option<usize>,
     /// The best of those refined to the end, the least distorted result winning [default: 2
-    /// for `correspond`, 8 for `symmetry`].
+    /// for `correspond`, with the meshes one more (the best by score plus the orientation's
+    /// indecision), 8 for `symmetry`].
     #[arg(long)]
     pub finalists: Option<usize>,
     /// Anchors of the correspondence's final refinement by geodesic distances (0: none;
