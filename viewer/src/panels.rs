@@ -409,10 +409,11 @@ fn stable_ui(app: &mut ViewerApp, ui: &mut egui::Ui, ctx: &egui::Context) {
         }
         return;
     };
+    // The stability's range, widened to hold ε (the default from Y's spectrum may lie outside).
     let (lo, hi) = c
         .stability
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+        .fold((app.epsilon, app.epsilon), |(a, b), &v| {
             (a.min(v), b.max(v))
         });
     if ui
