@@ -87,7 +87,7 @@ pub fn refine_locally(
     map: Vec<u32>,
     options: LocalRefineOptions,
 ) -> Vec<u32> {
-    check_inputs(dx, nx, dy, ny, &map);
+    // LocalRefiner::refine checks the inputs.
     LocalRefiner::new((dx, nx), (dy, ny), options).refine(map, options.tethered)
 }
 

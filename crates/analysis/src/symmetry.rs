@@ -69,6 +69,7 @@ use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
 };
+use crate::stages::Stages;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 use isoscope_spectral::Spectrum;
 
@@ -221,20 +222,14 @@ pub fn symmetry_map_with(
             refine_from: main_k0.max(k),
         });
     }
+    // Each search and the refinement timed (logged at debug level) and open to cancelling.
+    let mut stages = Stages::default();
     let mut results: Vec<(f64, Vec<f64>, Vec<u32>)> = Vec::new();
     for search in searches {
-        control.check()?;
-        control.stage("symmetry search");
-        let start = std::time::Instant::now();
-        let r = sign_search(d, spectrum, options, search, (wanted, extra, balls));
-        let seconds = start.elapsed().as_secs_f64();
-        tracing::debug!(
-            k0 = search.k,
-            partial = search.partial,
-            seconds,
-            "symmetry search"
-        );
-        results.push(r);
+        tracing::debug!(k0 = search.k, partial = search.partial, "symmetry search");
+        results.push(stages.step(control, "symmetry search", || {
+            sign_search(d, spectrum, options, search, (wanted, extra, balls))
+        })?);
     }
     for r in &results {
         tracing::debug!(score = r.0, distinct = distinct_fraction(&r.2), signs = ?r.1, "search");
@@ -255,12 +250,9 @@ pub fn symmetry_map_with(
     )
     .expect("at least the main search");
     // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
-    control.check()?;
-    control.stage("local refinement");
-    let start = std::time::Instant::now();
-    let map = refine_locally(d, n, d, n, map, options.local);
-    let seconds = start.elapsed().as_secs_f64();
-    tracing::debug!(seconds, "symmetry: local refinement");
+    let map = stages.step(control, "local refinement", || {
+        refine_locally(d, n, d, n, map, options.local)
+    })?;
     // The final map's distortion alone (the searches' scores add penalties and ball mismatch).
     let map_pairs = sample_pairs(n, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let final_distortion = distortion(d, n, d, n, &map_pairs, |p| map[p] as usize);

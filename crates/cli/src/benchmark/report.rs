@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use super::results::{Aggregate, Row};
+use super::results::{Aggregate, Row, STABLE_HEADINGS};
 
 /// Everything the report shows.
 pub struct Report<'a> {
@@ -91,24 +91,20 @@ pub fn html(r: &Report<'_>) -> String {
     }
     h.push_str("</table>");
     if r.all.stable.is_some() {
-        h.push_str("<h2>Stable regions</h2><table><tr><th></th><th>maps</th><th>S_XY</th><th>distorted by the truth</th><th>AUC stability</th><th>AUC local distortion</th><th>precision</th><th>recall</th></tr>");
-        let opt = |v: Option<f64>| v.map_or_else(|| "–".into(), |v| format!("{v:.3}"));
+        h.push_str("<h2>Stable regions</h2><table><tr><th></th>");
+        for heading in STABLE_HEADINGS {
+            let _ = write!(h, "<th>{}</th>", esc(heading));
+        }
+        h.push_str("</tr>");
         for (name, a) in std::iter::once(("all pairs", r.all))
             .chain(r.classes.iter().map(|(c, a)| (c.as_str(), a)))
         {
-            if let Some(s) = &a.stable {
-                let _ = write!(
-                    h,
-                    "<tr><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1} %</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                    esc(name),
-                    a.maps,
-                    100.0 * s.share,
-                    100.0 * s.distorted,
-                    opt(s.auc_stability),
-                    opt(s.auc_local_distortion),
-                    opt(s.precision),
-                    opt(s.recall)
-                );
+            if let Some(cells) = a.stable_cells() {
+                let _ = write!(h, "<tr><td>{}</td>", esc(name));
+                for cell in cells {
+                    let _ = write!(h, "<td>{}</td>", esc(&cell));
+                }
+                h.push_str("</tr>");
             }
         }
         h.push_str("</table><p>S_XY at ε from Y's spectrum; a point counts as distorted where the true map changes its ring distances at 0.1 √area by over 15 %; the AUCs rank the points' stability (and local distortion under the map found) against that.</p>");

@@ -302,6 +302,36 @@ pub struct Aggregate {
     pub stable: Option<Stable>,
 }
 
+/// Headings of a stable-region table's columns after the row name, and
+/// [`Aggregate::stable_cells`] their cells: the one layout of stdout's and the HTML report's table.
+pub const STABLE_HEADINGS: [&str; 7] = [
+    "maps",
+    "S_XY",
+    "distorted by the truth",
+    "AUC stability",
+    "AUC local distortion",
+    "precision",
+    "recall",
+];
+
+impl Aggregate {
+    /// The cells of this aggregate's row in a stable-region table ([`STABLE_HEADINGS`]); None
+    /// where its rows have no stable regions.
+    pub fn stable_cells(&self) -> Option<[String; 7]> {
+        let s = self.stable.as_ref()?;
+        let opt = |v: Option<f64>| v.map_or_else(|| "–".into(), |v| format!("{v:.3}"));
+        Some([
+            self.maps.to_string(),
+            format!("{:.1} %", 100.0 * s.share),
+            format!("{:.1} %", 100.0 * s.distorted),
+            opt(s.auc_stability),
+            opt(s.auc_local_distortion),
+            opt(s.precision),
+            opt(s.recall),
+        ])
+    }
+}
+
 /// The means of the rows' stable-region columns (see [`Aggregate::stable`]).
 fn stable_means(rows: &[&Row]) -> Option<Stable> {
     let st: Vec<&Stable> = rows.iter().filter_map(|r| r.stable.as_ref()).collect();

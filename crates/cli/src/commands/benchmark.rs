@@ -20,7 +20,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Context, UsageError};
-use crate::benchmark::results::{Aggregate, Appender, Row, Stable, by_class, by_half, read_rows};
+use crate::benchmark::results::{
+    Aggregate, Appender, Row, STABLE_HEADINGS, Stable, by_class, by_half, read_rows,
+};
 use crate::benchmark::{cache, pairs, plots, report, split};
 
 /// Arguments of `isoscope benchmark`.
@@ -601,25 +603,17 @@ fn stable_table(
     halves: &std::collections::BTreeMap<String, Aggregate>,
     classes: &std::collections::BTreeMap<String, Aggregate>,
 ) -> String {
-    let mut t = String::from(
-        "| stable regions | maps | S_XY | distorted by the truth | AUC stability | AUC local distortion | precision | recall |\n|---|---|---|---|---|---|---|---|\n",
+    let mut t = format!(
+        "| stable regions | {} |\n|---|{}\n",
+        STABLE_HEADINGS.join(" | "),
+        "---|".repeat(STABLE_HEADINGS.len())
     );
-    let opt = |v: Option<f64>| v.map_or_else(|| "–".into(), |v| format!("{v:.3}"));
     let rows = std::iter::once(("all".to_string(), all))
         .chain(halves.iter().map(|(h, a)| (format!("{h} half"), a)))
         .chain(classes.iter().map(|(c, a)| (c.clone(), a)));
     for (name, a) in rows {
-        if let Some(s) = &a.stable {
-            t.push_str(&format!(
-                "| {name} | {} | {:.1} % | {:.1} % | {} | {} | {} | {} |\n",
-                a.maps,
-                100.0 * s.share,
-                100.0 * s.distorted,
-                opt(s.auc_stability),
-                opt(s.auc_local_distortion),
-                opt(s.precision),
-                opt(s.recall)
-            ));
+        if let Some(cells) = a.stable_cells() {
+            t.push_str(&format!("| {name} | {} |\n", cells.join(" | ")));
         }
     }
     t.trim_end().to_string()
