@@ -20,7 +20,8 @@
 //! of Y, so it keeps what the global steps decided (a symmetric twin stays a twin) and only
 //! sharpens the map: from the ground truth above it goes to 0.013; the found map goes from
 //! 0.050 to 0.032 mean error. Cost per round: n_X · candidates · nearest lookups (5k × 200 × 32:
-//! a few tens of milliseconds), plus one n_Y × anchors gather.
+//! a few tens of milliseconds) for the vertices due — after the first round only those whose
+//! image or nearest anchors' images moved in the last one — plus one n_Y column per moved anchor.
 
 use rayon::prelude::*;
 
@@ -163,13 +164,20 @@ impl<'a> LocalRefiner<'a> {
         let c = self.options.candidates.min(ny);
         let (near, by_anchor, around) = (&self.near, &self.by_anchor, &self.around);
         let start = map.clone();
+        // Y's distances to the anchors' images, ny × anchors, scaled to X's.
+        let images: Vec<usize> = self.anchors.iter().map(|&a| map[a] as usize).collect();
+        let mut to_images = scaled_distances_to(self.dy, ny, &images, self.scale);
+        // A vertex's best image depends only on its own image (the centre of its candidates)
+        // and on its nearest anchors' images: where none of them moved in the last round, it
+        // stays where that round put it. Every vertex is due in the first round.
+        let mut due = vec![true; nx];
         for round in 0..self.options.rounds {
-            // Y's distances to the anchors' images, ny × anchors, scaled to X's.
-            let images: Vec<usize> = self.anchors.iter().map(|&a| map[a] as usize).collect();
-            let to_images = scaled_distances_to(self.dy, ny, &images, self.scale);
             let next: Vec<u32> = (0..nx)
                 .into_par_iter()
                 .map(|p| {
+                    if !due[p] {
+                        return map[p];
+                    }
                     let mine = &near[p * k..(p + 1) * k];
                     let own = &by_anchor[p * m..(p + 1) * m];
                     let mut best = (f32::INFINITY, map[p]);
@@ -187,12 +195,31 @@ impl<'a> LocalRefiner<'a> {
                     best.1
                 })
                 .collect();
-            let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
-            tracing::debug!(round, changed, "local refinement");
+            let moved: Vec<bool> = next.iter().zip(&map).map(|(a, b)| a != b).collect();
+            let changed = moved.iter().filter(|&&m| m).count();
+            let checked = due.iter().filter(|&&d| d).count();
+            tracing::debug!(round, changed, checked, "local refinement");
             map = next;
             if changed == 0 {
                 break;
             }
+            // The anchors whose images moved: their columns of Y's distances, and the vertices
+            // they are near to (or that moved themselves), are due again.
+            let anchor_moved: Vec<bool> = self.anchors.iter().map(|&a| moved[a]).collect();
+            for (i, _) in anchor_moved.iter().enumerate().filter(|(_, m)| **m) {
+                let b = map[self.anchors[i]] as usize;
+                for (q, &v) in self.dy[b * ny..(b + 1) * ny].iter().enumerate() {
+                    to_images[q * m + i] = self.scale * v;
+                }
+            }
+            due = (0..nx)
+                .map(|p| {
+                    moved[p]
+                        || near[p * k..(p + 1) * k]
+                            .iter()
+                            .any(|&i| anchor_moved[i as usize])
+                })
+                .collect();
         }
         map
     }

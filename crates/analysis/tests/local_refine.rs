@@ -78,3 +78,34 @@ fn a_locally_scrambled_map_is_sharpened_and_a_mirrored_one_stays_mirrored() {
     };
     assert_eq!(refine_locally(&dx, n, &dy, n, twin.clone(), off), twin);
 }
+
+#[test]
+fn rounds_that_revisit_only_the_vertices_due_give_the_map_of_full_rounds() {
+    let x = shapes::creature_with_vertices(1200, 0.0);
+    let y = shapes::creature_with_vertices(1200, 1.0);
+    let n = x.mesh.vertex_count();
+    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let truth: Vec<u32> = (0..n as u32).collect();
+    let radius = (0.1 * y.mesh.total_area().sqrt()) as f32;
+    let start = scrambled(&dy, n, &truth, radius);
+    let options = LocalRefineOptions::default();
+    let together = refine_locally(&dx, n, &dy, n, start.clone(), options);
+    // One round per call: every vertex is due in each.
+    let one = LocalRefineOptions {
+        rounds: 1,
+        ..options
+    };
+    let mut apart = start;
+    let mut calls = 0;
+    loop {
+        let next = refine_locally(&dx, n, &dy, n, apart.clone(), one);
+        calls += 1;
+        if next == apart || calls == options.rounds {
+            apart = next;
+            break;
+        }
+        apart = next;
+    }
+    assert!(calls > 2, "the scrambled map settled in {calls} rounds");
+    assert_eq!(together, apart);
+}
