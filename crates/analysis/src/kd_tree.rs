@@ -42,7 +42,7 @@ impl Coordinate for f64 {
     }
 }
 
-/// A search cost: `cost(x, y, limit)` between two points, summed left to right, which may stop
+/// A search cost: `cost(x, y, limit)` between two points, summed in a fixed order, which may stop
 /// and return the partial sum once that exceeds `limit` (it only grows, so the point is out);
 /// and `bound(gap)`, a lower bound of the cost between points whose coordinates on one axis
 /// differ by at least |gap| (that axis' term, computed as `cost` computes it: rounding keeps the
@@ -55,24 +55,47 @@ pub struct Cost<C> {
     pub bound: fn(C) -> C,
 }
 
-/// Coordinates summed between two looks at the limit.
-const CHUNK: usize = 8;
+/// Lanes of the running sum: the terms j, j + LANES, j + 2·LANES, … add up in lane j (which
+/// the compiler vectorises), and the lanes are added in a fixed order.
+const LANES: usize = 8;
 
-/// Σ term(x_j, y_j) left to right, stopping once above `limit` (checked every [`CHUNK`] terms).
-fn sum_terms<C: Coordinate>(x: &[C], y: &[C], limit: C, term: impl Fn(C, C) -> C) -> C {
-    let mut sum = C::ZERO;
-    for (xs, ys) in x.chunks(CHUNK).zip(y.chunks(CHUNK)) {
-        for (&a, &b) in xs.iter().zip(ys) {
-            sum = sum + term(a, b);
-        }
-        if sum > limit {
-            break;
-        }
-    }
-    sum
+/// Terms summed between two looks at the limit.
+const CHUNK: usize = 2 * LANES;
+
+/// The lanes' total, always in the same order.
+fn total<C: Coordinate>(l: &[C; LANES]) -> C {
+    ((l[0] + l[4]) + (l[1] + l[5])) + ((l[2] + l[6]) + (l[3] + l[7]))
 }
 
-/// |x − y|², summed left to right (stopping once above `limit`).
+/// Σ term(x_j, y_j) in [`LANES`] lanes, stopping once above `limit` (checked every [`CHUNK`]
+/// terms). Every term is ≥ 0, so a partial sum only grows.
+fn sum_terms<C: Coordinate>(x: &[C], y: &[C], limit: C, term: impl Fn(C, C) -> C) -> C {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut lanes = [C::ZERO; LANES];
+    let whole = n / CHUNK * CHUNK;
+    for (xs, ys) in x[..whole]
+        .chunks_exact(CHUNK)
+        .zip(y[..whole].chunks_exact(CHUNK))
+    {
+        for half in 0..CHUNK / LANES {
+            for l in 0..LANES {
+                let j = half * LANES + l;
+                lanes[l] = lanes[l] + term(xs[j], ys[j]);
+            }
+        }
+        let sum = total(&lanes);
+        if sum > limit {
+            return sum;
+        }
+    }
+    for (j, (&a, &b)) in x[whole..].iter().zip(&y[whole..]).enumerate() {
+        lanes[j % LANES] = lanes[j % LANES] + term(a, b);
+    }
+    total(&lanes)
+}
+
+/// |x − y|², summed in lanes (stopping once above `limit`).
 pub fn squared_euclidean(x: &[f64], y: &[f64], limit: f64) -> f64 {
     sum_terms(x, y, limit, |a, b| (a - b) * (a - b))
 }
@@ -83,7 +106,7 @@ pub const SQUARED_EUCLIDEAN: Cost<f64> = Cost {
     bound: |g| g * g,
 };
 
-/// Σ|x − y|, summed left to right (stopping once above `limit`).
+/// Σ|x − y|, summed in lanes (stopping once above `limit`).
 pub fn l1(x: &[f32], y: &[f32], limit: f32) -> f32 {
     sum_terms(x, y, limit, |a, b| (a - b).abs())
 }

@@ -78,33 +78,52 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
         .collect()
 }
 
-/// The first index of the smallest a[i] + b[i]: the minimum over eight lanes (which the
-/// compiler vectorises), then the first index reaching it.
+/// The first index of the smallest a[i] + b[i]: the minimum of each block of [`BLOCK_SUMS`]
+/// sums over eight lanes (which the compiler vectorises), then the first index reaching the
+/// overall minimum, looked for in the first block that holds it only.
 fn argmin_sum(a: &[f32], b: &[f32]) -> u32 {
     const LANES: usize = 8;
     let n = a.len().min(b.len());
-    let mut lanes = [f32::INFINITY; LANES];
-    let whole = n / LANES * LANES;
-    for (x, y) in a[..whole]
-        .chunks_exact(LANES)
-        .zip(b[..whole].chunks_exact(LANES))
-    {
-        for l in 0..LANES {
-            let d = x[l] + y[l];
-            lanes[l] = if d < lanes[l] { d } else { lanes[l] };
-        }
-    }
-    let mut m = lanes
-        .iter()
-        .fold(f32::INFINITY, |m, &v| if v < m { v } else { m });
-    for i in whole..n {
-        let d = a[i] + b[i];
-        if d < m {
-            m = d;
-        }
-    }
-    (0..n).find(|&i| a[i] + b[i] <= m).unwrap_or(0) as u32
+    let (a, b) = (&a[..n], &b[..n]);
+    let min = |v: &[f32]| {
+        v.iter()
+            .fold(f32::INFINITY, |m, &v| if v < m { v } else { m })
+    };
+    let block_minima: Vec<f32> = a
+        .chunks(BLOCK_SUMS)
+        .zip(b.chunks(BLOCK_SUMS))
+        .map(|(x, y)| {
+            let mut lanes = [f32::INFINITY; LANES];
+            let whole = x.len() / LANES * LANES;
+            for (x, y) in x[..whole]
+                .chunks_exact(LANES)
+                .zip(y[..whole].chunks_exact(LANES))
+            {
+                for l in 0..LANES {
+                    let d = x[l] + y[l];
+                    lanes[l] = if d < lanes[l] { d } else { lanes[l] };
+                }
+            }
+            let tail: Vec<f32> = x[whole..]
+                .iter()
+                .zip(&y[whole..])
+                .map(|(p, q)| p + q)
+                .collect();
+            min(&lanes).min(min(&tail))
+        })
+        .collect();
+    let m = min(&block_minima);
+    let Some(block) = block_minima.iter().position(|&v| v <= m) else {
+        return 0;
+    };
+    let from = block * BLOCK_SUMS;
+    (from..n.min(from + BLOCK_SUMS))
+        .find(|&i| a[i] + b[i] <= m)
+        .unwrap_or(0) as u32
 }
+
+/// Sums per block in [`argmin_sum`].
+const BLOCK_SUMS: usize = 64;
 
 /// The brute-force search over every target (ties by lower index): the baseline [`nearest`] is
 /// tested and benchmarked against.
@@ -139,6 +158,22 @@ mod tests {
             })
             .collect();
         Embedding { n, k, coords }
+    }
+
+    #[test]
+    fn argmin_sum_finds_the_first_smallest_sum() {
+        // Sums with repeated minima at several positions and lengths off the lane count.
+        for n in [1, 7, 8, 9, 31, 64, 100] {
+            for step in [3, 5, 7] {
+                let a: Vec<f32> = (0..n).map(|i| ((i * step) % 11) as f32).collect();
+                let b: Vec<f32> = (0..n).map(|i| ((i * 3) % 4) as f32).collect();
+                let sums: Vec<f32> = a.iter().zip(&b).map(|(x, y)| x + y).collect();
+                let m = sums.iter().copied().fold(f32::INFINITY, f32::min);
+                let want = sums.iter().position(|&v| v == m).unwrap() as u32;
+                assert_eq!(argmin_sum(&a, &b), want, "n {n}, step {step}");
+            }
+        }
+        assert_eq!(argmin_sum(&[], &[]), 0);
     }
 
     #[test]
