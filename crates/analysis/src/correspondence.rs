@@ -69,7 +69,7 @@ use crate::distortion::{
 use crate::embedding::Embedding;
 use crate::local_refine::LocalRefiner;
 use crate::mirror;
-use crate::nearest::nearest_dense;
+use crate::nearest::{nearest_dense, nearest_under_patterns};
 use crate::orientation::Orientation;
 use crate::refine::{
     Also, Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
@@ -512,10 +512,15 @@ fn sign_search(
     // filter, refined after.
     let spot_ids = farthest_points(dy, ny, PATTERN_TARGETS);
     let spots = ey.subset(&spot_ids);
-    let mut scored: Vec<(f64, Vec<f64>)> = (0u32..(1u32 << free.len()))
-        .map(|pattern| {
-            let signs = sign_pattern(k0, &free, pattern);
-            let image: Vec<u32> = nearest_dense(&sub.flipped(&signs), &spots)
+    let patterns: Vec<Vec<f64>> = (0u32..(1u32 << free.len()))
+        .map(|pattern| sign_pattern(k0, &free, pattern))
+        .collect();
+    let found = nearest_under_patterns(&sub, &spots, &patterns);
+    let mut scored: Vec<(f64, Vec<f64>)> = patterns
+        .into_iter()
+        .zip(found)
+        .map(|(signs, found)| {
+            let image: Vec<u32> = found
                 .into_iter()
                 .map(|i| spot_ids[i as usize] as u32)
                 .collect();

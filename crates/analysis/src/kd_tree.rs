@@ -5,6 +5,7 @@
 //! 2-manifold, so the tree prunes well even in 20–60 dimensions.
 
 use std::cmp::Ordering;
+
 use std::ops::{Add, Sub};
 
 /// Targets per leaf.
@@ -63,12 +64,14 @@ const LANES: usize = 8;
 const CHUNK: usize = 2 * LANES;
 
 /// The lanes' total, always in the same order.
+#[inline(always)]
 fn total<C: Coordinate>(l: &[C; LANES]) -> C {
     ((l[0] + l[4]) + (l[1] + l[5])) + ((l[2] + l[6]) + (l[3] + l[7]))
 }
 
 /// Σ term(x_j, y_j) in [`LANES`] lanes, stopping once above `limit` (checked every [`CHUNK`]
 /// terms). Every term is ≥ 0, so a partial sum only grows.
+#[inline(always)]
 fn sum_terms<C: Coordinate>(x: &[C], y: &[C], limit: C, term: impl Fn(C, C) -> C) -> C {
     let n = x.len().min(y.len());
     let (x, y) = (&x[..n], &y[..n]);

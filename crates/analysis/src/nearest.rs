@@ -78,9 +78,102 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
         .collect()
 }
 
+/// For each of `patterns` (a weight per coordinate: ±1, or 0 where the targets' coordinate is
+/// 0 too), the nearest target of every query weighted by it (`queries.flipped(pattern)`), as
+/// [`nearest_dense`] would find it up to rounding: `result[pattern][query]`. The queries go in
+/// blocks that stay in cache; each block's scores |t|² − 2 Σ_j w_j q_j t_j are computed in full
+/// for the first pattern and updated for the coordinates whose weight changed for each next one
+/// (patterns of a sign search differ in a few signs), not recomputed.
+pub fn nearest_under_patterns(
+    queries: &Embedding,
+    targets: &Embedding,
+    patterns: &[Vec<f64>],
+) -> Vec<Vec<u32>> {
+    assert_eq!(queries.k, targets.k, "embeddings of different dimension");
+    let (k, nt, nq) = (targets.k, targets.n, queries.n);
+    let mut result = vec![vec![0u32; nq]; patterns.len()];
+    if k == 0 || nt == 0 || nq == 0 || patterns.is_empty() {
+        return result;
+    }
+    assert!(
+        patterns.iter().all(|w| w.len() == k),
+        "a pattern per coordinate"
+    );
+    // Targets coordinate-major (one coordinate of every target contiguous) and their norms.
+    let columns: Vec<Vec<f32>> = (0..k)
+        .map(|j| (0..nt).map(|t| targets.point(t)[j] as f32).collect())
+        .collect();
+    let norms: Vec<f32> = (0..nt)
+        .map(|t| targets.point(t).iter().map(|v| v * v).sum::<f64>() as f32)
+        .collect();
+    let zeros = vec![0.0f32; nt];
+    const BLOCK: usize = 16;
+    let blocks: Vec<Vec<u32>> = queries
+        .coords
+        .par_chunks(BLOCK * k)
+        .map(|chunk| pattern_block(chunk, k, &columns, &norms, &zeros, patterns))
+        .collect();
+    for (block, images) in blocks.iter().enumerate() {
+        let b = images.len() / patterns.len();
+        for (pattern, out) in result.iter_mut().enumerate() {
+            out[block * BLOCK..block * BLOCK + b]
+                .copy_from_slice(&images[pattern * b..(pattern + 1) * b]);
+        }
+    }
+    result
+}
+
+/// One block of queries' images under every pattern ([`nearest_under_patterns`]),
+/// pattern-major: `patterns.len()` × the block's queries.
+fn pattern_block(
+    chunk: &[f64],
+    k: usize,
+    columns: &[Vec<f32>],
+    norms: &[f32],
+    zeros: &[f32],
+    patterns: &[Vec<f64>],
+) -> Vec<u32> {
+    let nt = norms.len();
+    let b = chunk.len() / k;
+    let mut scores = vec![0.0f32; b * nt];
+    let mut images = Vec::with_capacity(patterns.len() * b);
+    let mut previous: Option<&Vec<f64>> = None;
+    for pattern in patterns {
+        for (i, row) in scores.chunks_exact_mut(nt).enumerate() {
+            let q = &chunk[i * k..(i + 1) * k];
+            match previous {
+                None => {
+                    row.copy_from_slice(norms);
+                    for j in 0..k {
+                        add_scaled(row, (-2.0 * pattern[j] * q[j]) as f32, &columns[j]);
+                    }
+                }
+                Some(before) => {
+                    for j in (0..k).filter(|&j| pattern[j] != before[j]) {
+                        let a = -2.0 * (pattern[j] - before[j]) * q[j];
+                        add_scaled(row, a as f32, &columns[j]);
+                    }
+                }
+            }
+            images.push(argmin_sum(row, zeros));
+        }
+        previous = Some(pattern);
+    }
+    images
+}
+
+/// row += a · column, element by element.
+#[inline(always)]
+fn add_scaled(row: &mut [f32], a: f32, column: &[f32]) {
+    for (r, &c) in row.iter_mut().zip(column) {
+        *r += a * c;
+    }
+}
+
 /// The first index of the smallest a[i] + b[i]: the minimum of each block of [`BLOCK_SUMS`]
 /// sums over eight lanes (which the compiler vectorises), then the first index reaching the
 /// overall minimum, looked for in the first block that holds it only.
+#[inline(always)]
 fn argmin_sum(a: &[f32], b: &[f32]) -> u32 {
     const LANES: usize = 8;
     let n = a.len().min(b.len());
@@ -158,6 +251,41 @@ mod tests {
             })
             .collect();
         Embedding { n, k, coords }
+    }
+
+    #[test]
+    fn patterns_find_the_neighbours_of_the_flipped_queries() {
+        let (k, targets, queries) = (6, cloud(500, 6, 0.0), cloud(70, 6, 0.4));
+        // Every sign pattern of coordinates 1, 2, 4, then some with coordinate 3 left out of
+        // queries and targets alike.
+        let mut patterns: Vec<Vec<f64>> = (0..8u32)
+            .map(|bits| {
+                let mut w = vec![1.0; k];
+                for (b, j) in [1, 2, 4].into_iter().enumerate() {
+                    if bits & (1 << b) != 0 {
+                        w[j] = -1.0;
+                    }
+                }
+                w
+            })
+            .collect();
+        let found = nearest_under_patterns(&queries, &targets, &patterns);
+        for (w, images) in patterns.iter().zip(&found) {
+            let dense = nearest_dense(&queries.flipped(w), &targets);
+            let same = dense.iter().zip(images).filter(|(a, b)| a == b).count();
+            assert!(same >= 68, "{same} of 70 as the dense search finds them");
+        }
+        let keep = [1.0, 1.0, 1.0, 0.0, 1.0, 1.0];
+        let kept = targets.flipped(&keep);
+        for w in &mut patterns {
+            w[3] = 0.0;
+        }
+        let found = nearest_under_patterns(&queries, &kept, &patterns);
+        for (w, images) in patterns.iter().zip(&found) {
+            let dense = nearest_dense(&queries.flipped(w), &kept);
+            let same = dense.iter().zip(images).filter(|(a, b)| a == b).count();
+            assert!(same >= 68, "left out: {same} of 70");
+        }
     }
 
     #[test]

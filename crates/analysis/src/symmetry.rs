@@ -64,7 +64,7 @@ use crate::distortion::{
 };
 use crate::embedding::Embedding;
 use crate::local_refine::refine_locally;
-use crate::nearest::nearest_dense;
+use crate::nearest::{nearest_dense, nearest_under_patterns};
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
@@ -329,8 +329,9 @@ fn sign_search(
     let spot_ids = farthest_points(d, n, PATTERN_TARGETS);
     for (keep, patterns) in pattern_groups(k0, &free, search.partial) {
         let spots = emb.flipped(&keep).subset(&spot_ids);
-        for signs in patterns {
-            let image: Vec<u32> = nearest_dense(&sub.flipped(&signs), &spots)
+        let found = nearest_under_patterns(&sub, &spots, &patterns);
+        for (signs, found) in patterns.into_iter().zip(found) {
+            let image: Vec<u32> = found
                 .into_iter()
                 .map(|i| spot_ids[i as usize] as u32)
                 .collect();
