@@ -8,6 +8,7 @@ use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
 use crate::local_refine::LocalRefineOptions;
 use crate::nearest::nearest_dense;
+use faer::linalg::solvers::Solve;
 
 /// The first `k` eigenvectors of `spectrum`, unscaled, as an n × k embedding.
 fn basis(spectrum: &Spectrum, k: usize) -> Embedding {
@@ -64,7 +65,8 @@ pub type Extra<'a> = Option<(&'a Embedding, &'a Embedding)>;
 
 /// [`refine_map`] with the basis growing only from `k0` up to `k_end` (a cheap look at a
 /// hypothesis); with `involution`, a self-map's C is projected onto the nearest orthogonal
-/// involution before each nearest-neighbour step (symmetry maps).
+/// involution before each nearest-neighbour step (symmetry maps), and the steps before the last
+/// map only [`REFINE_SAMPLE`] vertices.
 pub fn refine_map_to(
     x: &Spectrum,
     y: &Spectrum,
@@ -76,35 +78,82 @@ pub fn refine_map_to(
 ) -> Vec<u32> {
     let kmax = x.k().min(y.k()).min(k_end);
     let mut k = k0.min(kmax).max(1);
+    // A self-map's steps before the last only carry C on to the next basis size: they map a
+    // sample of the vertices (evenly spread over the vertex order) and C is fitted to it
+    // (tuning half: the symmetry maps as they were at half the time; in the correspondence the
+    // same cost FAUST a flip, 0.033 → 0.045, so a map between two shapes maps every vertex).
+    let sample: Option<Vec<usize>> = (involution && x.n > 2 * REFINE_SAMPLE).then(|| {
+        (0..REFINE_SAMPLE)
+            .map(|i| i * x.n / REFINE_SAMPLE)
+            .collect()
+    });
     loop {
         let bx = basis(x, k);
         let by = basis(y, k);
         let by_joined = extra.map(|(_, ey)| by.joined(ey));
-        for _ in 0..rounds {
-            let mut c = vec![0.0f64; k * k];
-            for p in 0..x.n {
-                let u = bx.point(p);
-                let v = by.point(map[p] as usize);
-                for i in 0..k {
-                    for j in 0..k {
-                        c[i * k + j] += u[i] * v[j];
+        for round in 0..rounds {
+            let last = k >= kmax && round + 1 == rounds;
+            let mut c = match &sample {
+                Some(s) => fitted_on(&bx, &by, &map, s),
+                None => {
+                    let mut c = vec![0.0f64; k * k];
+                    for p in 0..x.n {
+                        let u = bx.point(p);
+                        let v = by.point(map[p] as usize);
+                        for i in 0..k {
+                            for j in 0..k {
+                                c[i * k + j] += u[i] * v[j];
+                            }
+                        }
                     }
+                    c
                 }
-            }
+            };
             if involution {
                 nearest_involution(&mut c, k);
             }
-            let moved = bx.transformed(&c);
-            map = match (extra, &by_joined) {
-                (Some((ex, _)), Some(target)) => nearest_dense(&moved.joined(ex), target),
+            let queries = match (&sample, last) {
+                (Some(s), false) => bx.subset(s),
+                _ => bx.clone(),
+            };
+            let moved = queries.transformed(&c);
+            let images = match (extra, &by_joined) {
+                (Some((ex, _)), Some(target)) => {
+                    let ex = match (&sample, last) {
+                        (Some(s), false) => ex.subset(s),
+                        _ => ex.clone(),
+                    };
+                    nearest_dense(&moved.joined(&ex), target)
+                }
                 _ => nearest_dense(&moved, &by),
             };
+            match (&sample, last) {
+                (Some(s), false) => s.iter().zip(images).for_each(|(&p, q)| map[p] = q),
+                _ => map = images,
+            }
         }
         if k >= kmax {
             return map;
         }
         k = (k + 2).min(kmax);
     }
+}
+
+/// Vertices of X whose images fit C in the steps of [`refine_map_to`] before its last.
+pub const REFINE_SAMPLE: usize = 1000;
+
+/// The least-squares C with Φ_X\[S\] C ≈ Φ_Y\[map\[S\]\] on the vertices S of `sample`.
+fn fitted_on(bx: &Embedding, by: &Embedding, map: &[u32], sample: &[usize]) -> Vec<f64> {
+    let k = bx.k;
+    let a = faer::Mat::<f64>::from_fn(sample.len(), k, |r, j| bx.point(sample[r])[j]);
+    let b = faer::Mat::<f64>::from_fn(sample.len(), k, |r, j| by.point(map[sample[r]] as usize)[j]);
+    let gram = a.transpose() * &a;
+    let rhs = a.transpose() * &b;
+    let c = match gram.llt(faer::Side::Lower) {
+        Ok(llt) => llt.solve(&rhs),
+        Err(_) => rhs,
+    };
+    (0..k * k).map(|ij| c[(ij / k, ij % k)]).collect()
 }
 
 /// Settings of the sign-pattern searches (symmetry and correspondence).
@@ -350,13 +399,42 @@ pub fn refine_candidates(
 
 #[cfg(test)]
 mod tests {
-    use super::nearest_involution;
+    use super::{fitted_on, nearest_involution};
+    use crate::embedding::Embedding;
 
     /// C·D for k × k row-major matrices.
     fn product(c: &[f64], d: &[f64], k: usize) -> Vec<f64> {
         (0..k * k)
             .map(|ij| (0..k).map(|l| c[ij / k * k + l] * d[l * k + ij % k]).sum())
             .collect()
+    }
+
+    #[test]
+    fn the_map_fitted_on_a_sample_is_the_one_that_carries_the_bases() {
+        // Φ_Y = Φ_X C under a shuffled map; the least squares on a sample of X recovers C.
+        let (n, k) = (300, 4);
+        let bx = Embedding {
+            n,
+            k,
+            coords: (0..n * k)
+                .map(|i| ((i / k) as f64 * (0.37 + 0.23 * (i % k) as f64) + (i % k) as f64).sin())
+                .collect(),
+        };
+        let c: Vec<f64> = (0..k * k)
+            .map(|ij| ((ij * 7 % 5) as f64 - 2.0) * 0.3)
+            .collect();
+        let map: Vec<u32> = (0..n as u32).map(|p| (p * 7) % n as u32).collect();
+        let carried = bx.transformed(&c);
+        let mut by = carried.clone();
+        for p in 0..n {
+            let q = map[p] as usize;
+            by.coords[q * k..(q + 1) * k].copy_from_slice(carried.point(p));
+        }
+        let sample: Vec<usize> = (0..n).step_by(3).collect();
+        let fitted = fitted_on(&bx, &by, &map, &sample);
+        for (a, b) in fitted.iter().zip(&c) {
+            assert!((a - b).abs() < 1e-9, "{fitted:?} against {c:?}");
+        }
     }
 
     #[test]
