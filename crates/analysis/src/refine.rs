@@ -82,11 +82,7 @@ pub fn refine_map_to(
     // sample of the vertices (evenly spread over the vertex order) and C is fitted to it
     // (tuning half: the symmetry maps as they were at half the time; in the correspondence the
     // same cost FAUST a flip, 0.033 → 0.045, so a map between two shapes maps every vertex).
-    let sample: Option<Vec<usize>> = (involution && x.n > 2 * REFINE_SAMPLE).then(|| {
-        (0..REFINE_SAMPLE)
-            .map(|i| i * x.n / REFINE_SAMPLE)
-            .collect()
-    });
+    let sample = involution.then(|| refine_sample(x.n)).flatten();
     loop {
         let bx = basis(x, k);
         let by = basis(y, k);
@@ -141,6 +137,12 @@ pub fn refine_map_to(
 
 /// Vertices of X whose images fit C in the steps of [`refine_map_to`] before its last.
 pub const REFINE_SAMPLE: usize = 1000;
+
+/// The vertices a self-map's refinement fits C to ([`refine_map_to`] with `involution`), every
+/// (n / [`REFINE_SAMPLE`])-th; None where n is too small to sample (all of them).
+pub fn refine_sample(n: usize) -> Option<Vec<usize>> {
+    (n > 2 * REFINE_SAMPLE).then(|| (0..REFINE_SAMPLE).map(|i| i * n / REFINE_SAMPLE).collect())
+}
 
 /// The least-squares C with Φ_X\[S\] C ≈ Φ_Y\[map\[S\]\] on the vertices S of `sample`.
 fn fitted_on(bx: &Embedding, by: &Embedding, map: &[u32], sample: &[usize]) -> Vec<f64> {

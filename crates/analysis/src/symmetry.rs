@@ -68,6 +68,7 @@ use crate::nearest::{nearest_dense, nearest_under_patterns};
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
+    refine_sample,
 };
 use crate::stages::Stages;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
@@ -323,6 +324,7 @@ fn sign_search(
         pairs.iter().map(|&(p, q)| d[p * n + q] as f64).sum::<f64>() / pairs.len() as f64;
     // An eigenvector left out (sign 0) is zero in the targets as in the queries.
     let kept = |signs: &[f64]| emb.flipped(&signs.iter().map(|s| s.abs()).collect::<Vec<_>>());
+    let sample = options.involution.then(|| refine_sample(n)).flatten();
     let mut scored: Vec<(f64, Vec<f64>)> = Vec::new();
     // A pattern's images are looked up among the shape's PATTERN_TARGETS farthest points (a
     // coarse filter, as in the correspondence).
@@ -368,7 +370,17 @@ fn sign_search(
             .into_iter()
             .take(options.candidates.max(1))
             .map(|(_, signs)| signs),
-        |signs| nearest_dense(&emb.flipped(signs), &kept(signs)),
+        // With the involution the refinement reads the first map only on its sample (C is
+        // fitted there): the other vertices need no image.
+        |signs| match &sample {
+            Some(ids) => {
+                let mut map = vec![0u32; n];
+                let found = nearest_dense(&emb.flipped(signs).subset(ids), &kept(signs));
+                ids.iter().zip(found).for_each(|(&p, q)| map[p] = q);
+                map
+            }
+            None => nearest_dense(&emb.flipped(signs), &kept(signs)),
+        },
         (search.refine_from, options.rounds, options.finalists),
         // No refinement by distances to anchors here: on a self-map a part left in place is as
         // consistent as the mirrored rest, and it made the maps worse (BCICP TOSCA centaur3
