@@ -182,31 +182,30 @@ fn argmin_sum(a: &[f32], b: &[f32]) -> u32 {
         v.iter()
             .fold(f32::INFINITY, |m, &v| if v < m { v } else { m })
     };
-    let block_minima: Vec<f32> = a
-        .chunks(BLOCK_SUMS)
-        .zip(b.chunks(BLOCK_SUMS))
-        .map(|(x, y)| {
-            let mut lanes = [f32::INFINITY; LANES];
-            let whole = x.len() / LANES * LANES;
-            for (x, y) in x[..whole]
-                .chunks_exact(LANES)
-                .zip(y[..whole].chunks_exact(LANES))
-            {
-                for l in 0..LANES {
-                    let d = x[l] + y[l];
-                    lanes[l] = if d < lanes[l] { d } else { lanes[l] };
-                }
+    // The overall minimum and the first block reaching it (a later block takes its place only
+    // with a smaller minimum).
+    let (mut m, mut block) = (f32::INFINITY, None);
+    for (i, (x, y)) in a.chunks(BLOCK_SUMS).zip(b.chunks(BLOCK_SUMS)).enumerate() {
+        let mut lanes = [f32::INFINITY; LANES];
+        let whole = x.len() / LANES * LANES;
+        for (x, y) in x[..whole]
+            .chunks_exact(LANES)
+            .zip(y[..whole].chunks_exact(LANES))
+        {
+            for l in 0..LANES {
+                let d = x[l] + y[l];
+                lanes[l] = if d < lanes[l] { d } else { lanes[l] };
             }
-            let tail: Vec<f32> = x[whole..]
-                .iter()
-                .zip(&y[whole..])
-                .map(|(p, q)| p + q)
-                .collect();
-            min(&lanes).min(min(&tail))
-        })
-        .collect();
-    let m = min(&block_minima);
-    let Some(block) = block_minima.iter().position(|&v| v <= m) else {
+        }
+        let mut least = min(&lanes);
+        for (p, q) in x[whole..].iter().zip(&y[whole..]) {
+            least = least.min(p + q);
+        }
+        if least < m || (block.is_none() && least <= m) {
+            (m, block) = (least, Some(i));
+        }
+    }
+    let Some(block) = block else {
         return 0;
     };
     let from = block * BLOCK_SUMS;
