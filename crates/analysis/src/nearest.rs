@@ -107,17 +107,23 @@ pub fn nearest_under_patterns(
         .map(|t| targets.point(t).iter().map(|v| v * v).sum::<f64>() as f32)
         .collect();
     let zeros = vec![0.0f32; nt];
+    // Patterns in Gray-code order of their negative signs: where they are every pattern of a
+    // few free signs, each differs from the one before in one sign (one update, not two on
+    // average in counting order).
+    let mut order: Vec<usize> = (0..patterns.len()).collect();
+    order.sort_by_key(|&i| gray_rank(&patterns[i]));
+    let ordered: Vec<&[f64]> = order.iter().map(|&i| patterns[i].as_slice()).collect();
     const BLOCK: usize = 16;
     let blocks: Vec<Vec<u32>> = queries
         .coords
         .par_chunks(BLOCK * k)
-        .map(|chunk| pattern_block(chunk, k, &columns, &norms, &zeros, patterns))
+        .map(|chunk| pattern_block(chunk, k, &columns, &norms, &zeros, &ordered))
         .collect();
     for (block, images) in blocks.iter().enumerate() {
         let b = images.len() / patterns.len();
-        for (pattern, out) in result.iter_mut().enumerate() {
-            out[block * BLOCK..block * BLOCK + b]
-                .copy_from_slice(&images[pattern * b..(pattern + 1) * b]);
+        for (t, &pattern) in order.iter().enumerate() {
+            result[pattern][block * BLOCK..block * BLOCK + b]
+                .copy_from_slice(&images[t * b..(t + 1) * b]);
         }
     }
     result
@@ -131,14 +137,14 @@ fn pattern_block(
     columns: &[Vec<f32>],
     norms: &[f32],
     zeros: &[f32],
-    patterns: &[Vec<f64>],
+    patterns: &[&[f64]],
 ) -> Vec<u32> {
     let nt = norms.len();
     let b = chunk.len() / k;
     let mut scores = vec![0.0f32; b * nt];
     let mut images = Vec::with_capacity(patterns.len() * b);
-    let mut previous: Option<&Vec<f64>> = None;
-    for pattern in patterns {
+    let mut previous: Option<&[f64]> = None;
+    for &pattern in patterns {
         for (i, row) in scores.chunks_exact_mut(nt).enumerate() {
             let q = &chunk[i * k..(i + 1) * k];
             match previous {
@@ -160,6 +166,23 @@ fn pattern_block(
         previous = Some(pattern);
     }
     images
+}
+
+/// The rank in the reflected Gray code of the number whose bit j is set where `pattern[j]` < 0
+/// (the first 64 coordinates).
+fn gray_rank(pattern: &[f64]) -> u64 {
+    let code = pattern
+        .iter()
+        .take(64)
+        .enumerate()
+        .filter(|(_, w)| **w < 0.0)
+        .fold(0u64, |c, (j, _)| c | (1 << j));
+    let (mut rank, mut shifted) = (code, code >> 1);
+    while shifted != 0 {
+        rank ^= shifted;
+        shifted >>= 1;
+    }
+    rank
 }
 
 /// row += a · column, element by element.
@@ -284,6 +307,23 @@ mod tests {
             let dense = nearest_dense(&queries.flipped(w), &kept);
             let same = dense.iter().zip(images).filter(|(a, b)| a == b).count();
             assert!(same >= 68, "left out: {same} of 70");
+        }
+    }
+
+    #[test]
+    fn patterns_in_gray_order_differ_from_the_one_before_in_one_sign() {
+        let patterns: Vec<Vec<f64>> = (0..16u32)
+            .map(|bits| {
+                (0..4)
+                    .map(|j| if bits & (1 << j) != 0 { -1.0 } else { 1.0 })
+                    .collect()
+            })
+            .collect();
+        let mut order: Vec<&Vec<f64>> = patterns.iter().collect();
+        order.sort_by_key(|p| gray_rank(p));
+        for w in order.windows(2) {
+            let changed = w[0].iter().zip(w[1]).filter(|(a, b)| a != b).count();
+            assert_eq!(changed, 1, "{:?} → {:?}", w[0], w[1]);
         }
     }
 
