@@ -5,7 +5,6 @@
 //! 2-manifold, so the tree prunes well even in 20–60 dimensions.
 
 use std::cmp::Ordering;
-
 use std::ops::{Add, Sub};
 
 /// Targets per leaf.

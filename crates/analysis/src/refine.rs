@@ -108,24 +108,22 @@ pub fn refine_map_to(
             if involution {
                 nearest_involution(&mut c, k);
             }
-            let queries = match (&sample, last) {
-                (Some(s), false) => bx.subset(s),
-                _ => bx.clone(),
+            // The vertices mapped this round: the sample's, or every vertex in the last one.
+            let mapped = sample.as_deref().filter(|_| !last);
+            let moved = match mapped {
+                Some(s) => bx.subset(s).transformed(&c),
+                None => bx.transformed(&c),
             };
-            let moved = queries.transformed(&c);
             let images = match (extra, &by_joined) {
-                (Some((ex, _)), Some(target)) => {
-                    let ex = match (&sample, last) {
-                        (Some(s), false) => ex.subset(s),
-                        _ => ex.clone(),
-                    };
-                    nearest_dense(&moved.joined(&ex), target)
-                }
+                (Some((ex, _)), Some(target)) => match mapped {
+                    Some(s) => nearest_dense(&moved.joined(&ex.subset(s)), target),
+                    None => nearest_dense(&moved.joined(ex), target),
+                },
                 _ => nearest_dense(&moved, &by),
             };
-            match (&sample, last) {
-                (Some(s), false) => s.iter().zip(images).for_each(|(&p, q)| map[p] = q),
-                _ => map = images,
+            match mapped {
+                Some(s) => s.iter().zip(images).for_each(|(&p, q)| map[p] = q),
+                None => map = images,
             }
         }
         if k >= kmax {
