@@ -1,8 +1,28 @@
 //! isoscope: spectral shape analysis of triangle meshes from all-pairs geodesic distances.
 //!
-//! This facade re-exports the stage crates; its `tests/` hold the cross-crate integration tests.
+//! This crate is the pipeline every front end calls (the CLI, the viewer, the Python package):
+//! a [`Shape`] holds a mesh and computes its distances ([`distances`], on the engine of
+//! [`DistanceOptions`]) and spectrum on first need; the analyses ([`symmetry`], [`correspond`],
+//! [`stable`], [`evaluate`]) take shapes. The stage crates are re-exported for what lies below.
 
+pub mod analyses;
+pub mod distances;
+pub mod engine;
+pub mod error;
+pub mod shape;
+
+pub use isoscope_analysis as analysis;
 pub use isoscope_geodesic as geodesic;
 pub use isoscope_gpu as gpu;
 pub use isoscope_mesh as mesh;
 pub use isoscope_spectral as spectral;
+
+pub use analyses::{Evaluation, Truth, correspond, evaluate, stable, symmetry};
+pub use distances::{Sources, all_pairs, distance_rows};
+pub use engine::{Backend, DistanceEngine, DistanceOptions, GpuKernelChoice};
+pub use error::{Error, Result};
+pub use isoscope_analysis::{
+    AnalysisError, Control, Correspondence, CorrespondenceOptions, SearchOptions, StableOptions,
+    StableRegions, SymmetryMap, SymmetryOptions, Unattended,
+};
+pub use shape::{DEFAULT_K, Distances, Shape, spectrum_of};

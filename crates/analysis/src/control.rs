@@ -7,6 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub trait Control: Sync {
     /// A stage named as in [`crate::stages::Stages`] begins.
     fn stage(&self, _name: &str) {}
+    /// The stage that just began has `total` steps (rows of a distance matrix, say).
+    fn steps(&self, _total: u64) {}
+    /// `done` more steps of the current stage are finished (called from worker threads).
+    fn advance(&self, _done: u64) {}
     /// Whether the caller asked the analysis to stop.
     fn cancelled(&self) -> bool {
         false

@@ -67,6 +67,7 @@ use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
 use crate::embedding::Embedding;
+use crate::error::{AnalysisError, check_inputs};
 use crate::local_refine::LocalRefiner;
 use crate::mirror;
 use crate::nearest::{nearest_dense, nearest_under_patterns};
@@ -75,7 +76,7 @@ use crate::refine::{
     Also, Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
 };
 use crate::stages::Stages;
-use crate::symmetry::{SymmetryMap, SymmetryOptions, symmetry_map};
+use crate::symmetry::{SymmetryMap, SymmetryOptions, symmetry_checked};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
 /// Weight of an orientation's indecision, 1 − |2f − 1| with f the fraction of X's area whose
@@ -220,16 +221,30 @@ fn match_eigenvectors(x: &Spectrum, y: &Spectrum, k0: usize) -> Spectrum {
     }
 }
 
-/// The correspondence from X to Y (module doc).
-pub fn correspond(x: Shape<'_>, y: Shape<'_>, options: CorrespondenceOptions) -> Correspondence {
-    match correspond_with(x, y, options, &Unattended) {
-        Ok(c) => c,
-        Err(Cancelled) => unreachable!("an unattended correspondence is never cancelled"),
-    }
+/// The correspondence from X to Y (module doc); an error when a shape's distances, spectrum
+/// and mesh disagree in size.
+pub fn correspond(
+    x: Shape<'_>,
+    y: Shape<'_>,
+    options: CorrespondenceOptions,
+) -> Result<Correspondence, AnalysisError> {
+    correspond_with(x, y, options, &Unattended)
 }
 
 /// [`correspond`] reporting each stage to `control` and stopping between stages when it asks.
 pub fn correspond_with(
+    x: Shape<'_>,
+    y: Shape<'_>,
+    options: CorrespondenceOptions,
+    control: &dyn Control,
+) -> Result<Correspondence, AnalysisError> {
+    check_inputs("X", x.distances, x.spectrum, x.surface, Some(x.area))?;
+    check_inputs("Y", y.distances, y.spectrum, y.surface, Some(y.area))?;
+    Ok(correspond_checked(x, y, options, control)?)
+}
+
+/// [`correspond_with`] on inputs checked already.
+fn correspond_checked(
     x: Shape<'_>,
     y: Shape<'_>,
     options: CorrespondenceOptions,
@@ -346,7 +361,10 @@ pub fn correspond_with(
                 mirror::plausible(s.distortion, &s.map, reverses)
             };
             let symmetry_of = |d: &[f32], s: &Spectrum, mesh, cell: Option<&OnceLock<_>>| {
-                let compute = || symmetry_map(d, s, mesh, SymmetryOptions::for_mirror());
+                let compute = || {
+                    symmetry_checked(d, s, mesh, SymmetryOptions::for_mirror(), &Unattended)
+                        .unwrap_or_else(|_| unreachable!("an unattended search is never cancelled"))
+                };
                 match cell {
                     Some(c) => c.get_or_init(compute).clone(),
                     None => compute(),

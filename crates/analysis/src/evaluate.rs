@@ -3,6 +3,8 @@
 //! benchmarks report it; a map that is the symmetric flip of the truth (left ↔ right) can be
 //! forgiven and is then counted.
 
+use crate::error::{AnalysisError, check_ids};
+
 /// Errors of one map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapError {
@@ -28,8 +30,24 @@ pub fn map_error(
     map: &[u32],
     truth: &[u32],
     symmetry: Option<&[u32]>,
-) -> MapError {
-    assert_eq!(map.len(), truth.len(), "map and truth of different length");
+) -> Result<MapError, AnalysisError> {
+    if map.len() != truth.len() {
+        return Err(AnalysisError::Input(format!(
+            "a map of {} vertices and a truth of {}",
+            map.len(),
+            truth.len()
+        )));
+    }
+    check_ids("the truth", truth, n_y)?;
+    if let Some(s) = symmetry {
+        if s.len() != n_y {
+            return Err(AnalysisError::Input(format!(
+                "a symmetry of {} vertices for a shape of {n_y}",
+                s.len()
+            )));
+        }
+        check_ids("the symmetry", s, n_y)?;
+    }
     let points: Vec<u32> = (0..map.len() as u32).collect();
     let flipped: Option<Vec<u32>> =
         symmetry.map(|s| truth.iter().map(|&t| s[t as usize]).collect());
@@ -48,12 +66,35 @@ pub fn map_error_at(
     points: &[u32],
     truth: &[u32],
     flipped_truth: Option<&[u32]>,
-) -> MapError {
-    assert_eq!(
-        points.len(),
-        truth.len(),
-        "points and truth of different length"
-    );
+) -> Result<MapError, AnalysisError> {
+    if d_y.len() != n_y * n_y {
+        return Err(AnalysisError::Input(format!(
+            "{} distances for a target of {n_y} vertices ({n_y}² needed)",
+            d_y.len()
+        )));
+    }
+    if !(area_y.is_finite() && area_y > 0.0) {
+        return Err(AnalysisError::Input(format!(
+            "target surface area {area_y}"
+        )));
+    }
+    for (what, list) in [
+        ("the truth", Some(truth)),
+        ("the flipped truth", flipped_truth),
+    ] {
+        if let Some(list) = list {
+            if list.len() != points.len() {
+                return Err(AnalysisError::Input(format!(
+                    "{} points and {} entries in {what}",
+                    points.len(),
+                    list.len()
+                )));
+            }
+            check_ids(what, list, n_y)?;
+        }
+    }
+    check_ids("the map", map, n_y)?;
+    check_ids("the points", points, map.len())?;
     let scale = area_y.sqrt();
     let errors = |t: &[u32]| -> Vec<f64> {
         points
@@ -66,7 +107,6 @@ pub fn map_error_at(
     let mut per_point = errors(truth);
     let mut flipped = false;
     if let Some(ft) = flipped_truth {
-        assert_eq!(ft.len(), points.len(), "flipped truth of different length");
         let alt = errors(ft);
         if mean_of(&alt) < mean_of(&per_point) {
             per_point = alt;
@@ -79,13 +119,13 @@ pub fn map_error_at(
         .map(|i| i as f64 / 100.0)
         .map(|t| (t, share(t)))
         .collect();
-    MapError {
+    Ok(MapError {
         mean: mean_of(&per_point),
         within_quarter: share(0.25),
         curve,
         flipped,
         per_point,
-    }
+    })
 }
 
 /// ROC AUC of `scores` as a detector of `positive`: the probability that a positive item scores
@@ -129,15 +169,15 @@ mod tests {
             .collect();
         let truth = [0u32, 1, 2, 3];
         let sym = [3u32, 2, 1, 0];
-        let e = map_error(&d, n, 1.0, &truth, &truth, Some(&sym));
+        let e = map_error(&d, n, 1.0, &truth, &truth, Some(&sym)).unwrap();
         assert_eq!((e.mean, e.flipped), (0.0, false));
-        let e = map_error(&d, n, 1.0, &sym, &truth, Some(&sym));
+        let e = map_error(&d, n, 1.0, &sym, &truth, Some(&sym)).unwrap();
         assert_eq!((e.mean, e.flipped), (0.0, true));
-        let e = map_error(&d, n, 1.0, &sym, &truth, None);
+        let e = map_error(&d, n, 1.0, &sym, &truth, None).unwrap();
         assert_eq!(e.mean, 2.0);
         assert_eq!(e.within_quarter, 0.0);
         // Area 4: errors are divided by √4.
-        let e = map_error(&d, n, 4.0, &[1, 1, 2, 3], &truth, None);
+        let e = map_error(&d, n, 4.0, &[1, 1, 2, 3], &truth, None).unwrap();
         assert_eq!(e.per_point, vec![0.5, 0.0, 0.0, 0.0]);
         assert_eq!(e.curve.len(), 26);
     }

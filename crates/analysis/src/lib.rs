@@ -14,6 +14,7 @@ pub mod coverage;
 pub mod distance_refine;
 pub mod distortion;
 pub mod embedding;
+pub mod error;
 pub mod evaluate;
 pub mod kd_tree;
 pub mod local_refine;
@@ -33,6 +34,7 @@ pub use correspondence::{
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
+pub use error::AnalysisError;
 pub use evaluate::{MapError, map_error, map_error_at, roc_auc};
 pub use local_refine::{LocalRefineOptions, refine_locally};
 pub use orientation::Orientation;

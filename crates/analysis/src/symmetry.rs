@@ -63,6 +63,7 @@ use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, pattern_groups, sample_pairs, sampled_vertices,
 };
 use crate::embedding::Embedding;
+use crate::error::{AnalysisError, check_inputs};
 use crate::local_refine::refine_locally;
 use crate::nearest::{nearest_dense, nearest_under_patterns};
 use crate::orientation::Orientation;
@@ -166,15 +167,24 @@ pub fn symmetry_map(
     spectrum: &Spectrum,
     surface: Option<&TriMesh>,
     options: SymmetryOptions,
-) -> SymmetryMap {
-    match symmetry_map_with(d, spectrum, surface, options, &Unattended) {
-        Ok(s) => s,
-        Err(Cancelled) => unreachable!("an unattended symmetry search is never cancelled"),
-    }
+) -> Result<SymmetryMap, AnalysisError> {
+    symmetry_map_with(d, spectrum, surface, options, &Unattended)
 }
 
 /// [`symmetry_map`] reporting each search to `control` and stopping between them when it asks.
 pub fn symmetry_map_with(
+    d: &[f32],
+    spectrum: &Spectrum,
+    surface: Option<&TriMesh>,
+    options: SymmetryOptions,
+    control: &dyn Control,
+) -> Result<SymmetryMap, AnalysisError> {
+    check_inputs("the shape", d, spectrum, surface, None)?;
+    Ok(symmetry_checked(d, spectrum, surface, options, control)?)
+}
+
+/// [`symmetry_map_with`] on inputs checked already.
+pub(crate) fn symmetry_checked(
     d: &[f32],
     spectrum: &Spectrum,
     surface: Option<&TriMesh>,

@@ -63,7 +63,8 @@ fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
         shape(&dx, &sx, &x.mesh),
         shape(&dy, &sy, &y),
         CorrespondenceOptions::default(),
-    );
+    )
+    .unwrap();
     // Truth: vertex p of X is vertex perm[p] of Y; Y's mirror: perm ∘ mirror ∘ perm⁻¹.
     let mut inverse = vec![0u32; n];
     for (old, &new) in perm.iter().enumerate() {
@@ -72,7 +73,7 @@ fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
     let sym_y: Vec<u32> = (0..n)
         .map(|q| perm[y0.symmetry[inverse[q] as usize] as usize])
         .collect();
-    let err = map_error(&dy, n, y.total_area(), &c.map, &perm, Some(&sym_y));
+    let err = map_error(&dy, n, y.total_area(), &c.map, &perm, Some(&sym_y)).unwrap();
     eprintln!(
         "creature pose 0 → 1 ({n} v, Y shuffled): mean error {:.4} (flipped: {}), {:.1} % within 0.25, distortion {:.4}, C_XY {:.3}",
         err.mean,
@@ -84,7 +85,7 @@ fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
     assert!(err.mean <= 0.02, "mean error {}", err.mean);
     // With the meshes, the orientation tells the map from its mirror image: no flip.
     assert!(!err.flipped, "the map came out mirrored");
-    let counted = map_error(&dy, n, y.total_area(), &c.map, &perm, None);
+    let counted = map_error(&dy, n, y.total_area(), &c.map, &perm, None).unwrap();
     assert!(
         counted.mean <= 0.02,
         "mean error, flips counted {}",
@@ -98,7 +99,8 @@ fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
         shape(&dx, &sx, &x.mesh),
         shape(&dy0, &sy0, &y0.mesh),
         CorrespondenceOptions::default(),
-    );
+    )
+    .unwrap();
     let same = (0..n)
         .filter(|&p| c.map[p] == perm[c0.map[p] as usize])
         .count();
@@ -110,7 +112,7 @@ fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
 
 #[test]
 fn a_cancelled_correspondence_stops_between_stages() {
-    use isoscope_analysis::{Cancelled, Control, correspond_with};
+    use isoscope_analysis::{AnalysisError, Control, correspond_with};
     use std::sync::Mutex;
     /// Records the stages and cancels once the search has begun.
     struct CancelAfterSearch(Mutex<Vec<String>>);
@@ -134,7 +136,7 @@ fn a_cancelled_correspondence_stops_between_stages() {
         CorrespondenceOptions::default(),
         &control,
     );
-    assert_eq!(c, Err(Cancelled));
+    assert_eq!(c, Err(AnalysisError::Cancelled));
     assert_eq!(*control.0.lock().unwrap(), ["ball areas", "search"]);
     // Not cancelled, the same call finishes and reports every stage it ran.
     let c = correspond_with(
@@ -145,4 +147,39 @@ fn a_cancelled_correspondence_stops_between_stages() {
     )
     .unwrap();
     assert!(c.stages.total("search") > 0.0);
+}
+
+#[test]
+fn inputs_that_disagree_in_size_are_errors_not_panics() {
+    use isoscope_analysis::{AnalysisError, map_error_at};
+    let x = shapes::creature_with_vertices(400, 0.0);
+    let n = x.mesh.vertex_count();
+    let dx = distances(&x.mesh);
+    let sx = spectrum(&dx, n);
+    let short = &dx[..dx.len() - 1];
+    let bad = correspond(
+        shape(short, &sx, &x.mesh),
+        shape(&dx, &sx, &x.mesh),
+        CorrespondenceOptions::default(),
+    );
+    match bad {
+        Err(AnalysisError::Input(m)) => assert!(m.starts_with("X:"), "{m}"),
+        other => panic!("{other:?}"),
+    }
+    let other = shapes::creature_with_vertices(900, 0.0);
+    let bad = correspond(
+        shape(&dx, &sx, &x.mesh),
+        shape(&dx, &sx, &other.mesh),
+        CorrespondenceOptions::default(),
+    );
+    assert!(matches!(bad, Err(AnalysisError::Input(m)) if m.contains("Y: a mesh of")));
+    let map: Vec<u32> = (0..n as u32).collect();
+    let points = [0u32, 1, 2];
+    let area = x.mesh.total_area();
+    let out_of_range = [0u32, 1, n as u32];
+    let e = map_error_at(&dx, n, area, &map, &points, &out_of_range, None);
+    assert!(matches!(e, Err(AnalysisError::Input(m)) if m.contains("out of range")));
+    let e = map_error_at(&dx, n, area, &map, &points, &[0, 1], None);
+    assert!(matches!(e, Err(AnalysisError::Input(m)) if m.contains("3 points and 2")));
+    assert!(map_error_at(&dx, n, area, &map, &points, &points, None).is_ok());
 }

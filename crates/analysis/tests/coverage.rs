@@ -34,7 +34,7 @@ fn a_quarter_doubled_onto_its_twin_is_moved_back_to_the_bare_part() {
         .collect();
     let bare = uncovered(&dy, n, &start, radius).len();
     let area = y.mesh.total_area();
-    let before = map_error(&dy, n, area, &start, &truth, Some(&y.symmetry));
+    let before = map_error(&dy, n, area, &start, &truth, Some(&y.symmetry)).unwrap();
     let filled = fill_uncovered(&dx, n, &dy, n, &start, options).expect("a bare quarter");
     // Sharpened as the correspondence does after filling: tethered to the filled images.
     let tethered = LocalRefineOptions {
@@ -42,7 +42,7 @@ fn a_quarter_doubled_onto_its_twin_is_moved_back_to_the_bare_part() {
         ..Default::default()
     };
     let filled = refine_locally(&dx, n, &dy, n, filled, tethered);
-    let after = map_error(&dy, n, area, &filled, &truth, Some(&y.symmetry));
+    let after = map_error(&dy, n, area, &filled, &truth, Some(&y.symmetry)).unwrap();
     let left = uncovered(&dy, n, &filled, radius).len();
     eprintln!(
         "creature 0 → 1, {} of {n} vertices on their twins: {bare} of Y uncovered → {left}, mean error {:.4} → {:.4} ({:.1} % → {:.1} % within 0.25)",

@@ -22,9 +22,9 @@ fn a_quarter_sent_to_its_mirror_twin_is_mapped_back() {
         .collect();
     let truth: Vec<u32> = (0..n as u32).collect();
     let area = y.mesh.total_area();
-    let before = map_error(&dy, n, area, &start, &truth, Some(&y.symmetry));
+    let before = map_error(&dy, n, area, &start, &truth, Some(&y.symmetry)).unwrap();
     let refined = refine_by_distances(&dx, n, &dy, n, start, DistanceRefineOptions::default());
-    let after = map_error(&dy, n, area, &refined, &truth, Some(&y.symmetry));
+    let after = map_error(&dy, n, area, &refined, &truth, Some(&y.symmetry)).unwrap();
     eprintln!(
         "creature 0 → 1, {} of {n} vertices mirrored: mean error {:.4} → {:.4} ({:.1} % → {:.1} % within 0.25)",
         wrong.iter().filter(|&&w| w).count(),
@@ -68,7 +68,7 @@ fn a_symmetry_left_in_place_on_a_quarter_is_completed() {
         .map(|p| if wrong[p] { p as u32 } else { x.symmetry[p] })
         .collect();
     let area = x.mesh.total_area();
-    let before = map_error(&d, n, area, &start, &x.symmetry, None);
+    let before = map_error(&d, n, area, &start, &x.symmetry, None).unwrap();
     // Everything moved by the anchors: by default vertices whose new image is near their first
     // one keep the first, and here the wrong first images (the vertex itself) lie near the
     // mirror plane, close to the right ones.
@@ -77,7 +77,7 @@ fn a_symmetry_left_in_place_on_a_quarter_is_completed() {
         ..Default::default()
     };
     let refined = refine_by_distances(&d, n, &d, n, start, options);
-    let after = map_error(&d, n, area, &refined, &x.symmetry, None);
+    let after = map_error(&d, n, area, &refined, &x.symmetry, None).unwrap();
     eprintln!(
         "creature symmetry, a quarter left in place: mean error {:.4} → {:.4}",
         before.mean, after.mean

@@ -40,9 +40,9 @@ fn a_locally_scrambled_map_is_sharpened_and_a_mirrored_one_stays_mirrored() {
     let options = LocalRefineOptions::default();
 
     let start = scrambled(&dy, n, &truth, radius);
-    let before = map_error(&dy, n, area, &start, &truth, None);
+    let before = map_error(&dy, n, area, &start, &truth, None).unwrap();
     let refined = refine_locally(&dx, n, &dy, n, start, options);
-    let after = map_error(&dy, n, area, &refined, &truth, None);
+    let after = map_error(&dy, n, area, &refined, &truth, None).unwrap();
     eprintln!(
         "creature 0 → 1 scrambled within {radius:.3}: mean error {:.4} → {:.4}",
         before.mean, after.mean
@@ -64,7 +64,7 @@ fn a_locally_scrambled_map_is_sharpened_and_a_mirrored_one_stays_mirrored() {
     let twin: Vec<u32> = truth.iter().map(|&q| y.symmetry[q as usize]).collect();
     let start = scrambled(&dy, n, &twin, radius);
     let refined = refine_locally(&dx, n, &dy, n, start, options);
-    let against_twin = map_error(&dy, n, area, &refined, &twin, None);
+    let against_twin = map_error(&dy, n, area, &refined, &twin, None).unwrap();
     assert!(
         against_twin.mean <= 0.02,
         "the mirrored map drifted from the twin: {}",

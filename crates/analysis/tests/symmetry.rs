@@ -28,7 +28,8 @@ fn finds_the_creatures_mirror_symmetry_in_rest_and_half_bent_poses() {
             &spectrum,
             Some(&shape.mesh),
             SymmetryOptions::for_symmetry(),
-        );
+        )
+        .unwrap();
         // shape.symmetry[v] is the vertex mirrored onto v: an involution, so also v's image.
         let err = map_error(
             d,
@@ -37,7 +38,8 @@ fn finds_the_creatures_mirror_symmetry_in_rest_and_half_bent_poses() {
             &sym.map,
             &shape.symmetry,
             None,
-        );
+        )
+        .unwrap();
         eprintln!(
             "creature pose {pose} ({n} v): symmetry map mean error {:.4}, {:.1} % within 0.25, distortion {:.4}, ε {:.4}, signs {:?}",
             err.mean,

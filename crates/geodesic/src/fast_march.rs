@@ -330,16 +330,39 @@ impl FimSolver {
         &self,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(DistanceMatrix, u64)> {
+        let done = self.marching_all_pairs_until(progress, &|| false)?;
+        Ok(done.expect("never stopped"))
+    }
+
+    /// [`FimSolver::marching_all_pairs`] in blocks of rows, asking `stop` between blocks (a
+    /// cancel button, Ctrl-C): None once it returned true. The same matrix, bit for bit: each
+    /// row is marched on its own whatever the blocks.
+    pub fn marching_all_pairs_until(
+        &self,
+        progress: &(dyn Fn(usize) + Sync),
+        stop: &dyn Fn() -> bool,
+    ) -> Result<Option<(DistanceMatrix, u64)>> {
         let n = self.n;
         let mut d = DistanceMatrix::zeros(n, n)?;
         if n == 0 {
-            return Ok((d, 0));
+            return Ok(Some((d, 0)));
         }
         let rank = self.sweep_ranks();
         let all: Vec<u32> = (0..n as u32).collect();
-        let accepted = self.marching_rows_reusing(&all, &rank, d.as_mut_slice(), progress);
+        // Enough rows per block to keep every worker busy, few enough to stop within ~0.1 s.
+        let block = (rayon::current_num_threads() * 32).max(64);
+        let mut accepted = 0;
+        for (sources, rows) in all
+            .chunks(block)
+            .zip(d.as_mut_slice().chunks_mut(block * n))
+        {
+            if stop() {
+                return Ok(None);
+            }
+            accepted += self.marching_rows_reusing(sources, &rank, rows, progress);
+        }
         mirror_by_rank(d.as_mut_slice(), n, &rank);
-        Ok((d, accepted))
+        Ok(Some((d, accepted)))
     }
 }
 
@@ -424,5 +447,19 @@ mod tests {
             let (again, _) = pool.install(|| fim.marching_all_pairs(&|_| {}).unwrap());
             assert!(again == d, "{threads} threads");
         }
+        // Asked to stop after the first block: no matrix, fewer rows marched.
+        let rows = std::sync::atomic::AtomicUsize::new(0);
+        let blocks = std::sync::atomic::AtomicUsize::new(0);
+        let stopped = fim
+            .marching_all_pairs_until(
+                &|k| {
+                    rows.fetch_add(k, std::sync::atomic::Ordering::Relaxed);
+                },
+                &|| blocks.fetch_add(1, std::sync::atomic::Ordering::Relaxed) == 1,
+            )
+            .unwrap();
+        assert!(stopped.is_none());
+        let marched = rows.into_inner();
+        assert!(marched > 0 && marched < n, "{marched} rows of {n}");
     }
 }

@@ -1,0 +1,221 @@
+//! [`Shape`]: a mesh with what the analyses need of it — its all-pairs geodesic distances, its
+//! spectrum and its symmetry map for the orientation repair — each computed on first need and
+//! kept, so every front end (CLI, viewer, Python) runs the same chain the same way.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+
+use isoscope_analysis::{Control, SymmetryMap};
+use isoscope_geodesic::{DistanceMatrix, MappedMatrix};
+use isoscope_mesh::{LoadedMesh, RepairOptions, Topology, TriMesh};
+use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+
+use crate::error::{Error, Result};
+
+/// Eigenpairs per shape unless asked otherwise (the correspondence grows its basis up to this).
+pub const DEFAULT_K: usize = 20;
+
+/// An all-pairs distance matrix held in memory or memory-mapped from a `.npy` file.
+#[derive(Debug)]
+pub enum Distances {
+    /// In memory.
+    Owned(DistanceMatrix),
+    /// Mapped from a file (a cache), read in place.
+    Mapped(MappedMatrix),
+}
+
+impl Distances {
+    /// The row-major entries.
+    pub fn as_slice(&self) -> &[f32] {
+        match self {
+            Distances::Owned(d) => d.as_slice(),
+            Distances::Mapped(m) => m.as_slice(),
+        }
+    }
+
+    /// (rows, columns).
+    pub fn dims(&self) -> (usize, usize) {
+        match self {
+            Distances::Owned(d) => (d.rows(), d.cols()),
+            Distances::Mapped(m) => (m.rows(), m.cols()),
+        }
+    }
+}
+
+/// A mesh with its lazily computed distances, spectrum and symmetry map.
+#[derive(Debug)]
+pub struct Shape {
+    /// A name for messages (the file path, or what the caller gave).
+    pub name: String,
+    /// The file it was read from, if any.
+    pub path: Option<PathBuf>,
+    /// The mesh (validated and repaired).
+    pub mesh: TriMesh,
+    /// Its connectivity.
+    pub topology: Topology,
+    distances: OnceLock<Distances>,
+    spectrum: Mutex<Option<Arc<Spectrum>>>,
+    symmetry: OnceLock<SymmetryMap>,
+}
+
+impl Shape {
+    /// Reads, validates and repairs a mesh file or a `builtin:NAME[:RES[:POSE]]` shape.
+    pub fn load(path: &Path, repair: &RepairOptions) -> Result<Shape> {
+        Ok(Shape::from_loaded(isoscope_mesh::load_argument(
+            path, repair,
+        )?))
+    }
+
+    /// A loaded mesh, named after its path.
+    pub fn from_loaded(m: LoadedMesh) -> Shape {
+        Shape {
+            name: m.path.display().to_string(),
+            path: Some(m.path),
+            mesh: m.mesh,
+            topology: m.topology,
+            distances: OnceLock::new(),
+            spectrum: Mutex::new(None),
+            symmetry: OnceLock::new(),
+        }
+    }
+
+    /// A mesh built in memory (already validated: `TriMesh` and `Topology` checked by the caller
+    /// or by [`isoscope_mesh::repair`]).
+    pub fn from_mesh(name: impl Into<String>, mesh: TriMesh) -> Shape {
+        let topology = Topology::build(&mesh);
+        Shape {
+            name: name.into(),
+            path: None,
+            mesh,
+            topology,
+            distances: OnceLock::new(),
+            spectrum: Mutex::new(None),
+            symmetry: OnceLock::new(),
+        }
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.mesh.vertex_count()
+    }
+
+    /// Total surface area.
+    pub fn area(&self) -> f64 {
+        self.mesh.total_area()
+    }
+
+    /// Gives the shape its distance matrix (checked n×n); an error if it has one already.
+    pub fn set_distances(&self, d: Distances) -> Result<()> {
+        let n = self.vertex_count();
+        let (r, c) = d.dims();
+        if (r, c) != (n, n) {
+            return Err(Error::Invalid(format!(
+                "{}: a {r}×{c} distance matrix for a mesh of {n} vertices",
+                self.name
+            )));
+        }
+        self.distances
+            .set(d)
+            .map_err(|_| Error::Invalid(format!("{}: distances given twice", self.name)))
+    }
+
+    /// Reads the distance matrix from a `.npy` file (`map`: memory-mapped instead of read).
+    pub fn read_distances(&self, path: &Path, map: bool) -> Result<()> {
+        let d = if map {
+            Distances::Mapped(MappedMatrix::open(path)?)
+        } else {
+            Distances::Owned(DistanceMatrix::read_npy(path)?)
+        };
+        let n = self.vertex_count();
+        let (r, c) = d.dims();
+        if (r, c) != (n, n) {
+            return Err(Error::Invalid(format!(
+                "{}: a {r}×{c} matrix for a mesh of {n} vertices",
+                path.display()
+            )));
+        }
+        self.set_distances(d)
+    }
+
+    /// The distances if known, without computing them.
+    pub fn distances_if_known(&self) -> Option<&Distances> {
+        self.distances.get()
+    }
+
+    /// The all-pairs distances, computed on first need ([`crate::distances::all_pairs`]).
+    pub fn distances(&self, control: &dyn Control) -> Result<&Distances> {
+        if let Some(d) = self.distances.get() {
+            return Ok(d);
+        }
+        let d = crate::distances::all_pairs(&self.mesh, &self.topology, control)?;
+        // Another thread may have set it meanwhile: either matrix is the same.
+        let _ = self.distances.set(Distances::Owned(d));
+        Ok(self.distances.get().expect("just set"))
+    }
+
+    /// Gives the shape a spectrum computed elsewhere (checked: n entries per eigenvector).
+    pub fn set_spectrum(&self, s: Spectrum) -> Result<()> {
+        if s.n != self.vertex_count() {
+            return Err(Error::Invalid(format!(
+                "{}: a spectrum of order {} for a mesh of {} vertices",
+                self.name,
+                s.n,
+                self.vertex_count()
+            )));
+        }
+        *self.spectrum.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(s));
+        Ok(())
+    }
+
+    /// The top-`k` eigenpairs of the raw D_g (|λ| descending), computed on first need (and again
+    /// when a different `k` is asked for).
+    pub fn spectrum(&self, k: usize, control: &dyn Control) -> Result<Arc<Spectrum>> {
+        if let Some(s) = self.cached_spectrum(k) {
+            return Ok(s);
+        }
+        let d = self.distances(control)?;
+        control.check()?;
+        control.stage("eigenpairs of D_g");
+        let s = Arc::new(spectrum_of(
+            d.as_slice(),
+            self.vertex_count(),
+            k,
+            &self.name,
+        )?);
+        *self.spectrum.lock().unwrap_or_else(|p| p.into_inner()) = Some(s.clone());
+        Ok(s)
+    }
+
+    fn cached_spectrum(&self, k: usize) -> Option<Arc<Spectrum>> {
+        let held = self.spectrum.lock().unwrap_or_else(|p| p.into_inner());
+        held.as_ref().filter(|s| s.values.len() == k).cloned()
+    }
+
+    /// The shape as the analyses take it, with `spectrum` (distances computed if needed).
+    pub fn as_analysed<'a>(
+        &'a self,
+        spectrum: &'a Spectrum,
+        control: &dyn Control,
+    ) -> Result<isoscope_analysis::Shape<'a>> {
+        Ok(isoscope_analysis::Shape {
+            distances: self.distances(control)?.as_slice(),
+            spectrum,
+            area: self.area(),
+            surface: Some(&self.mesh),
+            symmetry: Some(&self.symmetry),
+        })
+    }
+}
+
+/// Top-`k` eigenpairs of the raw kernel of the n×n matrix `d` (read in place); `what` names the
+/// shape in errors.
+pub fn spectrum_of(d: &[f32], n: usize, k: usize, what: &str) -> Result<Spectrum> {
+    if k == 0 || k > n {
+        return Err(Error::Invalid(format!(
+            "{what}: k = {k} eigenpairs, between 1 and {n}"
+        )));
+    }
+    let op = DistanceOperator::new(d, n, Kernel::Raw)
+        .map_err(|e| Error::Invalid(format!("{what}: {e}")))?;
+    Ok(top_k(&op, k, 1e-10)?)
+}
