@@ -22,6 +22,8 @@ pub enum Distances {
     Owned(DistanceMatrix),
     /// Mapped from a file (a cache), read in place.
     Mapped(MappedMatrix),
+    /// Shared with the caller (the viewer keeps its matrices for its own use).
+    Shared(Arc<DistanceMatrix>),
 }
 
 impl Distances {
@@ -30,6 +32,7 @@ impl Distances {
         match self {
             Distances::Owned(d) => d.as_slice(),
             Distances::Mapped(m) => m.as_slice(),
+            Distances::Shared(d) => d.as_slice(),
         }
     }
 
@@ -38,6 +41,7 @@ impl Distances {
         match self {
             Distances::Owned(d) => (d.rows(), d.cols()),
             Distances::Mapped(m) => (m.rows(), m.cols()),
+            Distances::Shared(d) => (d.rows(), d.cols()),
         }
     }
 }
@@ -83,6 +87,11 @@ impl Shape {
     /// or by [`isoscope_mesh::repair`]).
     pub fn from_mesh(name: impl Into<String>, mesh: TriMesh) -> Shape {
         let topology = Topology::build(&mesh);
+        Shape::from_parts(name, mesh, topology)
+    }
+
+    /// A mesh with its connectivity built already.
+    pub fn from_parts(name: impl Into<String>, mesh: TriMesh, topology: Topology) -> Shape {
         Shape {
             name: name.into(),
             path: None,
@@ -154,7 +163,8 @@ impl Shape {
     }
 
     /// Gives the shape a spectrum computed elsewhere (checked: n entries per eigenvector).
-    pub fn set_spectrum(&self, s: Spectrum) -> Result<()> {
+    pub fn set_spectrum(&self, s: impl Into<Arc<Spectrum>>) -> Result<()> {
+        let s = s.into();
         if s.n != self.vertex_count() {
             return Err(Error::Invalid(format!(
                 "{}: a spectrum of order {} for a mesh of {} vertices",
@@ -163,7 +173,7 @@ impl Shape {
                 self.vertex_count()
             )));
         }
-        *self.spectrum.lock().unwrap_or_else(|p| p.into_inner()) = Some(Arc::new(s));
+        *self.spectrum.lock().unwrap_or_else(|p| p.into_inner()) = Some(s);
         Ok(())
     }
 

@@ -681,7 +681,8 @@ impl ViewerApp {
             &points,
             &truth,
             None,
-        );
+        )
+        .ok()?;
         let mut field = vec![f32::NAN; c.map.len()];
         for (&p, &v) in points.iter().zip(&e.per_point) {
             if let Some(f) = field.get_mut(p as usize) {

@@ -1,5 +1,5 @@
 //! The computations the viewer runs in the background, and what they send back: distance
-//! matrices (CPU FIM, cancellable between row blocks), spectra, symmetry maps, correspondences
+//! matrices (the pipeline's fast marching, cancellable between row blocks), spectra, symmetry maps, correspondences
 //! with stable regions, and single geodesic fields for a click.
 
 use std::sync::Arc;
@@ -7,13 +7,13 @@ use std::sync::mpsc::Sender;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope_analysis::{
-    Correspondence, CorrespondenceOptions, Shape, StableOptions, StableRegions, SymmetryMap,
-    SymmetryOptions, correspond_with, stable_regions, symmetry_map_with,
+use isoscope::{
+    AnalysisError, Correspondence, CorrespondenceOptions, Distances, StableRegions, SymmetryMap,
+    SymmetryOptions,
 };
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
+use isoscope_geodesic::DistanceMatrix;
 use isoscope_mesh::{Topology, TriMesh};
-use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+use isoscope_spectral::Spectrum;
 
 use crate::jobs::{Cancelled, Progress};
 
@@ -86,34 +86,31 @@ pub struct ShapeInput {
     pub spectrum: Option<Arc<Spectrum>>,
 }
 
-/// The symmetrised all-pairs matrix, refused up front when it does not fit, computed in row
-/// blocks so that a cancel takes effect within one block.
+/// The pipeline's error as the job reports it: a cancel as [`Cancelled`], the rest with context.
+fn lifted(e: isoscope::Error) -> anyhow::Error {
+    match e {
+        isoscope::Error::Cancelled | isoscope::Error::Analysis(AnalysisError::Cancelled) => {
+            Cancelled.into()
+        }
+        e => e.into(),
+    }
+}
+
+/// The all-pairs matrix as the CLI computes it ([`isoscope::all_pairs`]: fast marching with
+/// symmetric reuse), refused up front when it does not fit, cancelled between blocks of rows.
 pub fn distance_matrix(
     mesh: &TriMesh,
     topology: &Topology,
     progress: &Progress,
 ) -> Result<DistanceMatrix> {
-    let n = mesh.vertex_count();
-    let mut d = DistanceMatrix::zeros(n, n)?;
-    let solver = FimSolver::new(mesh, topology, FimOptions::default());
-    progress.stage("geodesic distances (CPU FIM)", n as u64);
-    let block = 512;
-    let all: Vec<u32> = (0..n as u32).collect();
-    for (b, sources) in all.chunks(block).enumerate() {
-        progress.check()?;
-        let rows = &mut d.as_mut_slice()[b * block * n..(b * block + sources.len()) * n];
-        solver.solve_rows_into(sources, rows, &|k| progress.advance(k as u64));
-    }
-    d.symmetrize();
-    Ok(d)
+    isoscope::all_pairs(mesh, topology, progress).map_err(lifted)
 }
 
-/// Top [`SPECTRUM_K`] eigenpairs of the raw D_g.
+/// Top [`SPECTRUM_K`] eigenpairs of the raw D_g, as the CLI computes them.
 pub fn spectrum(d: &DistanceMatrix, progress: &Progress) -> Result<Spectrum> {
     let n = d.rows();
     progress.stage("eigenpairs of D_g", 0);
-    let op = DistanceOperator::new(d.as_slice(), n, Kernel::Raw)?;
-    top_k(&op, SPECTRUM_K.min(n), 1e-10).context("eigensolver")
+    isoscope::spectrum_of(d.as_slice(), n, SPECTRUM_K.min(n), "the shape").map_err(lifted)
 }
 
 /// Distances and spectrum of a shape, computing (and sending) what is missing.
@@ -153,19 +150,30 @@ pub fn analyse(
     Ok((d, s))
 }
 
-/// The intrinsic symmetry map of a shape.
+/// The pipeline's shape for a job: the viewer's mesh with the distances and spectrum it holds.
+fn pipeline_shape(
+    shape: &ShapeInput,
+    d: Arc<DistanceMatrix>,
+    s: Arc<Spectrum>,
+) -> Result<isoscope::Shape> {
+    let p = isoscope::Shape::from_parts(
+        shape.name.clone(),
+        (*shape.mesh).clone(),
+        (*shape.topology).clone(),
+    );
+    p.set_distances(Distances::Shared(d)).map_err(lifted)?;
+    p.set_spectrum(s).map_err(lifted)?;
+    Ok(p)
+}
+
+/// The intrinsic symmetry map of a shape (what `isoscope symmetry` computes by default).
 pub fn symmetry(shape: &ShapeInput, progress: &Progress, tx: &Sender<Outcome>) -> Result<()> {
     let (d, s) = analyse(shape, progress, tx)?;
     progress.check()?;
     progress.stage("symmetry map", 0);
-    let map = symmetry_map_with(
-        d.as_slice(),
-        &s,
-        Some(&*shape.mesh),
-        SymmetryOptions::for_symmetry(),
-        progress,
-    )
-    .map_err(|_| Cancelled)?;
+    let p = pipeline_shape(shape, d, s)?;
+    let map = isoscope::symmetry(&p, SPECTRUM_K, SymmetryOptions::for_symmetry(), progress)
+        .map_err(lifted)?;
     let _ = tx.send(Outcome::Symmetry {
         shape: shape.index,
         map: Arc::new(map),
@@ -173,8 +181,9 @@ pub fn symmetry(shape: &ShapeInput, progress: &Progress, tx: &Sender<Outcome>) -
     Ok(())
 }
 
-/// The correspondence X → Y and its stable regions (the defaults of `isoscope stable`: ε from
-/// Y's spectrum, local distortion on rings of 0.1 √area(X)).
+/// The correspondence X → Y (what `isoscope correspond` computes by default) and its stable
+/// regions (the defaults of `isoscope stable`: ε from Y's spectrum, local distortion on rings
+/// of 0.1 √area(X)).
 pub fn correspondence(
     x: &ShapeInput,
     y: &ShapeInput,
@@ -185,34 +194,10 @@ pub fn correspondence(
     let (dy, sy) = analyse(y, progress, tx)?;
     progress.check()?;
     progress.stage("correspondence", 0);
-    let (ax, ay) = (x.mesh.total_area(), y.mesh.total_area());
-    let result = correspond_with(
-        Shape {
-            distances: dx.as_slice(),
-            spectrum: &sx,
-            area: ax,
-            surface: Some(&*x.mesh),
-            symmetry: None,
-        },
-        Shape {
-            distances: dy.as_slice(),
-            spectrum: &sy,
-            area: ay,
-            surface: Some(&*y.mesh),
-            symmetry: None,
-        },
-        CorrespondenceOptions::default(),
-        progress,
-    )
-    .map_err(|_| Cancelled)?;
-    let stable = stable_regions(
-        dx.as_slice(),
-        dy.as_slice(),
-        &sy,
-        &result.map,
-        &result.stability,
-        StableOptions::for_areas(ax, ay),
-    );
+    let (px, py) = (pipeline_shape(x, dx, sx)?, pipeline_shape(y, dy, sy)?);
+    let options = CorrespondenceOptions::default();
+    let result = isoscope::correspond(&px, &py, SPECTRUM_K, options, progress).map_err(lifted)?;
+    let stable = isoscope::stable(&px, &py, &result, SPECTRUM_K, None, progress).map_err(lifted)?;
     let _ = tx.send(Outcome::Correspondence {
         result: Arc::new(result),
         stable: Arc::new(stable),

@@ -63,6 +63,15 @@ impl isoscope_analysis::Control for Progress {
         Progress::stage(self, name, 0);
     }
 
+    fn steps(&self, total: u64) {
+        self.done.store(0, Ordering::Relaxed);
+        self.total.store(total, Ordering::Relaxed);
+    }
+
+    fn advance(&self, done: u64) {
+        Progress::advance(self, done);
+    }
+
     fn cancelled(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
     }

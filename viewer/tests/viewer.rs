@@ -92,7 +92,8 @@ fn correspondence_of_two_poses() {
         &c.map,
         &identity,
         Some(&mirror),
-    );
+    )
+    .unwrap();
     assert!(
         e.mean < 0.05,
         "pose-to-pose error {} (flip forgiven)",

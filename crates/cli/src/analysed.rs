@@ -1,75 +1,48 @@
-//! Loading a shape for the analyses: the mesh, its geodesic distance matrix (computed with the
-//! CPU FIM and symmetrised, with a progress bar, or read from a cached `D.npy`) and its spectrum.
+//! Loading a shape for the analyses through the pipeline ([`isoscope::Shape`]): the mesh, its
+//! distances (computed, or read from a cached `D.npy`) and its spectrum, each stage timed.
 
 use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope_geodesic::{DistanceMatrix, FimOptions, FimSolver};
-use isoscope_mesh::{LoadedMesh, RepairOptions, Topology, TriMesh};
-use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+use isoscope::Shape;
+use isoscope_mesh::RepairOptions;
+use isoscope_spectral::Spectrum;
 
 use crate::commands::UsageError;
-use crate::input;
+use crate::progress::BarControl;
 
-/// One side of a correspondence: the analysed mesh with its distances, spectrum and surface.
-pub fn shape_of(a: &Analysed) -> isoscope_analysis::Shape<'_> {
-    isoscope_analysis::Shape {
-        distances: a.distances.as_slice(),
-        spectrum: &a.spectrum,
-        area: a.mesh.mesh.total_area(),
-        surface: Some(&a.mesh.mesh),
-        symmetry: None,
-    }
-}
-
-/// A mesh with its distances and spectrum.
+/// A shape with its distances and spectrum computed.
 pub struct Analysed {
-    /// The mesh as loaded.
-    pub mesh: LoadedMesh,
-    /// Its symmetric all-pairs geodesic distance matrix.
-    pub distances: DistanceMatrix,
+    /// The shape (mesh, distances).
+    pub shape: Shape,
     /// Top-k eigenpairs of the raw D_g.
-    pub spectrum: Spectrum,
+    pub spectrum: Arc<Spectrum>,
     /// Seconds spent loading the mesh, on its distance matrix (computed or read) and on its
     /// spectrum.
     pub seconds: [f64; 3],
 }
 
-/// The distance matrix of `m`: read from `cached` (checked square and of m's size) or computed.
-pub fn distance_matrix(
-    m: &LoadedMesh,
-    cached: Option<&Path>,
-    quiet: bool,
-) -> Result<DistanceMatrix> {
-    let n = m.mesh.vertex_count();
-    if let Some(path) = cached {
-        let d = DistanceMatrix::read_npy(path)?;
-        if d.rows() != n || d.cols() != n {
-            return Err(UsageError(format!(
-                "{}: a {}×{} matrix for a mesh of {n} vertices",
-                path.display(),
-                d.rows(),
-                d.cols()
-            ))
-            .into());
-        }
-        return Ok(d);
-    }
-    compute_distance_matrix(&m.mesh, &m.topology, quiet)
+/// Loads a mesh argument (file or built-in shape) as a shape.
+pub fn load(arg: &Path, repair: &RepairOptions) -> Result<Shape> {
+    Ok(Shape::load(arg, repair)?)
 }
 
-/// The all-pairs matrix of a mesh by fast marching with symmetric reuse (the `fmm` backend of
-/// `isoscope distances`), checked against memory first, with a progress bar unless `quiet`.
-pub fn compute_distance_matrix(
-    mesh: &TriMesh,
-    topology: &Topology,
-    quiet: bool,
-) -> Result<DistanceMatrix> {
-    let solver = FimSolver::new(mesh, topology, FimOptions::default());
-    let pb = crate::progress::rows_bar(mesh.vertex_count() as u64, quiet);
-    let (d, _) = solver.marching_all_pairs(&|k| pb.inc(k as u64))?;
-    pb.finish_and_clear();
-    Ok(d)
+/// Gives `shape` its distances: read from `cached` (checked square and of its size) or computed,
+/// with a progress line unless `quiet`.
+pub fn ensure_distances(shape: &Shape, cached: Option<&Path>, quiet: bool) -> Result<()> {
+    if let Some(path) = cached {
+        shape
+            .read_distances(path, false)
+            .map_err(|e| UsageError(e.to_string()))?;
+        return Ok(());
+    }
+    let control = BarControl::new(quiet);
+    shape
+        .distances(&control)
+        .with_context(|| format!("distances of {}", shape.name))?;
+    Ok(())
 }
 
 /// Loads `arg`, its distances and `k` eigenpairs.
@@ -80,32 +53,25 @@ pub fn analyse(
     repair: &RepairOptions,
     quiet: bool,
 ) -> Result<Analysed> {
-    let t = std::time::Instant::now();
-    let mesh = input::load(arg, repair)?;
+    let t = Instant::now();
+    let shape = load(arg, repair)?;
     let loaded = t.elapsed().as_secs_f64();
-    let n = mesh.mesh.vertex_count();
+    let n = shape.vertex_count();
     if k == 0 || k > n {
         return Err(UsageError(format!("-k {k}: between 1 and {n} for {}", arg.display())).into());
     }
-    let t = std::time::Instant::now();
-    let distances = distance_matrix(&mesh, cached, quiet)?;
+    let t = Instant::now();
+    ensure_distances(&shape, cached, quiet)?;
     let measured = t.elapsed().as_secs_f64();
-    let t = std::time::Instant::now();
-    let spectrum = spectrum_of(distances.as_slice(), n, k, &arg.display().to_string())?;
+    let t = Instant::now();
+    let spectrum = shape
+        .spectrum(k, &isoscope::Unattended)
+        .with_context(|| format!("eigensolver on {}", arg.display()))?;
     let seconds = [loaded, measured, t.elapsed().as_secs_f64()];
     tracing::debug!(shape = %arg.display(), ?seconds, "load, distances, spectrum");
     Ok(Analysed {
-        mesh,
-        distances,
+        shape,
         spectrum,
         seconds,
     })
-}
-
-/// Top-`k` eigenpairs of the raw kernel of the n×n matrix `d` (read in place); `what` names
-/// the shape in errors.
-pub fn spectrum_of(d: &[f32], n: usize, k: usize, what: &str) -> Result<Spectrum> {
-    let op =
-        DistanceOperator::new(d, n, Kernel::Raw).map_err(|e| UsageError(format!("{what}: {e}")))?;
-    top_k(&op, k, 1e-10).with_context(|| format!("eigensolver on {what}"))
 }

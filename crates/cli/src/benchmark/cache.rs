@@ -45,7 +45,7 @@ pub fn cached_spectrum(
         None
     } else {
         let t = Instant::now();
-        crate::analysed::compute_distance_matrix(mesh, topology, true)
+        isoscope::all_pairs(mesh, topology, &isoscope::Unattended)
             .with_context(|| format!("distances of {what}"))?
             .write_npy(matrix)?;
         Some(t.elapsed().as_secs_f64())
@@ -61,7 +61,7 @@ pub fn cached_spectrum(
         ))
         .into());
     }
-    let spectrum = crate::analysed::spectrum_of(mapped.as_slice(), n, k.min(n), what)?;
+    let spectrum = isoscope::spectrum_of(mapped.as_slice(), n, k.min(n), what)?;
     Ok((spectrum, computed))
 }
 

@@ -161,7 +161,7 @@ fn run_pair(
             symmetry: Some(&s.symmetry),
         }
     }
-    let c = correspond(side(x, &dx), side(y, &dy), CorrespondenceOptions::default());
+    let c = correspond(side(x, &dx), side(y, &dy), CorrespondenceOptions::default())?;
     let (points, truth, flip) = if gt == "identity" {
         if x.n != y.n {
             return Err(UsageError(format!(
@@ -198,7 +198,7 @@ fn run_pair(
         (&c.stability, &stable),
         (x.area, y.area),
     );
-    let counted = map_error_at(dy.as_slice(), y.n, y.area, &c.map, &points, &truth, None);
+    let counted = map_error_at(dy.as_slice(), y.n, y.area, &c.map, &points, &truth, None)?;
     let forgiven = map_error_at(
         dy.as_slice(),
         y.n,
@@ -207,7 +207,7 @@ fn run_pair(
         &points,
         &truth,
         flip.as_deref(),
-    );
+    )?;
     Ok(Row {
         a: a.into(),
         b: b.into(),
@@ -245,10 +245,10 @@ fn run_symmetry(a: &str, shapes: &HashMap<String, Prepared>, data: &Path) -> Res
         &x.spectrum,
         Some(&x.mesh),
         SymmetryOptions::for_symmetry(),
-    );
+    )?;
     let points = read_ids(&gt_file(data, a, "vts"), x.n, None, true)?;
     let truth = read_ids(&gt_file(data, a, "sym.vts"), x.n, Some(points.len()), true)?;
-    let e = map_error_at(d.as_slice(), x.n, x.area, &s.map, &points, &truth, None);
+    let e = map_error_at(d.as_slice(), x.n, x.area, &s.map, &points, &truth, None)?;
     let curve: Vec<f64> = e.curve.iter().map(|p| p.1).collect();
     Ok(Row {
         a: a.into(),

@@ -5,14 +5,13 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
-use isoscope_analysis::{MapError, correspond, map_error_at};
+use isoscope_analysis::{MapError, map_error_at};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
-use crate::analysed::{analyse, distance_matrix};
-use crate::input;
+use crate::analysed::{analyse, ensure_distances, load};
 use isoscope_mesh::io::read_ids;
 
 /// Ground truth options shared by `correspond` and `evaluate`.
@@ -130,13 +129,13 @@ fn evaluate_map(
     truth: &TruthArgs,
     map: &[u32],
     nx: usize,
-    y: &isoscope_mesh::LoadedMesh,
+    y: &isoscope::Shape,
     dy: &[f32],
 ) -> Result<Option<MapError>> {
     let Some(gt) = &truth.gt else {
         return Ok(None);
     };
-    let ny = y.mesh.vertex_count();
+    let ny = y.vertex_count();
     let (points, targets, flipped) = if gt == "identity" {
         if nx != ny {
             return Err(
@@ -166,12 +165,12 @@ fn evaluate_map(
     Ok(Some(map_error_at(
         dy,
         ny,
-        y.mesh.total_area(),
+        y.area(),
         map,
         &points,
         &targets,
         flipped.as_deref(),
-    )))
+    )?))
 }
 
 fn print_evaluation(e: &MapError) {
@@ -206,13 +205,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .search
         .options(isoscope_analysis::SearchOptions::default())?;
     options.coverage.rounds = args.fill_rounds;
-    let c = correspond(
-        crate::analysed::shape_of(&x),
-        crate::analysed::shape_of(&y),
-        options,
-    );
-    let nx = x.mesh.mesh.vertex_count();
-    let evaluation = evaluate_map(&args.truth, &c.map, nx, &y.mesh, y.distances.as_slice())?;
+    let c = isoscope::correspond(&x.shape, &y.shape, args.k, options, &isoscope::Unattended)?;
+    let nx = x.shape.vertex_count();
+    let dy = y.shape.distances(&isoscope::Unattended)?.as_slice();
+    let evaluation = evaluate_map(&args.truth, &c.map, nx, &y.shape, dy)?;
     write_id_list(&args.output, &c.map)?;
     if let Some(path) = &args.fields {
         let opts = SaveOptions {
@@ -232,13 +228,13 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             },
             ..Default::default()
         };
-        isoscope_mesh::save(path, &x.mesh.mesh, &opts)?;
+        isoscope_mesh::save(path, &x.shape.mesh, &opts)?;
     }
     let report = Report {
-        x: x.mesh.path.display().to_string(),
-        y: y.mesh.path.display().to_string(),
+        x: x.shape.name.clone(),
+        y: y.shape.name.clone(),
         vertices_x: nx,
-        vertices_y: y.mesh.mesh.vertex_count(),
+        vertices_y: y.shape.vertex_count(),
         c_xy: c.c_xy,
         distortion: c.distortion,
         evaluation: evaluation.as_ref().map(Evaluation::from),
@@ -286,12 +282,13 @@ pub fn run_evaluate(args: EvaluateArgs, ctx: &Context) -> Result<()> {
         return Err(UsageError("evaluate needs --gt identity|A.vts,B.vts".into()).into());
     }
     let repair = args.repair.options();
-    let x = input::load(&args.x, &repair)?;
-    let y = input::load(&args.y, &repair)?;
-    let nx = x.mesh.vertex_count();
-    let map = read_ids(&args.map, y.mesh.vertex_count(), Some(nx), false)?;
-    let dy = distance_matrix(&y, args.distances_y.as_deref(), ctx.quiet || args.json)?;
-    let e = evaluate_map(&args.truth, &map, nx, &y, dy.as_slice())?.expect("--gt given");
+    let x = load(&args.x, &repair)?;
+    let y = load(&args.y, &repair)?;
+    let nx = x.vertex_count();
+    let map = read_ids(&args.map, y.vertex_count(), Some(nx), false)?;
+    ensure_distances(&y, args.distances_y.as_deref(), ctx.quiet || args.json)?;
+    let dy = y.distances(&isoscope::Unattended)?.as_slice();
+    let e = evaluate_map(&args.truth, &map, nx, &y, dy)?.expect("--gt given");
     if args.json {
         println!("{}", serde_json::to_string_pretty(&Evaluation::from(&e))?);
     } else {

@@ -7,16 +7,14 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope_analysis::{
-    CorrespondenceOptions, Shape, SymmetryOptions, correspond, map_error, symmetry_map,
-};
-use isoscope_geodesic::DistanceMatrix;
+use isoscope::{CorrespondenceOptions, DEFAULT_K, Shape, SymmetryOptions, Unattended};
+use isoscope_analysis::map_error;
 use isoscope_mesh::io::PlyOptions;
-use isoscope_mesh::{SaveOptions, Topology, TriMesh, VertexField, shapes};
+use isoscope_mesh::{SaveOptions, TriMesh, VertexField, shapes};
 use serde::Serialize;
 
 use super::{Context, UsageError, write_id_list};
-use crate::analysed::compute_distance_matrix;
+use crate::progress::BarControl;
 
 /// Arguments of `isoscope demo`.
 #[derive(clap::Args, Debug)]
@@ -49,10 +47,6 @@ struct Report {
     c_xy: f64,
     distortion: f64,
     seconds: f64,
-}
-
-fn distances(mesh: &TriMesh, quiet: bool) -> Result<DistanceMatrix> {
-    compute_distance_matrix(mesh, &Topology::build(mesh), quiet)
 }
 
 fn ply(fields: Vec<(&str, Vec<f32>)>) -> SaveOptions {
@@ -114,54 +108,43 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .map(|q| perm[bent0.symmetry[inverse[q] as usize] as usize])
         .collect();
 
+    let rest_shape = Shape::from_mesh("the rest pose", rest.mesh.clone());
+    let bent_shape = Shape::from_mesh("the bent pose", bent.clone());
     let t = Instant::now();
-    let dx = distances(&rest.mesh, quiet)?;
-    let dy = distances(&bent, quiet)?;
+    for s in [&rest_shape, &bent_shape] {
+        s.distances(&BarControl::new(quiet))
+            .with_context(|| format!("distances of {}", s.name))?;
+    }
     let distance_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let sx = crate::analysed::spectrum_of(dx.as_slice(), n, 20, "the rest pose")?;
-    let sy = crate::analysed::spectrum_of(dy.as_slice(), n, 20, "the bent pose")?;
+    let sx = rest_shape.spectrum(DEFAULT_K, &Unattended)?;
+    let sy = bent_shape.spectrum(DEFAULT_K, &Unattended)?;
     let eigen_seconds = t.elapsed().as_secs_f64();
 
-    let sym = symmetry_map(
-        dx.as_slice(),
-        &sx,
-        Some(&rest.mesh),
+    let sym = isoscope::symmetry(
+        &rest_shape,
+        DEFAULT_K,
         SymmetryOptions::for_symmetry(),
-    );
+        &Unattended,
+    )?;
+    let dx = rest_shape.distances(&Unattended)?.as_slice();
+    let dy = bent_shape.distances(&Unattended)?.as_slice();
     let sym_err = map_error(
-        dx.as_slice(),
+        dx,
         n,
         rest.mesh.total_area(),
         &sym.map,
         &rest.symmetry,
         None,
-    );
-    let c = correspond(
-        Shape {
-            distances: dx.as_slice(),
-            spectrum: &sx,
-            area: rest.mesh.total_area(),
-            surface: Some(&rest.mesh),
-            symmetry: None,
-        },
-        Shape {
-            distances: dy.as_slice(),
-            spectrum: &sy,
-            area: bent.total_area(),
-            surface: Some(&bent),
-            symmetry: None,
-        },
+    )?;
+    let c = isoscope::correspond(
+        &rest_shape,
+        &bent_shape,
+        DEFAULT_K,
         CorrespondenceOptions::default(),
-    );
-    let corr_err = map_error(
-        dy.as_slice(),
-        n,
-        bent.total_area(),
-        &c.map,
-        &perm,
-        Some(&bent_mirror),
-    );
+        &Unattended,
+    )?;
+    let corr_err = map_error(dy, n, bent.total_area(), &c.map, &perm, Some(&bent_mirror))?;
 
     let out = |name: &str| args.output.join(name);
     isoscope_mesh::save(

@@ -5,12 +5,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
+use isoscope::{DistanceEngine, DistanceOptions, GpuKernelChoice};
 use isoscope_geodesic::npy::NpyRowWriter;
 use isoscope_geodesic::{
-    DistanceMatrix, FimOptions, FimSolver, LANES, check_fits, dijkstra_rows, geodesic_fps,
-    matrix_bytes,
+    DistanceMatrix, FimOptions, FimSolver, LANES, check_fits, geodesic_fps, matrix_bytes,
 };
-use isoscope_gpu::{AdapterChoice, GpuContext, GpuFim, GpuFimOptions, GpuKernel};
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{LoadedMesh, SaveOptions, VertexField};
 use serde::Serialize;
@@ -31,13 +30,25 @@ pub enum GpuKernelArg {
     Sweep,
 }
 
-impl From<GpuKernelArg> for GpuKernel {
+impl From<GpuKernelArg> for GpuKernelChoice {
     fn from(k: GpuKernelArg) -> Self {
         match k {
-            GpuKernelArg::Auto => GpuKernel::Auto,
-            GpuKernelArg::Jacobi => GpuKernel::Jacobi,
-            GpuKernelArg::Lanes => GpuKernel::Lanes,
-            GpuKernelArg::Sweep => GpuKernel::Sweep,
+            GpuKernelArg::Auto => GpuKernelChoice::Auto,
+            GpuKernelArg::Jacobi => GpuKernelChoice::Jacobi,
+            GpuKernelArg::Lanes => GpuKernelChoice::Lanes,
+            GpuKernelArg::Sweep => GpuKernelChoice::Sweep,
+        }
+    }
+}
+
+impl From<Backend> for isoscope::Backend {
+    fn from(b: Backend) -> Self {
+        match b {
+            Backend::Fim => isoscope::Backend::Fim,
+            Backend::Fmm => isoscope::Backend::Fmm,
+            Backend::Dijkstra => isoscope::Backend::Dijkstra,
+            Backend::Gpu => isoscope::Backend::Gpu,
+            Backend::Auto => isoscope::Backend::Auto,
         }
     }
 }
@@ -215,7 +226,8 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
             ))
             .into());
         }
-        let mut engine = Engine::open(args, &m, &solver, ctx)?;
+        let mut engine =
+            DistanceEngine::open(&distance_options(args), &m.mesh, &m.topology, &solver)?;
         let rows = engine.rows(&args.from, &|_| {})?;
         let fields = args
             .from
@@ -250,7 +262,7 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
     if args.symmetrize && rows != n {
         return Err(UsageError("--symmetrize needs all pairs (--sources all)".into()).into());
     }
-    let mut engine = Engine::open(args, &m, &solver, ctx)?;
+    let mut engine = DistanceEngine::open(&distance_options(args), &m.mesh, &m.topology, &solver)?;
     // Memory: the matrix (unless streamed) plus one block of rows per worker (CPU) or a few
     // batches of rows in flight (GPU).
     let block_rows = engine.block_rows(threads).min(rows).max(1);
@@ -296,7 +308,7 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
     } else if args.stream {
         let mut w = NpyRowWriter::create(&args.output, rows, n)?;
         engine.stream(&sources, block_rows, &tick, &mut |row, values| {
-            w.write_row(row, values)
+            Ok(w.write_row(row, values)?)
         })?;
         if args.symmetrize {
             let out = args.output.clone();
@@ -350,199 +362,16 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
     Ok(())
 }
 
-/// The engine chosen for a run: one of the CPU backends, or the GPU engine (which keeps its
-/// device and buffers between calls).
-enum Engine<'a> {
-    Cpu(Backend, &'a LoadedMesh, &'a FimSolver),
-    Gpu {
-        gpu: Box<GpuFim>,
-        fallback: bool,
-        m: &'a LoadedMesh,
-        solver: &'a FimSolver,
-    },
-}
-
-impl<'a> Engine<'a> {
-    /// Opens the engine for `backend`; `auto` without a hardware GPU is the CPU FIM, with a warning.
-    fn open(args: &Args, m: &'a LoadedMesh, solver: &'a FimSolver, ctx: &Context) -> Result<Self> {
-        let backend = args.backend;
-        let choice = match backend {
-            Backend::Gpu => AdapterChoice::Any,
-            Backend::Auto => AdapterChoice::Hardware,
-            cpu => return Ok(Engine::Cpu(cpu, m, solver)),
-        };
-        let fallback = backend == Backend::Auto;
-        let opened = GpuContext::new(choice).and_then(|gctx| {
-            if gctx.is_software() && !ctx.quiet {
-                tracing::warn!(
-                    "{} is a software adapter: expect it to be slower than the CPU engine (--backend fim)",
-                    gctx.describe()
-                );
-            }
-            let options = GpuFimOptions {
-                max_batch: args.gpu_batch,
-                kernel: args.gpu_kernel.into(),
-                ..Default::default()
-            };
-            GpuFim::new(gctx, solver, options)
-        });
-        match opened {
-            Ok(gpu) => {
-                tracing::info!(
-                    "GPU engine on {} ({} kernel, {} sources per batch)",
-                    gpu.context().describe(),
-                    gpu.kernel().name(),
-                    gpu.batch_size()
-                );
-                Ok(Engine::Gpu {
-                    gpu: Box::new(gpu),
-                    fallback,
-                    m,
-                    solver,
-                })
-            }
-            Err(e) if fallback => {
-                tracing::warn!("no usable hardware GPU ({e}); using the CPU engine (fmm)");
-                Ok(Engine::Cpu(Backend::Fmm, m, solver))
-            }
-            Err(e) => Err(anyhow::anyhow!("--backend gpu: {e}")),
-        }
-    }
-
-    /// Rows per block when streaming to disk.
-    fn block_rows(&self, threads: usize) -> usize {
-        match self {
-            Engine::Cpu(..) => LANES * threads * 8,
-            Engine::Gpu { gpu, .. } => gpu.batch_size() * 2,
-        }
-    }
-
-    /// What computes the rows, for the summary.
-    fn describe(&self) -> String {
-        match self {
-            Engine::Cpu(b, ..) => format!("{b:?}").to_lowercase(),
-            Engine::Gpu { gpu, .. } => format!(
-                "gpu: {} ({} kernel)",
-                gpu.context().info.name,
-                gpu.kernel().name()
-            ),
-        }
-    }
-
-    /// The solver whose [`FimSolver::marching_all_pairs`] makes all pairs (the `fmm` backend).
-    fn symmetric_reuse(&self) -> Option<&'a FimSolver> {
-        match self {
-            Engine::Cpu(Backend::Fmm, _, solver) => Some(solver),
-            _ => None,
-        }
-    }
-
-    /// Distance rows from `sources`, each handed to `sink` with its position in `sources` as it
-    /// is ready: the GPU solves them in one run (batched by locality, so its rows are the ones an
-    /// in-memory run gives), the CPU in blocks of `block` rows. Under `auto`, a GPU failure
-    /// switches to the CPU engine (fmm), which then hands over every row again, with a warning.
-    fn stream(
-        &mut self,
-        sources: &[u32],
-        block: usize,
-        tick: &(dyn Fn(usize) + Sync),
-        sink: &mut dyn FnMut(usize, &[f32]) -> isoscope_geodesic::Result<()>,
-    ) -> Result<()> {
-        match self {
-            Engine::Cpu(backend, m, solver) => {
-                let (n, block) = (solver.vertex_count(), block.max(1));
-                for (b, chunk) in sources.chunks(block).enumerate() {
-                    let rows = cpu_rows(*backend, m, solver, chunk, tick);
-                    for (i, row) in rows.chunks_exact(n.max(1)).enumerate() {
-                        sink(b * block + i, row)?;
-                    }
-                }
-                Ok(())
-            }
-            Engine::Gpu {
-                gpu,
-                fallback,
-                m,
-                solver,
-            } => {
-                let n = gpu.vertex_count();
-                let mut failed = None;
-                let done = gpu.solve_rows_with(sources, |positions, rows| {
-                    for (&p, row) in positions.iter().zip(rows.chunks_exact(n)) {
-                        if let Err(e) = sink(p, row) {
-                            let message = e.to_string();
-                            failed = Some(e);
-                            return Err(isoscope_gpu::GpuError::Wgpu(message));
-                        }
-                    }
-                    tick(positions.len());
-                    Ok(())
-                });
-                if let Some(e) = failed {
-                    return Err(e.into());
-                }
-                match done {
-                    Ok(_) => Ok(()),
-                    Err(e) if *fallback => {
-                        tracing::warn!("the GPU failed ({e}); continuing on the CPU engine (fmm)");
-                        let (m, solver) = (*m, *solver);
-                        *self = Engine::Cpu(Backend::Fmm, m, solver);
-                        self.stream(sources, block, tick, sink)
-                    }
-                    Err(e) => Err(anyhow::anyhow!("GPU engine: {e}")),
-                }
-            }
-        }
-    }
-
-    /// Distance rows from `sources` (`sources.len() × n`, row-major). Under `auto`, a GPU failure
-    /// switches to the CPU engine (fmm) for the rest of the run, with a warning.
-    fn rows(&mut self, sources: &[u32], tick: &(dyn Fn(usize) + Sync)) -> Result<Vec<f32>> {
-        let n = match self {
-            // The CPU's rows in one block, with no second copy of the matrix.
-            Engine::Cpu(backend, m, solver) => {
-                return Ok(cpu_rows(*backend, m, solver, sources, tick));
-            }
-            Engine::Gpu { gpu, .. } => gpu.vertex_count(),
-        };
-        let mut out = vec![0.0f32; sources.len() * n];
-        self.stream(sources, sources.len(), tick, &mut |p, row| {
-            out[p * n..(p + 1) * n].copy_from_slice(row);
-            Ok(())
-        })?;
-        Ok(out)
+/// The engine settings of the arguments.
+fn distance_options(args: &Args) -> DistanceOptions {
+    DistanceOptions {
+        backend: args.backend.into(),
+        gpu_batch: args.gpu_batch,
+        gpu_kernel: args.gpu_kernel.into(),
     }
 }
 
 /// Whether `sources` is 0, 1, …, len − 1.
 fn is_identity(sources: &[u32]) -> bool {
     sources.iter().enumerate().all(|(i, &s)| s as usize == i)
-}
-
-/// Distance rows from `sources` with a CPU backend.
-fn cpu_rows(
-    backend: Backend,
-    m: &LoadedMesh,
-    solver: &FimSolver,
-    sources: &[u32],
-    tick: &(dyn Fn(usize) + Sync),
-) -> Vec<f32> {
-    match backend {
-        // The GPU backends reach here only as the fallback, which is fmm.
-        Backend::Fmm | Backend::Gpu | Backend::Auto => {
-            let mut out = vec![0.0f32; sources.len() * solver.vertex_count()];
-            solver.marching_rows_into(sources, &mut out, tick);
-            out
-        }
-        Backend::Dijkstra => {
-            let out = dijkstra_rows(&m.mesh, &m.topology, sources);
-            tick(sources.len());
-            out
-        }
-        Backend::Fim => {
-            let mut out = vec![0.0f32; sources.len() * solver.vertex_count()];
-            solver.solve_rows_into(sources, &mut out, tick);
-            out
-        }
-    }
 }

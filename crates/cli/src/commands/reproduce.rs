@@ -247,7 +247,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
                 &p.spectrum,
                 Some(&p.mesh),
                 SymmetryOptions::for_symmetry(),
-            );
+            )?;
             eps.push(s.epsilon);
             sym_maps.push(s.map);
         }
@@ -275,11 +275,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
                     symmetry: None,
                 },
                 CorrespondenceOptions::default(),
-            );
+            )?;
             let n = y.mesh.vertex_count();
             let id: Vec<u32> = (0..n as u32).collect();
-            let counted = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, None);
-            let forgiven = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, Some(sym));
+            let counted = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, None)?;
+            let forgiven = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, Some(sym))?;
             let st = stable_regions(
                 dx.as_slice(),
                 dy.as_slice(),

@@ -103,9 +103,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         }
         (mapped.as_slice(), mapped.rows())
     } else {
-        let m = input::load(&args.input, &args.repair.options())?;
-        computed = crate::analysed::distance_matrix(&m, None, ctx.quiet || args.json)?;
-        (computed.as_slice(), computed.rows())
+        computed = crate::analysed::load(&args.input, &args.repair.options())?;
+        crate::analysed::ensure_distances(&computed, None, ctx.quiet || args.json)?;
+        let n = computed.vertex_count();
+        (computed.distances(&isoscope::Unattended)?.as_slice(), n)
     };
     let distance_seconds = start.elapsed().as_secs_f64();
     let kernel: Kernel = args.kernel.into();

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use isoscope_analysis::stable::STABLE_RADIUS;
 use isoscope_analysis::{
-    CorrespondenceOptions, StableOptions, correspond, stability_under_map, stable_regions,
+    CorrespondenceOptions, StableOptions, stability_under_map, stable_regions,
 };
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
@@ -70,7 +70,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let repair = args.repair.options();
     let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
     let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
-    let (nx, ny) = (x.mesh.mesh.vertex_count(), y.mesh.mesh.vertex_count());
+    let (nx, ny) = (x.shape.mesh.vertex_count(), y.shape.mesh.vertex_count());
     let (map, stability) = match &args.map {
         Some(path) => {
             let map = read_ids(path, ny, Some(nx), false)?;
@@ -78,22 +78,24 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             (map, s)
         }
         None => {
-            let c = correspond(
-                crate::analysed::shape_of(&x),
-                crate::analysed::shape_of(&y),
+            let c = isoscope::correspond(
+                &x.shape,
+                &y.shape,
+                args.k,
                 CorrespondenceOptions::default(),
-            );
+                &isoscope::Unattended,
+            )?;
             (c.map, c.stability)
         }
     };
     let options = StableOptions {
         epsilon: args.epsilon,
-        radius: args.radius * x.mesh.mesh.total_area().sqrt(),
-        ..StableOptions::for_areas(x.mesh.mesh.total_area(), y.mesh.mesh.total_area())
+        radius: args.radius * x.shape.mesh.total_area().sqrt(),
+        ..StableOptions::for_areas(x.shape.mesh.total_area(), y.shape.mesh.total_area())
     };
     let s = stable_regions(
-        x.distances.as_slice(),
-        y.distances.as_slice(),
+        x.shape.distances(&isoscope::Unattended)?.as_slice(),
+        y.shape.distances(&isoscope::Unattended)?.as_slice(),
         &y.spectrum,
         &map,
         &stability,
@@ -120,7 +122,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         },
         ..Default::default()
     };
-    isoscope_mesh::save(&args.output, &x.mesh.mesh, &opts)?;
+    isoscope_mesh::save(&args.output, &x.shape.mesh, &opts)?;
     let report = Report {
         epsilon: s.epsilon,
         stable_share: s.share,

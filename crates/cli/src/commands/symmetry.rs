@@ -5,13 +5,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
-use isoscope_analysis::{map_error, symmetry_map};
+use isoscope_analysis::map_error;
 use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
-use crate::input;
 
 /// Arguments of `isoscope symmetry`.
 #[derive(clap::Args, Debug)]
@@ -75,8 +74,8 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         return Err(UsageError("the symmetry fields are written as .ply".into()).into());
     }
     let start = Instant::now();
-    let m = input::load(&args.mesh, &args.repair.options())?;
-    let n = m.mesh.vertex_count();
+    let m = crate::analysed::load(&args.mesh, &args.repair.options())?;
+    let n = m.vertex_count();
     let truth = args
         .truth
         .as_deref()
@@ -89,10 +88,8 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         ))
         .into());
     }
-    let matrix =
-        crate::analysed::distance_matrix(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
-    let d = matrix.as_slice();
-    let spectrum = crate::analysed::spectrum_of(d, n, args.k, &args.mesh.display().to_string())?;
+    crate::analysed::ensure_distances(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
+    let d = m.distances(&isoscope::Unattended)?.as_slice();
     if args.partial_search > 12 {
         return Err(UsageError(format!(
             "--partial-search {}: at most 12 (177,147 sign patterns)",
@@ -107,10 +104,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             .search
             .options(isoscope_analysis::SearchOptions::for_symmetry())?
     };
-    let sym = symmetry_map(d, &spectrum, Some(&m.mesh), options);
+    let sym = isoscope::symmetry(&m, args.k, options, &isoscope::Unattended)?;
     let evaluation = truth
         .as_ref()
-        .map(|t| map_error(d, n, m.mesh.total_area(), &sym.map, t, None));
+        .map(|t| map_error(d, n, m.area(), &sym.map, t, None))
+        .transpose()?;
     let fields = vec![
         VertexField {
             name: "partner".into(),
@@ -138,7 +136,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         write_id_list(path, &sym.map)?;
     }
     let report = Report {
-        mesh: m.path.display().to_string(),
+        mesh: m.name.clone(),
         vertices: n,
         epsilon: sym.epsilon,
         distortion: sym.distortion,
