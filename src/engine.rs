@@ -66,6 +66,12 @@ impl std::str::FromStr for Backend {
     }
 }
 
+/// Whether a hardware GPU opens (what `auto` runs on), found out once per process.
+pub fn hardware_gpu_present() -> bool {
+    static PRESENT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *PRESENT.get_or_init(|| GpuContext::new(AdapterChoice::Hardware).is_ok())
+}
+
 /// The GPU engine's kernel, as chosen by a user.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -19,10 +19,10 @@ pub use isoscope_spectral as spectral;
 
 pub use analyses::{Evaluation, Truth, correspond, evaluate, stable, symmetry};
 pub use distances::{Sources, all_pairs, distance_rows};
-pub use engine::{Backend, DistanceEngine, DistanceOptions, GpuKernelChoice};
+pub use engine::{Backend, DistanceEngine, DistanceOptions, GpuKernelChoice, hardware_gpu_present};
 pub use error::{Error, Result};
 pub use isoscope_analysis::{
     AnalysisError, Control, Correspondence, CorrespondenceOptions, SearchOptions, StableOptions,
     StableRegions, SymmetryMap, SymmetryOptions, Unattended,
 };
-pub use shape::{DEFAULT_K, Distances, Shape, spectrum_of};
+pub use shape::{DEFAULT_K, Distances, MatrixStorage, Shape, spectrum_of};

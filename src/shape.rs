@@ -24,6 +24,16 @@ pub enum Distances {
     Mapped(MappedMatrix),
     /// Shared with the caller (the viewer keeps its matrices for its own use).
     Shared(Arc<DistanceMatrix>),
+    /// Memory owned elsewhere (a numpy array), read in place.
+    External(Box<dyn MatrixStorage>),
+}
+
+/// Row-major `f32` distances held by someone else (a numpy array kept alive by the binding).
+pub trait MatrixStorage: Send + Sync + std::fmt::Debug {
+    /// The entries, row-major.
+    fn as_slice(&self) -> &[f32];
+    /// (rows, columns).
+    fn dims(&self) -> (usize, usize);
 }
 
 impl Distances {
@@ -33,6 +43,7 @@ impl Distances {
             Distances::Owned(d) => d.as_slice(),
             Distances::Mapped(m) => m.as_slice(),
             Distances::Shared(d) => d.as_slice(),
+            Distances::External(e) => e.as_slice(),
         }
     }
 
@@ -42,6 +53,7 @@ impl Distances {
             Distances::Owned(d) => (d.rows(), d.cols()),
             Distances::Mapped(m) => (m.rows(), m.cols()),
             Distances::Shared(d) => (d.rows(), d.cols()),
+            Distances::External(e) => e.dims(),
         }
     }
 }
@@ -81,6 +93,46 @@ impl Shape {
             spectrum: Mutex::new(None),
             symmetry: OnceLock::new(),
         }
+    }
+
+    /// A mesh from vertex positions and triangles (0-based), validated and repaired as a file's
+    /// would be: finite coordinates, indices in range, then the mesh crate's repair (duplicate and
+    /// degenerate faces dropped, non-manifold parts refused or split as it defines). `name`
+    /// stands for the file in messages.
+    pub fn from_arrays(
+        name: impl Into<String>,
+        positions: Vec<[f64; 3]>,
+        triangles: &[[i64; 3]],
+        repair: &RepairOptions,
+    ) -> Result<Shape> {
+        let name = name.into();
+        let n = positions.len();
+        if let Some((i, p)) = positions
+            .iter()
+            .enumerate()
+            .find(|(_, p)| p.iter().any(|c| !c.is_finite()))
+        {
+            return Err(Error::Invalid(format!(
+                "{name}: vertex {i} has a non-finite coordinate {p:?}"
+            )));
+        }
+        let mut tris = Vec::with_capacity(triangles.len());
+        for (f, t) in triangles.iter().enumerate() {
+            if let Some(&v) = t.iter().find(|&&v| v < 0 || v as u64 >= n as u64) {
+                return Err(Error::Invalid(format!(
+                    "{name}: face {f} refers to vertex {v}, out of range (0..{n})"
+                )));
+            }
+            tris.push(t.map(|v| v as u32));
+        }
+        let raw = isoscope_mesh::RawMesh {
+            positions,
+            source_faces: tris.len(),
+            triangles: tris,
+            polygons_triangulated: 0,
+        };
+        let (mesh, topology, _) = isoscope_mesh::repair(raw, repair, Path::new(&name))?;
+        Ok(Shape::from_parts(name, mesh, topology))
     }
 
     /// A mesh built in memory (already validated: `TriMesh` and `Topology` checked by the caller

@@ -103,6 +103,11 @@ impl DistanceMatrix {
         DistanceMatrix { rows, cols, data }
     }
 
+    /// The row-major entries, handed over without a copy.
+    pub fn into_vec(self) -> Vec<f32> {
+        self.data
+    }
+
     /// A zero matrix, after checking that it fits in memory.
     pub fn zeros(rows: usize, cols: usize) -> Result<Self> {
         check_fits(rows, cols, 0)?;

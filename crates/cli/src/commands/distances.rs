@@ -226,8 +226,7 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
             ))
             .into());
         }
-        let mut engine =
-            DistanceEngine::open(&distance_options(args), &m.mesh, &m.topology, &solver)?;
+        let mut engine = open_engine(args, &m, &solver)?;
         let rows = engine.rows(&args.from, &|_| {})?;
         let fields = args
             .from
@@ -262,7 +261,7 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
     if args.symmetrize && rows != n {
         return Err(UsageError("--symmetrize needs all pairs (--sources all)".into()).into());
     }
-    let mut engine = DistanceEngine::open(&distance_options(args), &m.mesh, &m.topology, &solver)?;
+    let mut engine = open_engine(args, &m, &solver)?;
     // Memory: the matrix (unless streamed) plus one block of rows per worker (CPU) or a few
     // batches of rows in flight (GPU).
     let block_rows = engine.block_rows(threads).min(rows).max(1);
@@ -360,6 +359,19 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The engine of the arguments for mesh `m`; a GPU that does not open is named as the flag.
+fn open_engine<'a>(
+    args: &Args,
+    m: &'a LoadedMesh,
+    solver: &'a FimSolver,
+) -> Result<DistanceEngine<'a>> {
+    DistanceEngine::open(&distance_options(args), &m.mesh, &m.topology, solver).map_err(|e| match e
+    {
+        isoscope::Error::Gpu(g) => anyhow::anyhow!("--backend gpu: {g}"),
+        e => e.into(),
+    })
 }
 
 /// The engine settings of the arguments.
