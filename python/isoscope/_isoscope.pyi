@@ -121,10 +121,15 @@ def spectrum(
     x: a Mesh (its all-pairs distances, or Nyström from `landmarks` farthest-point rows) or a
     square distance matrix."""
 
+def default_options() -> dict:
+    """The default options of `symmetry` and `correspond`, as {"symmetry": {...}, "correspond":
+    {...}}; pass any subset of one as `options=` (the JSON that `isoscope … --config` reads)."""
+
 def symmetry(
     mesh: Mesh,
     distances: Optional[npt.ArrayLike] = None,
     k: int = 20,
+    options: Optional[dict] = None,
     threads: Optional[int] = None,
     progress: Optional[Progress] = None,
 ) -> Symmetry:
@@ -137,6 +142,7 @@ def correspond(
     distances_x: Optional[npt.ArrayLike] = None,
     distances_y: Optional[npt.ArrayLike] = None,
     k: int = 20,
+    options: Optional[dict] = None,
     threads: Optional[int] = None,
     progress: Optional[Progress] = None,
 ) -> Correspondence:

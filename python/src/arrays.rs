@@ -28,7 +28,9 @@ fn kind(obj: &Bound<'_, PyAny>) -> PyResult<String> {
 pub fn points(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 3]>> {
     let k = kind(obj)?;
     if !matches!(k.as_str(), "f" | "i" | "u") {
-        return Err(invalid(format!("{what}: numbers expected, got dtype kind {k:?}")));
+        return Err(invalid(format!(
+            "{what}: numbers expected, got dtype kind {k:?}"
+        )));
     }
     let a = contiguous(obj, "float64")?;
     let a: PyReadonlyArray2<'_, f64> = a
@@ -49,7 +51,9 @@ pub fn points(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f64; 3]>> {
 pub fn triangles(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 3]>> {
     let k = kind(obj)?;
     if !matches!(k.as_str(), "i" | "u") {
-        return Err(invalid(format!("{what}: integer vertex ids expected, got dtype kind {k:?}")));
+        return Err(invalid(format!(
+            "{what}: integer vertex ids expected, got dtype kind {k:?}"
+        )));
     }
     let a = contiguous(obj, "int64")?;
     let a: PyReadonlyArray2<'_, i64> = a
@@ -70,12 +74,16 @@ pub fn triangles(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[i64; 3]>> 
 pub fn ids(obj: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Vec<u32>> {
     let k = kind(obj)?;
     if !matches!(k.as_str(), "i" | "u") {
-        return Err(invalid(format!("{what}: integer vertex ids expected, got dtype kind {k:?}")));
+        return Err(invalid(format!(
+            "{what}: integer vertex ids expected, got dtype kind {k:?}"
+        )));
     }
     let a = contiguous(obj, "int64")?;
-    let a: numpy::PyReadonlyArray1<'_, i64> = a
-        .extract()
-        .map_err(|_| invalid(format!("{what}: a 1-dimensional array of vertex ids expected")))?;
+    let a: numpy::PyReadonlyArray1<'_, i64> = a.extract().map_err(|_| {
+        invalid(format!(
+            "{what}: a 1-dimensional array of vertex ids expected"
+        ))
+    })?;
     let s = a.as_slice().map_err(|e| invalid(e.to_string()))?;
     s.iter()
         .enumerate()
@@ -115,7 +123,9 @@ impl Matrix {
     pub fn new(obj: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Matrix> {
         let k = kind(obj)?;
         if !matches!(k.as_str(), "f" | "i" | "u") {
-            return Err(invalid(format!("{what}: numbers expected, got dtype kind {k:?}")));
+            return Err(invalid(format!(
+                "{what}: numbers expected, got dtype kind {k:?}"
+            )));
         }
         let a = contiguous(obj, "float32")?;
         let a: Bound<'_, PyArray2<f32>> = a
@@ -155,7 +165,12 @@ impl isoscope::MatrixStorage for Matrix {
 }
 
 /// A row-major rows×cols buffer as a (rows, cols) array that owns it.
-pub fn matrix_f32(py: Python<'_>, rows: usize, cols: usize, data: Vec<f32>) -> Bound<'_, PyArray2<f32>> {
+pub fn matrix_f32(
+    py: Python<'_>,
+    rows: usize,
+    cols: usize,
+    data: Vec<f32>,
+) -> Bound<'_, PyArray2<f32>> {
     let a = Array2::from_shape_vec((rows, cols), data).expect("rows × cols entries");
     PyArray2::from_owned_array(py, a)
 }

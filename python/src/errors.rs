@@ -5,7 +5,9 @@ use isoscope::Error;
 use isoscope::geodesic::GeodesicError;
 use isoscope::mesh::MeshError;
 use pyo3::PyErr;
-use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError, PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyKeyboardInterrupt, PyMemoryError, PyOSError, PyRuntimeError, PyValueError,
+};
 
 /// The exception for a pipeline error.
 pub fn to_py(e: Error) -> PyErr {

@@ -110,11 +110,14 @@ fn repair_options(fix_orientation: bool, largest_component: bool) -> RepairOptio
 /// Reads a mesh file (.off, .obj, .ply, .gltf, .glb) or a built-in shape (`builtin:NAME`).
 #[pyfunction]
 #[pyo3(signature = (path, fix_orientation = false, largest_component = false))]
-fn load(py: Python<'_>, path: PathBuf, fix_orientation: bool, largest_component: bool) -> PyResult<Mesh> {
+fn load(
+    py: Python<'_>,
+    path: PathBuf,
+    fix_orientation: bool,
+    largest_component: bool,
+) -> PyResult<Mesh> {
     let repair = repair_options(fix_orientation, largest_component);
-    let shape = py
-        .detach(|| Shape::load(&path, &repair))
-        .map_err(to_py)?;
+    let shape = py.detach(|| Shape::load(&path, &repair)).map_err(to_py)?;
     Ok(Mesh {
         shape: Arc::new(shape),
     })
@@ -209,11 +212,14 @@ fn spectrum<'py>(
         .map_err(to_py)?
     } else {
         if landmarks.is_some() {
-            return Err(invalid("landmarks: only with a mesh (a matrix has all its rows)"));
+            return Err(invalid(
+                "landmarks: only with a mesh (a matrix has all its rows)",
+            ));
         }
-        let shape = x.getattr("shape")?.extract::<Vec<usize>>().map_err(|_| {
-            invalid("spectrum: a Mesh or a square (n, n) distance matrix expected")
-        })?;
+        let shape = x
+            .getattr("shape")?
+            .extract::<Vec<usize>>()
+            .map_err(|_| invalid("spectrum: a Mesh or a square (n, n) distance matrix expected"))?;
         let n = shape.first().copied().unwrap_or(0);
         let m = Matrix::new(x, n, "the distance matrix")?;
         control::run(py, threads, progress.as_ref(), |_| {
@@ -268,20 +274,49 @@ fn analysed(mesh: &Mesh, d: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<A
     Ok(Arc::new(shape))
 }
 
+/// Options of an analysis from a dict with any subset of its fields (as `--config` takes them):
+/// the library's defaults where None; unknown fields are a ValueError.
+fn options_from<T: serde::de::DeserializeOwned + Default>(
+    options: Option<&Bound<'_, PyAny>>,
+) -> PyResult<T> {
+    let Some(o) = options else {
+        return Ok(T::default());
+    };
+    let json: String = o
+        .py()
+        .import("json")?
+        .call_method1("dumps", (o,))?
+        .extract()?;
+    serde_json::from_str(&json).map_err(|e| invalid(format!("options: {e}")))
+}
+
+/// The default options of `symmetry` and `correspond` as dicts.
+#[pyfunction]
+fn default_options(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    let text = serde_json::json!({
+        "symmetry": SymmetryOptions::default(),
+        "correspond": CorrespondenceOptions::default(),
+    })
+    .to_string();
+    py.import("json")?.call_method1("loads", (text,))
+}
+
 /// The intrinsic self-symmetry map of a mesh.
 #[pyfunction]
-#[pyo3(signature = (mesh, distances = None, k = 20, threads = None, progress = None))]
+#[pyo3(signature = (mesh, distances = None, k = 20, options = None, threads = None, progress = None))]
 fn symmetry(
     py: Python<'_>,
     mesh: &Bound<'_, Mesh>,
     distances: Option<&Bound<'_, PyAny>>,
     k: usize,
+    options: Option<&Bound<'_, PyAny>>,
     threads: Option<usize>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Symmetry> {
+    let options: SymmetryOptions = options_from(options)?;
     let shape = analysed(mesh.get(), distances, "distances")?;
     let s = control::run(py, threads, progress.as_ref(), |c| {
-        isoscope::symmetry(&shape, k, SymmetryOptions::for_symmetry(), c)
+        isoscope::symmetry(&shape, k, options, c)
     })?
     .map_err(to_py)?;
     Ok(Symmetry::new(py, s))
@@ -289,7 +324,7 @@ fn symmetry(
 
 /// The correspondence X → Y, with no prior map.
 #[pyfunction]
-#[pyo3(signature = (mesh_x, mesh_y, distances_x = None, distances_y = None, k = 20, threads = None, progress = None))]
+#[pyo3(signature = (mesh_x, mesh_y, distances_x = None, distances_y = None, k = 20, options = None, threads = None, progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn correspond(
     py: Python<'_>,
@@ -298,13 +333,15 @@ fn correspond(
     distances_x: Option<&Bound<'_, PyAny>>,
     distances_y: Option<&Bound<'_, PyAny>>,
     k: usize,
+    options: Option<&Bound<'_, PyAny>>,
     threads: Option<usize>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Correspondence> {
+    let options: CorrespondenceOptions = options_from(options)?;
     let x = analysed(mesh_x.get(), distances_x, "distances_x")?;
     let y = analysed(mesh_y.get(), distances_y, "distances_y")?;
     let c = control::run(py, threads, progress.as_ref(), |c| {
-        isoscope::correspond(&x, &y, k, CorrespondenceOptions::default(), c)
+        isoscope::correspond(&x, &y, k, options, c)
     })?
     .map_err(to_py)?;
     Ok(Correspondence::new(py, c))
@@ -353,6 +390,7 @@ fn _isoscope(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(symmetry, m)?)?;
     m.add_function(wrap_pyfunction!(correspond, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(default_options, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

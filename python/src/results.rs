@@ -116,8 +116,8 @@ impl Evaluation {
     pub fn new(py: Python<'_>, e: isoscope::Evaluation) -> Self {
         let c = e.counted;
         let flat: Vec<f64> = c.curve.iter().flat_map(|&(t, s)| [t, s]).collect();
-        let curve = numpy::ndarray::Array2::from_shape_vec((c.curve.len(), 2), flat)
-            .expect("pairs");
+        let curve =
+            numpy::ndarray::Array2::from_shape_vec((c.curve.len(), 2), flat).expect("pairs");
         Evaluation {
             mean_counted: c.mean,
             within_counted: c.within_quarter,

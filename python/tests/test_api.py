@@ -166,3 +166,12 @@ def test_threads_and_progress(creature):
     big = isoscope.load("builtin:creature:80")
     with pytest.raises(RuntimeError, match="from the callback"):
         isoscope.distances(big, backend="fmm", progress=boom)
+
+
+def test_options_are_the_clis_json_and_unknown_fields_are_refused(creature):
+    d = isoscope.default_options()
+    assert d["correspond"]["k0"] == 10 and "distances" not in d["symmetry"]
+    s = isoscope.symmetry(creature, options={"partial_search": None, "finalists": 2})
+    assert s.partner.shape == (len(creature),)
+    with pytest.raises(ValueError, match="unknown field `anchors`"):
+        isoscope.correspond(creature, creature, options={"anchors": 3})

@@ -19,7 +19,8 @@ use crate::embedding::Embedding;
 
 /// How much the ball areas count in a correspondence ([`crate::correspondence`] steps 3–4) and
 /// a symmetry map ([`crate::symmetry`] steps 2–3).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BallWeights {
     /// Weight of the mean ball-area mismatch ([`BallAreas::mismatch`]) beside the distortion in
     /// the score of a sign pattern or a map.

@@ -71,12 +71,13 @@ use crate::error::{AnalysisError, check_inputs};
 use crate::local_refine::LocalRefiner;
 use crate::mirror;
 use crate::nearest::{nearest_dense, nearest_under_patterns};
+use crate::options::CorrespondenceOptions;
 use crate::orientation::Orientation;
 use crate::refine::{
     Also, Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
 };
 use crate::stages::Stages;
-use crate::symmetry::{SymmetryMap, SymmetryOptions, symmetry_checked};
+use crate::symmetry::{SymmetryMap, symmetry_checked};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
 /// Weight of an orientation's indecision, 1 − |2f − 1| with f the fraction of X's area whose
@@ -97,9 +98,6 @@ pub const ORIENTATION_WEIGHT: f64 = 0.1;
 /// their images: a pattern's score only ranks it for refinement, and a brute-force search over
 /// every vertex of Y for 2^free patterns cost more than the rest of the search.
 pub const PATTERN_TARGETS: usize = 1024;
-
-/// Settings of [`correspond`].
-pub type CorrespondenceOptions = SearchOptions;
 
 /// One side of a correspondence.
 #[derive(Debug, Clone, Copy)]
@@ -240,14 +238,14 @@ pub fn correspond_with(
 ) -> Result<Correspondence, AnalysisError> {
     check_inputs("X", x.distances, x.spectrum, x.surface, Some(x.area))?;
     check_inputs("Y", y.distances, y.spectrum, y.surface, Some(y.area))?;
-    Ok(correspond_checked(x, y, options, control)?)
+    Ok(correspond_checked(x, y, options.search(), control)?)
 }
 
 /// [`correspond_with`] on inputs checked already.
 fn correspond_checked(
     x: Shape<'_>,
     y: Shape<'_>,
-    options: CorrespondenceOptions,
+    options: SearchOptions,
     control: &dyn Control,
 ) -> Result<Correspondence, Cancelled> {
     let mut stages = Stages::default();
@@ -362,7 +360,7 @@ fn correspond_checked(
             };
             let symmetry_of = |d: &[f32], s: &Spectrum, mesh, cell: Option<&OnceLock<_>>| {
                 let compute = || {
-                    symmetry_checked(d, s, mesh, SymmetryOptions::for_mirror(), &Unattended)
+                    symmetry_checked(d, s, mesh, SearchOptions::for_mirror(), &Unattended)
                         .unwrap_or_else(|_| unreachable!("an unattended search is never cancelled"))
                 };
                 match cell {
@@ -500,7 +498,7 @@ fn sign_search(
     (dx, x, area_x): Side<'_>,
     (dy, y, area_y): Side<'_>,
     balls: Balls<'_>,
-    options: CorrespondenceOptions,
+    options: SearchOptions,
     (k0, free_count): (usize, usize),
     (extra, indecision): (Extra<'_>, Also<'_>),
 ) -> Vec<Scored<Vec<u32>>> {

@@ -43,7 +43,8 @@ pub const COVERAGE_GAIN: f64 = 0.01;
 pub const COVERAGE_SLACK: f64 = 1.1;
 
 /// Settings of [`fill_uncovered`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CoverageOptions {
     /// Rounds (0: no filling).
     pub rounds: usize,

@@ -28,7 +28,8 @@ use rayon::prelude::*;
 use crate::kd_tree::{KdTree, L1};
 
 /// Settings of [`refine_by_distances`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct DistanceRefineOptions {
     /// Anchors kept per round (0: no refinement).
     pub anchors: usize,

@@ -20,6 +20,7 @@ pub mod kd_tree;
 pub mod local_refine;
 pub mod mirror;
 pub mod nearest;
+pub mod options;
 pub mod orientation;
 pub mod refine;
 pub mod stable;
@@ -28,19 +29,18 @@ pub mod symmetry;
 
 pub use ball_area::{BallAreas, BallWeights};
 pub use control::{Cancelled, Control, Unattended};
-pub use correspondence::{
-    Correspondence, CorrespondenceOptions, Shape, correspond, correspond_with,
-};
+pub use correspondence::{Correspondence, Shape, correspond, correspond_with};
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
 pub use error::AnalysisError;
 pub use evaluate::{MapError, map_error, map_error_at, roc_auc};
 pub use local_refine::{LocalRefineOptions, refine_locally};
+pub use options::{CorrespondenceOptions, SymmetryOptions};
 pub use orientation::Orientation;
 pub use refine::SearchOptions;
 pub use stable::{
     StableOptions, StableRegions, StableValidation, displacement_epsilon, local_distortion,
     stability_under_map, stable_regions, validate as validate_stable,
 };
-pub use symmetry::{SymmetryMap, SymmetryOptions, symmetry_map, symmetry_map_with};
+pub use symmetry::{SymmetryMap, symmetry_map, symmetry_map_with};

@@ -28,7 +28,8 @@ use rayon::prelude::*;
 use crate::distance_refine::{check_inputs, farthest_points, mean, scaled_distances_to};
 
 /// Settings of [`refine_locally`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct LocalRefineOptions {
     /// Anchors spread over X by farthest-point sampling (0: no local refinement).
     pub anchors: usize,

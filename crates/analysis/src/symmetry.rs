@@ -66,6 +66,7 @@ use crate::embedding::Embedding;
 use crate::error::{AnalysisError, check_inputs};
 use crate::local_refine::refine_locally;
 use crate::nearest::{nearest_dense, nearest_under_patterns};
+use crate::options::SymmetryOptions;
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
@@ -138,9 +139,6 @@ fn moves(map: &[u32]) -> impl ExactSizeIterator<Item = (usize, usize)> + '_ {
     map.iter().enumerate().map(|(p, &s)| (p, s as usize))
 }
 
-/// Settings of [`symmetry_map`].
-pub type SymmetryOptions = SearchOptions;
-
 /// A found symmetry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SymmetryMap {
@@ -180,7 +178,13 @@ pub fn symmetry_map_with(
     control: &dyn Control,
 ) -> Result<SymmetryMap, AnalysisError> {
     check_inputs("the shape", d, spectrum, surface, None)?;
-    Ok(symmetry_checked(d, spectrum, surface, options, control)?)
+    Ok(symmetry_checked(
+        d,
+        spectrum,
+        surface,
+        options.search(),
+        control,
+    )?)
 }
 
 /// [`symmetry_map_with`] on inputs checked already.
@@ -188,7 +192,7 @@ pub(crate) fn symmetry_checked(
     d: &[f32],
     spectrum: &Spectrum,
     surface: Option<&TriMesh>,
-    options: SymmetryOptions,
+    options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
     let n = spectrum.n;
@@ -310,7 +314,7 @@ struct Search {
 fn sign_search(
     d: &[f32],
     spectrum: &Spectrum,
-    options: SymmetryOptions,
+    options: SearchOptions,
     search: Search,
     (wanted, extra, balls): (Wanted<'_>, Extra<'_>, Option<(&BallAreas, f64)>),
 ) -> (f64, Vec<f64>, Vec<u32>) {

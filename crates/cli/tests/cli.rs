@@ -1190,3 +1190,67 @@ fn reproduce_prints_the_tables_and_reruns_from_the_cache() {
     ]);
     assert_ne!(o.status.code(), Some(0));
 }
+
+#[test]
+fn options_come_from_the_library_a_config_file_and_flags_in_that_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let print = |extra: &[&str]| {
+        let mut args = vec![
+            "correspond",
+            "x.off",
+            "y.off",
+            "-o",
+            "m.txt",
+            "--print-config",
+        ];
+        args.extend_from_slice(extra);
+        let out = isoscope(&args);
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        (
+            out.status.code(),
+            text,
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, defaults, err) = print(&[]);
+    assert_eq!(code, Some(0), "{err}");
+    let d: serde_json::Value = serde_json::from_str(&defaults).unwrap();
+    assert_eq!(d["k0"], 10);
+    assert_eq!(d["distances"]["anchors"], 64);
+    let config = dir.path().join("options.json");
+    std::fs::write(
+        &config,
+        r#"{"k0": 7, "local": {"anchors": 100}, "coverage": {"rounds": 0}}"#,
+    )
+    .unwrap();
+    let c = config.to_str().unwrap();
+    let (_, text, _) = print(&["--config", c, "--local-anchors", "300", "--no-ball-areas"]);
+    let o: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(o["k0"], 7, "from the file");
+    assert_eq!(o["local"]["anchors"], 300, "the flag wins");
+    assert_eq!(
+        o["local"]["nearest"], d["local"]["nearest"],
+        "the rest stays default"
+    );
+    assert_eq!(o["coverage"]["rounds"], 0);
+    assert_eq!(o["balls"]["score"], 0.0);
+    // The symmetry's options have no correspondence fields: a file with one is refused.
+    std::fs::write(&config, r#"{"distances": {"anchors": 8}}"#).unwrap();
+    let out = isoscope(&[
+        "symmetry",
+        "x.off",
+        "-o",
+        "s.ply",
+        "--config",
+        c,
+        "--print-config",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("options.json") && err.contains("unknown field `distances`"),
+        "{err}"
+    );
+    let out = isoscope(&["symmetry", "x.off", "-o", "s.ply", "--anchors", "8"]);
+    assert_eq!(out.status.code(), Some(2), "symmetry has no --anchors");
+}

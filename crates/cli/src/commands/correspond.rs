@@ -51,10 +51,14 @@ pub struct Args {
     k: usize,
     #[command(flatten)]
     search: SearchArgs,
+    /// Anchors of the final refinement by geodesic distances (0: none; default 64).
+    #[arg(long)]
+    anchors: Option<usize>,
     /// Rounds filling the parts of Y that no vertex maps near, where X's vertices fit there
-    /// better (kept if it covers at least 1 % more of Y within 1.1× the map's score; 0: none).
-    #[arg(long, default_value_t = 2)]
-    fill_rounds: usize,
+    /// better (kept if it covers at least 1 % more of Y within 1.1× the map's score; 0: none;
+    /// default 2).
+    #[arg(long)]
+    fill_rounds: Option<usize>,
     #[command(flatten)]
     truth: TruthArgs,
     /// Print a JSON report.
@@ -191,20 +195,23 @@ fn print_evaluation(e: &MapError) {
 pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let start = Instant::now();
     let quiet = ctx.quiet || args.json;
-    if args.search.k0 == 0 || args.search.k0 > args.k {
-        return Err(UsageError(format!(
-            "--k0 {}: between 1 and -k {}",
-            args.search.k0, args.k
-        ))
-        .into());
+    let mut options = args.search.correspondence()?;
+    if let Some(a) = args.anchors {
+        options.distances.anchors = a;
+    }
+    if let Some(r) = args.fill_rounds {
+        options.coverage.rounds = r;
+    }
+    if args.search.print_config {
+        println!("{}", serde_json::to_string_pretty(&options)?);
+        return Ok(());
+    }
+    if options.k0 == 0 || options.k0 > args.k {
+        return Err(UsageError(format!("k0 = {}: between 1 and -k {}", options.k0, args.k)).into());
     }
     let repair = args.repair.options();
     let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
     let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
-    let mut options = args
-        .search
-        .options(isoscope_analysis::SearchOptions::default())?;
-    options.coverage.rounds = args.fill_rounds;
     let c = isoscope::correspond(&x.shape, &y.shape, args.k, options, &isoscope::Unattended)?;
     let nx = x.shape.vertex_count();
     let dy = y.shape.distances(&isoscope::Unattended)?.as_slice();

@@ -26,8 +26,17 @@ pub struct Context {
 /// Usage and bad-input errors exit with 2, everything else with 1.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
+        if let Some(p) = cause.downcast_ref::<isoscope::Error>() {
+            return match p {
+                isoscope::Error::Mesh(m) => mesh_code(m),
+                isoscope::Error::Geodesic(g) => geodesic_code(g),
+                isoscope::Error::Invalid(_)
+                | isoscope::Error::Analysis(isoscope::AnalysisError::Input(_)) => 2,
+                _ => 1,
+            };
+        }
         if let Some(m) = cause.downcast_ref::<MeshError>() {
-            return if m.is_bad_input() { 2 } else { 1 };
+            return mesh_code(m);
         }
         if cause.downcast_ref::<UsageError>().is_some() {
             return 2;
@@ -36,13 +45,21 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             return 2;
         }
         if let Some(g) = cause.downcast_ref::<isoscope_geodesic::GeodesicError>() {
-            return match g {
-                isoscope_geodesic::GeodesicError::Io { .. } => 1,
-                _ => 2,
-            };
+            return geodesic_code(g);
         }
     }
     1
+}
+
+fn mesh_code(m: &MeshError) -> u8 {
+    if m.is_bad_input() { 2 } else { 1 }
+}
+
+fn geodesic_code(g: &isoscope_geodesic::GeodesicError) -> u8 {
+    match g {
+        isoscope_geodesic::GeodesicError::Io { .. } => 1,
+        _ => 2,
+    }
 }
 
 /// A bad argument combination found after parsing.
@@ -60,76 +77,142 @@ pub fn write_id_list(path: &std::path::Path, ids: &[u32]) -> Result<(), isoscope
     })
 }
 
-/// The sign search of `symmetry` and `correspond` (the analysis crate's `SearchOptions`).
+/// A `--x` / `--no-x` flag pair as an override: Some(true), Some(false) or None (neither given).
+fn flag_pair(yes: bool, no: bool) -> Option<bool> {
+    match (yes, no) {
+        (true, _) => Some(true),
+        (_, true) => Some(false),
+        _ => None,
+    }
+}
+
+/// Options read from a JSON file (the analysis's options type, every field optional) or the
+/// library's defaults without one.
+fn read_config<T: serde::de::DeserializeOwned + Default>(
+    path: Option<&std::path::Path>,
+) -> Result<T, UsageError> {
+    let Some(path) = path else {
+        return Ok(T::default());
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("{}: cannot read: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| UsageError(format!("{}: {e}", path.display())))
+}
+
+/// The sign-search flags shared by `symmetry` and `correspond`: each overrides only the option
+/// it names, over `--config` or the library's defaults (which `--print-config` shows).
 #[derive(clap::Args, Debug, Clone)]
 pub struct SearchArgs {
-    /// Eigenvectors of the sign search (k0 ≤ 20 in the paper).
-    #[arg(long, default_value_t = 10)]
-    pub k0: usize,
-    /// Eigenvectors taking both signs in the search (2^free sign patterns).
-    #[arg(long, default_value_t = 8)]
-    pub free: usize,
-    /// Sign patterns given a first refinement round [default: 16].
+    /// Options as JSON: the fields of the analysis's options (any subset; unknown fields are
+    /// refused). The flags override what they name.
+    #[arg(long)]
+    pub config: Option<std::path::PathBuf>,
+    /// Print the options this run would use as JSON and exit.
+    #[arg(long)]
+    pub print_config: bool,
+    /// Eigenvectors of the sign search (k0 ≤ 20 in the paper; default 10).
+    #[arg(long)]
+    pub k0: Option<usize>,
+    /// Eigenvectors taking both signs in the search (2^free sign patterns; default 8).
+    #[arg(long)]
+    pub free: Option<usize>,
+    /// Sign patterns given a first refinement round (default 16).
     #[arg(long)]
     pub candidates: Option<usize>,
-    /// The best of those refined to the end, the least distorted result winning [default: 2
-    /// for `correspond`, with the meshes one more (the best by score plus the orientation's
-    /// indecision), 8 for `symmetry`].
+    /// The best of those refined to the end, the least distorted result winning (default 2 for
+    /// `correspond`, 8 for `symmetry`).
     #[arg(long)]
     pub finalists: Option<usize>,
-    /// Anchors of the correspondence's final refinement by geodesic distances (0: none;
-    /// symmetry maps do without it).
-    #[arg(long, default_value_t = 64)]
-    pub anchors: usize,
     /// Anchors of the last, local refinement (each vertex to the nearby vertex whose distances
-    /// to its nearest anchors' images match best; 0: none).
-    #[arg(long, default_value_t = 512)]
-    pub local_anchors: usize,
-    /// Let the vertices' geodesic ball areas (local geometry from D_g) score and guide a
-    /// correspondence or symmetry map beside the distortion (`false`: distances and spectrum
-    /// alone).
-    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
-    pub ball_areas: bool,
-    /// Use the meshes' orientation to tell a map from its mirror image: a correspondence keeps
-    /// it, a symmetry map reverses it [default: true for `correspond`, false for `symmetry`].
+    /// to its nearest anchors' images match best; 0: none; default 512).
     #[arg(long)]
-    pub orientation: Option<bool>,
+    pub local_anchors: Option<usize>,
+    /// Let the vertices' geodesic ball areas (local geometry from D_g) score and guide the map
+    /// beside the distortion (the default).
+    #[arg(long, overrides_with = "no_ball_areas")]
+    pub ball_areas: bool,
+    /// Distances and spectrum alone.
+    #[arg(long)]
+    pub no_ball_areas: bool,
+    /// Use the meshes' orientation to tell a map from its mirror image: a correspondence keeps
+    /// it, a symmetry map reverses it (default: on for `correspond`, off for `symmetry`).
+    #[arg(long, overrides_with = "no_orientation")]
+    pub orientation: bool,
+    /// Ignore the orientation.
+    #[arg(long)]
+    pub no_orientation: bool,
+}
+
+/// The search settings both analyses have, borrowed from either options type.
+struct Common<'a> {
+    k0: &'a mut usize,
+    free: &'a mut usize,
+    candidates: &'a mut usize,
+    finalists: &'a mut usize,
+    local: &'a mut isoscope_analysis::LocalRefineOptions,
+    balls: &'a mut isoscope_analysis::BallWeights,
+    orientation: &'a mut bool,
 }
 
 impl SearchArgs {
-    /// The analysis options over the command's defaults `base`; refuses more than 12 free
-    /// eigenvectors (4096 sign patterns).
-    pub fn options(
-        &self,
-        base: isoscope_analysis::SearchOptions,
-    ) -> Result<isoscope_analysis::SearchOptions, UsageError> {
-        if self.free > 12 {
+    fn apply(&self, c: Common<'_>) -> Result<(), UsageError> {
+        let set = |field: &mut usize, v: Option<usize>| {
+            if let Some(v) = v {
+                *field = v;
+            }
+        };
+        set(c.k0, self.k0);
+        set(c.free, self.free);
+        set(c.candidates, self.candidates);
+        set(c.finalists, self.finalists);
+        set(&mut c.local.anchors, self.local_anchors);
+        match flag_pair(self.ball_areas, self.no_ball_areas) {
+            Some(false) => *c.balls = isoscope_analysis::BallWeights::OFF,
+            Some(true) if *c.balls == isoscope_analysis::BallWeights::OFF => {
+                *c.balls = isoscope_analysis::BallWeights::default()
+            }
+            _ => {}
+        }
+        if let Some(o) = flag_pair(self.orientation, self.no_orientation) {
+            *c.orientation = o;
+        }
+        if *c.free > 12 {
             return Err(UsageError(format!(
-                "--free {}: at most 12 (4096 sign patterns)",
-                self.free
+                "free = {}: at most 12 (4096 sign patterns)",
+                c.free
             )));
         }
-        Ok(isoscope_analysis::SearchOptions {
-            k0: self.k0,
-            free: self.free,
-            candidates: self.candidates.unwrap_or(base.candidates),
-            finalists: self.finalists.unwrap_or(base.finalists),
-            orientation: self.orientation.unwrap_or(base.orientation),
-            distances: isoscope_analysis::DistanceRefineOptions {
-                anchors: self.anchors,
-                ..base.distances
-            },
-            local: isoscope_analysis::LocalRefineOptions {
-                anchors: self.local_anchors,
-                ..base.local
-            },
-            balls: if self.ball_areas {
-                base.balls
-            } else {
-                isoscope_analysis::BallWeights::OFF
-            },
-            ..base
-        })
+        Ok(())
+    }
+
+    /// The correspondence's options: `--config` or the defaults, then these flags.
+    pub fn correspondence(&self) -> Result<isoscope_analysis::CorrespondenceOptions, UsageError> {
+        let mut o: isoscope_analysis::CorrespondenceOptions = read_config(self.config.as_deref())?;
+        self.apply(Common {
+            k0: &mut o.k0,
+            free: &mut o.free,
+            candidates: &mut o.candidates,
+            finalists: &mut o.finalists,
+            local: &mut o.local,
+            balls: &mut o.balls,
+            orientation: &mut o.orientation,
+        })?;
+        Ok(o)
+    }
+
+    /// The symmetry map's options: `--config` or the defaults, then these flags.
+    pub fn symmetry(&self) -> Result<isoscope_analysis::SymmetryOptions, UsageError> {
+        let mut o: isoscope_analysis::SymmetryOptions = read_config(self.config.as_deref())?;
+        self.apply(Common {
+            k0: &mut o.k0,
+            free: &mut o.free,
+            candidates: &mut o.candidates,
+            finalists: &mut o.finalists,
+            local: &mut o.local,
+            balls: &mut o.balls,
+            orientation: &mut o.orientation,
+        })?;
+        Ok(o)
     }
 }
 

@@ -34,13 +34,16 @@ pub struct Args {
     search: SearchArgs,
     /// Eigenvectors of the partial sign search, whose patterns give each but the Perron vector
     /// +1, −1 or leave it out (3^(K−1) patterns; for poses that mix eigenvectors under the
-    /// symmetry; 0: no partial search).
-    #[arg(long, default_value_t = 8)]
-    partial_search: usize,
+    /// symmetry; 0: no partial search; default 8).
+    #[arg(long)]
+    partial_search: Option<usize>,
     /// Refine the map as an order-2 symmetry (a reflection): each functional map projected onto
-    /// the nearest orthogonal involution (`false`: a plain functional-map refinement).
-    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    /// the nearest orthogonal involution (the default).
+    #[arg(long, overrides_with = "no_involution")]
     involution: bool,
+    /// A plain functional-map refinement.
+    #[arg(long)]
+    no_involution: bool,
     /// Ground truth to evaluate against: a file of partner ids, one per line (as `isoscope
     /// shapes --symmetry` writes).
     #[arg(long)]
@@ -73,6 +76,19 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     {
         return Err(UsageError("the symmetry fields are written as .ply".into()).into());
     }
+    let mut options = args.search.symmetry()?;
+    if let Some(p) = args.partial_search {
+        options.partial_search = (p > 0).then_some(p);
+    }
+    match (args.involution, args.no_involution) {
+        (true, _) => options.involution = true,
+        (_, true) => options.involution = false,
+        _ => {}
+    }
+    if args.search.print_config {
+        println!("{}", serde_json::to_string_pretty(&options)?);
+        return Ok(());
+    }
     let start = Instant::now();
     let m = crate::analysed::load(&args.mesh, &args.repair.options())?;
     let n = m.vertex_count();
@@ -81,29 +97,22 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .as_deref()
         .map(|p| isoscope_mesh::io::read_ids(p, n, Some(n), false))
         .transpose()?;
-    if args.k == 0 || args.k > n || args.search.k0 == 0 || args.search.k0 > args.k {
+    if args.k == 0 || args.k > n || options.k0 == 0 || options.k0 > args.k {
         return Err(UsageError(format!(
-            "-k {} --k0 {}: need 1 ≤ k0 ≤ k ≤ {n}",
-            args.k, args.search.k0
+            "-k {} k0 = {}: need 1 ≤ k0 ≤ k ≤ {n}",
+            args.k, options.k0
+        ))
+        .into());
+    }
+    if options.partial_search.is_some_and(|p| p > 12) {
+        return Err(UsageError(format!(
+            "partial search on {} eigenvectors: at most 12 (177,147 sign patterns)",
+            options.partial_search.unwrap_or(0)
         ))
         .into());
     }
     crate::analysed::ensure_distances(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
     let d = m.distances(&isoscope::Unattended)?.as_slice();
-    if args.partial_search > 12 {
-        return Err(UsageError(format!(
-            "--partial-search {}: at most 12 (177,147 sign patterns)",
-            args.partial_search
-        ))
-        .into());
-    }
-    let options = isoscope_analysis::SearchOptions {
-        partial_search: (args.partial_search > 0).then_some(args.partial_search),
-        involution: args.involution,
-        ..args
-            .search
-            .options(isoscope_analysis::SearchOptions::for_symmetry())?
-    };
     let sym = isoscope::symmetry(&m, args.k, options, &isoscope::Unattended)?;
     let evaluation = truth
         .as_ref()

@@ -1,0 +1,79 @@
+"""isoscope's Python package against the distance loops users write in Python today, in one run
+on the same meshes: wall time and mean relative error against exact geodesics.
+
+A dev tool: in a virtualenv with `pip install ./python potpourri3d pygeodesic scipy`,
+
+    python tools/bench_python.py MESH [MESH…] [--threads 2]
+
+Per mesh (read with isoscope, passed to every method as the same V, F arrays):
+`isoscope.distances(isoscope.Mesh(V, F))` (all pairs, fast marching, in process);
+potpourri3d's MeshHeatMethodDistanceSolver, prefactored once, one solve per source (the loop
+users write); scipy.sparse.csgraph.dijkstra on the edge graph (all sources in one call). Error:
+mean |d − d_exact| / d_exact on 20 evenly spaced rows, exact MMP from pygeodesic.
+"""
+import argparse
+import time
+
+import numpy as np
+import potpourri3d as pp3d
+import pygeodesic.geodesic as geodesic
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+import isoscope
+
+
+def rel_err(d, exact, rows):
+    mask = exact > 0
+    return float(np.mean(np.abs(d[rows][mask] - exact[mask]) / exact[mask]))
+
+
+def bench(path, threads):
+    m = isoscope.load(path)
+    v, f = m.vertices, m.faces
+    n = len(v)
+    rows = np.unique(np.round(np.linspace(0, n - 1, 20)).astype(np.int64))
+    alg = geodesic.PyGeodesicAlgorithmExact(v, f.astype(np.int32))
+    exact = np.stack([alg.geodesicDistances(np.array([s]), None)[0] for s in rows])
+
+    out = []
+    t = time.perf_counter()
+    d = isoscope.distances(isoscope.Mesh(v, f), backend="fmm", threads=threads)
+    out.append(("isoscope.distances (fmm, all pairs)", time.perf_counter() - t, rel_err(d, exact, rows)))
+    del d
+
+    t = time.perf_counter()
+    solver = pp3d.MeshHeatMethodDistanceSolver(v, f)
+    d = np.empty((n, n), dtype=np.float32)
+    for s in range(n):
+        d[s] = solver.compute_distance(s)
+    out.append(("potpourri3d heat method, loop over sources", time.perf_counter() - t, rel_err(d, exact, rows)))
+    del d
+
+    t = time.perf_counter()
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    w = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
+    g = sp.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    g = g.maximum(g.T)
+    d = dijkstra(g, directed=False).astype(np.float32)
+    out.append(("scipy csgraph.dijkstra, all sources", time.perf_counter() - t, rel_err(d, exact, rows)))
+
+    base = out[0][1]
+    print(f"\n{path}: {n} vertices, all pairs, {threads} threads for isoscope")
+    print("| method | wall s | time / isoscope | mean rel. error vs exact |")
+    print("|---|---|---|---|")
+    for name, dt, err in out:
+        print(f"| {name} | {dt:.2f} | {dt / base:.1f}× | {100 * err:.2f} % |")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("meshes", nargs="+")
+    ap.add_argument("--threads", type=int, default=2)
+    a = ap.parse_args()
+    for path in a.meshes:
+        bench(path, a.threads)
+
+
+if __name__ == "__main__":
+    main()
