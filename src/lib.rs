@@ -6,6 +6,7 @@
 //! [`stable`], [`evaluate`]) take shapes. The stage crates are re-exported for what lies below.
 
 pub mod analyses;
+pub mod cache;
 pub mod distances;
 pub mod engine;
 pub mod error;

@@ -1109,6 +1109,30 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     let s2: serde_json::Value = serde_json::from_slice(&o2.stdout).unwrap();
     assert_eq!(s2["computed_now"], 0);
     assert_eq!(s2["all"], s["all"]);
+    // An edited mesh: only its pair (and its symmetry map) is computed again, never mixed in.
+    let bent = isoscope_mesh::shapes::build("creature", 24, 0.9).unwrap();
+    isoscope_mesh::save(&data.join("crit2.off"), &bent.mesh, &Default::default()).unwrap();
+    let o4 = isoscope(&args);
+    assert!(
+        o4.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o4.stderr)
+    );
+    let s4: serde_json::Value = serde_json::from_slice(&o4.stdout).unwrap();
+    assert_eq!(s4["computed_now"], 1, "{s4}");
+    assert_eq!(s4["all"]["maps"], 2);
+    // Rows another version of the code wrote are all recomputed.
+    let key_file = out.join("run-key.json");
+    let mut key: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&key_file).unwrap()).unwrap();
+    key["code"] = "0000000000000000".into();
+    std::fs::write(&key_file, key.to_string()).unwrap();
+    let o5 = isoscope(&args);
+    let s5: serde_json::Value = serde_json::from_slice(&o5.stdout).unwrap();
+    assert_eq!(s5["computed_now"], 2, "{s5}");
+    for field in ["mean_counted", "mean_forgiven", "c_xy", "stable"] {
+        assert_eq!(s5["all"][field], s4["all"][field], "{field}: the same code, the same rows");
+    }
     // A missing ground-truth file is refused up front, naming it.
     std::fs::remove_file(data.join("corres/crit2.vts")).unwrap();
     let o3 = isoscope(&[

@@ -299,6 +299,95 @@ fn run_all<T: Sync>(
     Ok(sink.into_inner().unwrap_or_else(|p| p.into_inner()).1)
 }
 
+/// What decides a benchmark's rows: the code version, the settings (k, the ground truth, both
+/// analyses' options) and each mesh's content. Stored beside the rows (`run-key.json`): a rerun
+/// keeps only the rows whose key still holds and recomputes the others.
+#[derive(Serialize, serde::Deserialize, PartialEq, Debug)]
+struct RunKey {
+    code: String,
+    settings: serde_json::Value,
+    meshes: std::collections::BTreeMap<String, String>,
+}
+
+impl RunKey {
+    fn new(args: &Args, names: &[String], data: &Path) -> Result<Self> {
+        let settings = serde_json::json!({
+            "k": args.k,
+            "gt": args.gt,
+            "correspond": CorrespondenceOptions::default(),
+            "symmetry": isoscope_analysis::SymmetryOptions::default(),
+        });
+        let meshes = names
+            .iter()
+            .map(|n| {
+                let path = pairs::mesh_path(data, n)?;
+                Ok((
+                    n.clone(),
+                    format!("{:016x}", isoscope::cache::file_key(&path)?),
+                ))
+            })
+            .collect::<Result<_>>()?;
+        Ok(RunKey {
+            code: isoscope::cache::code_version::ANALYSES.to_string(),
+            settings,
+            meshes,
+        })
+    }
+
+    /// Drops the rows that other code, settings or mesh contents produced (with a warning), then
+    /// records this key, merged with the meshes of earlier runs whose rows are kept.
+    fn keep_valid(
+        &self,
+        out: &Path,
+        rows: &mut Vec<Row>,
+        sym: &mut Vec<Row>,
+        quiet: bool,
+    ) -> Result<()> {
+        let path = out.join("run-key.json");
+        let old: Option<RunKey> = std::fs::read(&path)
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok());
+        let before = rows.len() + sym.len();
+        let mut merged = self.meshes.clone();
+        match &old {
+            Some(o) if o.code == self.code && o.settings == self.settings => {
+                let same =
+                    |n: &str| o.meshes.get(n).is_some() && o.meshes.get(n) == self.meshes.get(n);
+                rows.retain(|r| same(&r.a) && same(&r.b));
+                sym.retain(|r| same(&r.a));
+                for (n, h) in &o.meshes {
+                    merged.entry(n.clone()).or_insert_with(|| h.clone());
+                }
+            }
+            _ => {
+                rows.clear();
+                sym.clear();
+            }
+        }
+        let dropped = before - rows.len() - sym.len();
+        if dropped > 0 && !quiet {
+            let why = match &old {
+                None => "no run-key.json (an older isoscope)",
+                Some(o) if o.code != self.code => "the code changed",
+                Some(o) if o.settings != self.settings => "the settings changed",
+                Some(_) => "their meshes changed",
+            };
+            tracing::warn!(
+                "{}: {dropped} earlier rows recomputed ({why})",
+                out.display()
+            );
+        }
+        let key = RunKey {
+            code: self.code.clone(),
+            settings: self.settings.clone(),
+            meshes: merged,
+        };
+        let json = serde_json::to_string_pretty(&key)?;
+        isoscope_mesh::io::atomic_write(&path, |w| writeln!(w, "{json}"))?;
+        Ok(())
+    }
+}
+
 /// Runs `isoscope benchmark`.
 pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let start = Instant::now();
@@ -354,17 +443,19 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let pairs_csv = args.output.join("pairs.csv");
     let mut rows = read_rows(&pairs_csv)?;
     rows.retain(|r| list.iter().any(|(a, b)| *a == r.a && *b == r.b));
-    let todo: Vec<(String, String)> = list
-        .iter()
-        .filter(|(a, b)| !rows.iter().any(|r| r.a == *a && r.b == *b))
-        .cloned()
-        .collect();
     let sym_csv = args.output.join("symmetry.csv");
     let mut sym_rows = if args.symmetry {
         read_rows(&sym_csv)?
     } else {
         Vec::new()
     };
+    let key = RunKey::new(&args, &names, &data)?;
+    key.keep_valid(&args.output, &mut rows, &mut sym_rows, quiet)?;
+    let todo: Vec<(String, String)> = list
+        .iter()
+        .filter(|(a, b)| !rows.iter().any(|r| r.a == *a && r.b == *b))
+        .cloned()
+        .collect();
     let sym_todo: Vec<String> = if args.symmetry {
         names
             .iter()

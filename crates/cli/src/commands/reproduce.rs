@@ -20,7 +20,7 @@ use isoscope_spectral::Spectrum;
 use serde::{Deserialize, Serialize};
 
 use super::{Context, UsageError};
-use crate::benchmark::cache::{cached_spectrum, fnv1a};
+use crate::benchmark::cache::cached_spectrum;
 
 /// Arguments of `isoscope reproduce`.
 #[derive(clap::Args, Debug)]
@@ -132,23 +132,8 @@ struct Pose {
     spectrum: Spectrum,
 }
 
-fn mesh_hash(m: &TriMesh) -> u64 {
-    let mut bytes = Vec::with_capacity(m.positions.len() * 24 + m.triangles.len() * 12);
-    for p in &m.positions {
-        for c in p {
-            bytes.extend_from_slice(&c.to_le_bytes());
-        }
-    }
-    for t in &m.triangles {
-        for i in t {
-            bytes.extend_from_slice(&i.to_le_bytes());
-        }
-    }
-    fnv1a(&bytes)
-}
-
 fn prepare(name: String, mesh: TriMesh, cache: &Path, k: usize) -> Result<(Pose, bool)> {
-    let matrix = cache.join(format!("{name}-{:016x}.npy", mesh_hash(&mesh)));
+    let matrix = isoscope::cache::matrix_path(cache, &name, isoscope::cache::mesh_key(&mesh));
     let (spectrum, computed) = cached_spectrum(&mesh, &Topology::build(&mesh), &matrix, k, &name)?;
     Ok((
         Pose {
@@ -202,21 +187,18 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         let decimated = isoscope_mesh::decimate_shared(&refs, &names, target)
             .with_context(|| format!("decimating {class}"))?;
         // A class whose decimated poses (by content), k and method are unchanged is read back
-        // (v6: distance matrices by fast marching with symmetric reuse; symmetry maps with 16
-        // candidates and 8 finalists, collapsed maps ranked last; a coarse second sign search in
-        // both analyses; v7: correspondences keep the meshes' orientation; v8: both sharpened by
-        // the local refinement; v9: correspondences scored and refined with ball areas; v10:
-        // their finalists sharpened and scored with the orientation's decisiveness; v11:
-        // symmetry maps refined as involutions, with a partial sign search; v12: the parts of Y
-        // a correspondence leaves uncovered filled; v13: the mirror decided after the search by
-        // the patch repair, 16 candidates and the indecision's finalist, stable regions with ε
-        // from Y's spectrum).
+        // Keyed on the decimated meshes, k, both analyses' options and the code version.
         let key = {
-            let mut b = format!("reproduce v13 k={} ", args.k).into_bytes();
-            for d in &decimated {
-                b.extend_from_slice(&mesh_hash(&d.mesh).to_le_bytes());
-            }
-            fnv1a(&b)
+            let options = serde_json::json!({
+                "k": args.k,
+                "correspond": CorrespondenceOptions::default(),
+                "symmetry": SymmetryOptions::default(),
+            });
+            let meshes: Vec<u64> = decimated
+                .iter()
+                .map(|d| isoscope::cache::mesh_key(&d.mesh))
+                .collect();
+            isoscope::cache::results_key(&options.to_string(), &meshes)
         };
         let class_cache = cache.join(format!("{class}-{key:016x}.json"));
         if let Some(r) = std::fs::read(&class_cache)

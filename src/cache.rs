@@ -1,0 +1,83 @@
+//! Keys for cached results: the content of the mesh, the options and the version of the code
+//! that produced them ([`code_version`]), so a cache never hands back a result of other inputs,
+//! other settings or older code.
+
+use std::path::{Path, PathBuf};
+
+use isoscope_mesh::TriMesh;
+
+use crate::error::{Error, Result};
+
+/// Versions of the code behind each kind of result: hashes of its sources, made at build time.
+pub mod code_version {
+    include!(concat!(env!("OUT_DIR"), "/code_version.rs"));
+}
+
+/// FNV-1a (64-bit) of `bytes`: stable across platforms and Rust versions.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The content hash of a mesh in memory (positions and triangles).
+pub fn mesh_key(m: &TriMesh) -> u64 {
+    let mut bytes = Vec::with_capacity(m.positions.len() * 24 + m.triangles.len() * 12);
+    for p in &m.positions {
+        for c in p {
+            bytes.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for t in &m.triangles {
+        for i in t {
+            bytes.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    fnv1a(&bytes)
+}
+
+/// The content hash of a mesh file (its bytes).
+pub fn file_key(path: &Path) -> Result<u64> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        Error::Mesh(isoscope_mesh::MeshError::Io {
+            path: path.to_path_buf(),
+            message: "cannot read",
+            source: e,
+        })
+    })?;
+    Ok(fnv1a(&bytes))
+}
+
+/// Where the all-pairs matrix of a mesh whose content hash is `content` lives in `dir`:
+/// `<stem>-<key>.npy`, the key covering the content, the engine (fast marching with symmetric
+/// reuse) and the distance code's version.
+pub fn matrix_path(dir: &Path, stem: &str, content: u64) -> PathBuf {
+    let key = format!("{content:016x} fmm-all-pairs {}", code_version::DISTANCES);
+    dir.join(format!("{stem}-{:016x}.npy", fnv1a(key.as_bytes())))
+}
+
+/// A key for an analysis's results: the code version, the options as JSON and whatever else
+/// decides them (`parts`: mesh content hashes, k, …).
+pub fn results_key(options_json: &str, parts: &[u64]) -> u64 {
+    let mut b = format!("{} {options_json}", code_version::ANALYSES).into_bytes();
+    for p in parts {
+        b.extend_from_slice(&p.to_le_bytes());
+    }
+    fnv1a(&b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_values_and_keys_that_change_with_their_inputs() {
+        assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(code_version::DISTANCES.len(), 16, "built from the sources");
+        let dir = Path::new("cache");
+        assert_ne!(matrix_path(dir, "cat0", 1), matrix_path(dir, "cat0", 2));
+        assert_ne!(results_key("{}", &[1]), results_key("{\"k0\":8}", &[1]));
+        assert_ne!(results_key("{}", &[1]), results_key("{}", &[2]));
+    }
+}
