@@ -1131,7 +1131,10 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     let s5: serde_json::Value = serde_json::from_slice(&o5.stdout).unwrap();
     assert_eq!(s5["computed_now"], 2, "{s5}");
     for field in ["mean_counted", "mean_forgiven", "c_xy", "stable"] {
-        assert_eq!(s5["all"][field], s4["all"][field], "{field}: the same code, the same rows");
+        assert_eq!(
+            s5["all"][field], s4["all"][field],
+            "{field}: the same code, the same rows"
+        );
     }
     // A missing ground-truth file is refused up front, naming it.
     std::fs::remove_file(data.join("corres/crit2.vts")).unwrap();

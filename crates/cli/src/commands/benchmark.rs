@@ -352,7 +352,7 @@ impl RunKey {
         match &old {
             Some(o) if o.code == self.code && o.settings == self.settings => {
                 let same =
-                    |n: &str| o.meshes.get(n).is_some() && o.meshes.get(n) == self.meshes.get(n);
+                    |n: &str| o.meshes.contains_key(n) && o.meshes.get(n) == self.meshes.get(n);
                 rows.retain(|r| same(&r.a) && same(&r.b));
                 sym.retain(|r| same(&r.a));
                 for (n, h) in &o.meshes {
