@@ -24,7 +24,7 @@ def test_distances_are_byte_identical_to_the_cli(cli, tmp_path):
 def test_correspondence_and_symmetry_maps_are_the_clis(cli, tmp_path):
     x, y = "builtin:creature:26", "builtin:creature:26:0.7"
     run(cli, "correspond", x, y, "-o", tmp_path / "map.txt")
-    run(cli, "symmetry", x, "-o", tmp_path / "s.ply", "--map", tmp_path / "s.txt")
+    run(cli, "symmetry", x, "-o", tmp_path / "s.ply", "--partners", tmp_path / "s.txt")
     mx, my = isoscope.load(x), isoscope.load(y)
     c = isoscope.correspond(mx, my)
     np.testing.assert_array_equal(c.map, np.loadtxt(tmp_path / "map.txt", dtype=np.int64))

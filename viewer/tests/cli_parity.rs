@@ -57,7 +57,7 @@ fn same_maps_as_the_cli(x: &Path, y: &Path) {
             x.as_os_str(),
             "-o".as_ref(),
             dir.path().join("s.ply").as_os_str(),
-            "--map".as_ref(),
+            "--partners".as_ref(),
             sym.as_os_str(),
         ],
     ] {

@@ -790,9 +790,9 @@ fn symmetry_of_the_creature_matches_its_mirror() {
         &p("c.off"),
         "-o",
         &p("sym.ply"),
-        "--map",
+        "--partners",
         &p("map.txt"),
-        "--truth",
+        "--gt",
         &p("truth.txt"),
         "--json",
     ]);

@@ -21,9 +21,9 @@ pub struct Args {
     /// measure) and `displacement` (geodesic distance to the partner).
     #[arg(short, long)]
     output: PathBuf,
-    /// Also write the map: line p holds the 0-based vertex symmetric to p.
+    /// Also write the map as a partner list: line p holds the 0-based vertex symmetric to p.
     #[arg(long)]
-    map: Option<PathBuf>,
+    partners: Option<PathBuf>,
     /// A cached square distance matrix of this mesh (`isoscope distances --symmetrize`).
     #[arg(long)]
     distances: Option<PathBuf>,
@@ -46,8 +46,8 @@ pub struct Args {
     no_involution: bool,
     /// Ground truth to evaluate against: a file of partner ids, one per line (as `isoscope
     /// shapes --symmetry` writes).
-    #[arg(long)]
-    truth: Option<PathBuf>,
+    #[arg(long, alias = "truth")]
+    gt: Option<PathBuf>,
     /// Print a JSON report.
     #[arg(long)]
     json: bool,
@@ -93,7 +93,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let m = crate::analysed::load(&args.mesh, &args.repair.options())?;
     let n = m.vertex_count();
     let truth = args
-        .truth
+        .gt
         .as_deref()
         .map(|p| isoscope_mesh::io::read_ids(p, n, Some(n), false))
         .transpose()?;
@@ -141,7 +141,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         ..Default::default()
     };
     isoscope_mesh::save(&args.output, &m.mesh, &opts)?;
-    if let Some(path) = &args.map {
+    if let Some(path) = &args.partners {
         write_id_list(path, &sym.map)?;
     }
     let report = Report {
