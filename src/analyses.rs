@@ -1,9 +1,11 @@
 //! The analyses on [`Shape`]s, each computing the distances and spectra it needs on first use:
-//! the symmetry map, the correspondence, its stable regions and the evaluation of a map.
+//! the symmetry map, the correspondence, its stable regions (and their validation against a
+//! truth) and the evaluation of a map.
 
 use isoscope_analysis::{
     Control, Correspondence, CorrespondenceOptions, MapError, StableOptions, StableRegions,
-    SymmetryMap, SymmetryOptions, correspond_with, map_error_at, stable_regions, symmetry_map_with,
+    StableValidation, SymmetryMap, SymmetryOptions, correspond_with, map_error_at, stable_regions,
+    symmetry_map_with,
 };
 
 use crate::error::{Error, Result};
@@ -138,4 +140,50 @@ pub struct Evaluation {
     pub counted: MapError,
     /// Against the better of the truth and its mirror image (None without the mirror).
     pub forgiven: Option<MapError>,
+}
+
+/// How well the stable regions of `c` (X → Y) find where the true map keeps local geodesics:
+/// the truth's points of X and their true images, against the stability field and `stable`.
+pub fn validate_stable(
+    x: &Shape,
+    y: &Shape,
+    c: &Correspondence,
+    stable: &StableRegions,
+    truth: &Truth,
+    control: &dyn Control,
+) -> Result<StableValidation> {
+    let (nx, ny) = (x.vertex_count(), y.vertex_count());
+    if truth.points.len() != truth.targets.len() {
+        return Err(Error::Invalid(format!(
+            "{} ground-truth points with {} images",
+            truth.points.len(),
+            truth.targets.len()
+        )));
+    }
+    if let Some(&p) = truth.points.iter().find(|&&p| p as usize >= nx) {
+        return Err(Error::Invalid(format!(
+            "ground-truth point {p} on X of {nx} vertices"
+        )));
+    }
+    if let Some(&t) = truth.targets.iter().find(|&&t| t as usize >= ny) {
+        return Err(Error::Invalid(format!(
+            "ground-truth image {t} on Y of {ny} vertices"
+        )));
+    }
+    if c.stability.len() != nx || stable.mask.len() != nx {
+        return Err(Error::Invalid(format!(
+            "a stability field of {} and stable regions of {} vertices for X of {nx}",
+            c.stability.len(),
+            stable.mask.len()
+        )));
+    }
+    let (dx, dy) = (x.distances(control)?, y.distances(control)?);
+    Ok(isoscope_analysis::validate_stable(
+        dx.as_slice(),
+        dy.as_slice(),
+        (nx, ny),
+        (&truth.points, &truth.targets),
+        (&c.stability, stable),
+        (x.area(), y.area()),
+    ))
 }

@@ -1,12 +1,15 @@
 //! Keys for cached results: the content of the mesh, the options and the version of the code
 //! that produced them ([`code_version`]), so a cache never hands back a result of other inputs,
-//! other settings or older code.
+//! other settings or older code; and the distance matrices cached under those keys.
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
+use isoscope_analysis::Control;
 use isoscope_mesh::TriMesh;
 
 use crate::error::{Error, Result};
+use crate::shape::Shape;
 
 /// Versions of the code behind each kind of result: hashes of its sources, made at build time.
 pub mod code_version {
@@ -54,6 +57,31 @@ pub fn file_key(path: &Path) -> Result<u64> {
 pub fn matrix_path(dir: &Path, stem: &str, content: u64) -> PathBuf {
     let key = format!("{content:016x} fmm-all-pairs {}", code_version::DISTANCES);
     dir.join(format!("{stem}-{:016x}.npy", fnv1a(key.as_bytes())))
+}
+
+/// Gives `shape` its all-pairs matrix from the cache folder `dir` (memory-mapped, read in
+/// place): computed and written there first ([`matrix_path`] of `stem` and `content`, atomically)
+/// when absent. Returns the seconds spent computing it, None when the cache had it.
+pub fn cached_distances(
+    shape: &Shape,
+    dir: &Path,
+    stem: &str,
+    content: u64,
+    control: &dyn Control,
+) -> Result<Option<f64>> {
+    let path = matrix_path(dir, stem, content);
+    let computed = if path.is_file() {
+        None
+    } else {
+        let t = Instant::now();
+        crate::distances::all_pairs(&shape.mesh, &shape.topology, control)?.write_npy(&path)?;
+        Some(t.elapsed().as_secs_f64())
+    };
+    shape.read_distances(&path, true).map_err(|e| match e {
+        Error::Invalid(m) => Error::Invalid(format!("{m} (delete it to recompute)")),
+        e => e,
+    })?;
+    Ok(computed)
 }
 
 /// A key for an analysis's results: the code version, the options as JSON and whatever else

@@ -18,12 +18,12 @@ pub use isoscope_gpu as gpu;
 pub use isoscope_mesh as mesh;
 pub use isoscope_spectral as spectral;
 
-pub use analyses::{Evaluation, Truth, correspond, evaluate, stable, symmetry};
+pub use analyses::{Evaluation, Truth, correspond, evaluate, stable, symmetry, validate_stable};
 pub use distances::{Sources, all_pairs, distance_rows};
 pub use engine::{Backend, DistanceEngine, DistanceOptions, GpuKernelChoice, hardware_gpu_present};
 pub use error::{Error, Result};
 pub use isoscope_analysis::{
     AnalysisError, Control, Correspondence, CorrespondenceOptions, SearchOptions, StableOptions,
-    StableRegions, SymmetryMap, SymmetryOptions, Unattended,
+    StableRegions, StableValidation, SymmetryMap, SymmetryOptions, Unattended,
 };
 pub use shape::{DEFAULT_K, Distances, MatrixStorage, Shape, spectrum_of};

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 
 use crate::embedding::Embedding;
 
-/// How much the ball areas count in a correspondence ([`crate::correspondence`] steps 3–4) and
+/// How much the ball areas count in a correspondence (`crate::correspondence` steps 3–4) and
 /// a symmetry map ([`crate::symmetry`] steps 2–3).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -26,7 +26,7 @@ pub struct BallWeights {
     /// the score of a sign pattern or a map.
     pub score: f64,
     /// Weight of the ball areas, divided by √n_Y, as coordinates appended to the eigenbases in
-    /// the functional-map refinement's nearest-neighbour step ([`crate::refine::refine_map`];
+    /// the functional-map refinement's nearest-neighbour step (`crate::refine::refine_map`;
     /// the eigenvectors' entries are of order 1/√n).
     pub coordinates: f64,
 }
@@ -101,7 +101,7 @@ impl BallAreas {
     }
 
     /// The ball areas times `weight` as an embedding (n points, one coordinate per radius): the
-    /// extra coordinates of the functional-map refinement ([`crate::refine::Extra`]).
+    /// extra coordinates of the functional-map refinement (`crate::refine::Extra`).
     pub fn weighted(&self, weight: f64) -> Embedding {
         let k = BALL_RADII.len();
         Embedding {

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Stage reports and cancel requests of a running analysis.
 pub trait Control: Sync {
-    /// A stage named as in [`crate::stages::Stages`] begins.
+    /// A stage named as in `crate::stages::Stages` begins.
     fn stage(&self, _name: &str) {}
     /// The stage that just began has `total` steps (rows of a distance matrix, say).
     fn steps(&self, _total: u64) {}

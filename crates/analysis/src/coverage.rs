@@ -20,7 +20,7 @@
 //!    there better in sum than at their current images (single vertices come out scattered, and
 //!    the sharpening after pulls them back).
 //!
-//! The caller sharpens the result ([`crate::local_refine`], tethered) and keeps it only if it
+//! The caller sharpens the result (`crate::local_refine`, tethered) and keeps it only if it
 //! covers at least [`COVERAGE_GAIN`] more of Y and scores within [`COVERAGE_SLACK`] of the map
 //! it came from. Cost per round: n_Y · |images| comparisons for U, then
 //! n_X lookups among |U| descriptors of m distances.

@@ -1,30 +1,30 @@
 //! What isoscope does with the spectrum of D_g: spectral embeddings ([`embedding`]), nearest
 //! neighbours in them ([`nearest`]), the intrinsic self-symmetry map ([`symmetry`]), correspondence between shapes
-//! ([`correspondence`], refined by [`refine`] and [`distance_refine`], mirror images told apart by
-//! [`orientation`], bare parts of the target filled by [`coverage`]), stable regions ([`stable`]) and the evaluation of
-//! maps against ground truth ([`evaluate`]).
+//! (`correspondence`, refined by `refine` and [`distance_refine`], mirror images told apart by
+//! `orientation`, bare parts of the target filled by [`coverage`]), stable regions ([`stable`]) and the evaluation of
+//! maps against ground truth (`evaluate`).
 
 // Embedding loops index several parallel arrays by coordinate.
 #![allow(clippy::needless_range_loop)]
 
 pub mod ball_area;
-pub mod control;
-pub mod correspondence;
+mod control;
+mod correspondence;
 pub mod coverage;
 pub mod distance_refine;
-pub mod distortion;
+mod distortion;
 pub mod embedding;
-pub mod error;
-pub mod evaluate;
-pub mod kd_tree;
-pub mod local_refine;
-pub mod mirror;
+mod error;
+mod evaluate;
+mod kd_tree;
+mod local_refine;
+mod mirror;
 pub mod nearest;
-pub mod options;
-pub mod orientation;
-pub mod refine;
+mod options;
+mod orientation;
+mod refine;
 pub mod stable;
-pub mod stages;
+mod stages;
 pub mod symmetry;
 
 pub use ball_area::{BallAreas, BallWeights};

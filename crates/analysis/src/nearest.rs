@@ -1,5 +1,5 @@
 //! Nearest neighbours between embeddings: exact (the brute-force result bit for bit, ties by
-//! lower index) through a k-d tree over the targets ([`crate::kd_tree`]), queries in parallel.
+//! lower index) through a k-d tree over the targets (`crate::kd_tree`), queries in parallel.
 
 use rayon::prelude::*;
 

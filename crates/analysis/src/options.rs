@@ -33,7 +33,7 @@ pub struct CorrespondenceOptions {
     pub distances: DistanceRefineOptions,
     /// Filling the parts of Y the map leaves uncovered ([`crate::coverage`]).
     pub coverage: CoverageOptions,
-    /// The last, local refinement ([`crate::local_refine`]).
+    /// The last, local refinement (`crate::local_refine`).
     pub local: LocalRefineOptions,
     /// Local geometry (geodesic ball areas) in the scores and the refinement.
     pub balls: BallWeights,

@@ -189,17 +189,17 @@ pub struct SearchOptions {
     /// orthogonal involution (on in [`SearchOptions::for_symmetry`]).
     pub involution: bool,
     /// Where the meshes are given, repair the patches of a correspondence that reverse the
-    /// orientation ([`crate::correspondence`] step 5, [`crate::mirror`]), and prefer symmetry maps that reverse it
+    /// orientation (`crate::correspondence` step 5, `crate::mirror`), and prefer symmetry maps that reverse it
     /// as a reflection does ([`crate::symmetry`] step 5; off in [`SearchOptions::for_symmetry`]).
     pub orientation: bool,
     /// The correspondence's last step: refinement by geodesic distances to anchors
     /// ([`crate::distance_refine`]); symmetry maps do without it (see `symmetry.rs`).
     pub distances: DistanceRefineOptions,
     /// Correspondence only: the parts of Y it leaves uncovered filled where X's vertices fit
-    /// there better ([`crate::coverage`], step 8 of [`crate::correspondence`]).
+    /// there better ([`crate::coverage`], step 8 of `crate::correspondence`).
     pub coverage: CoverageOptions,
     /// The last step of both: local refinement by distances to each vertex's nearest anchors
-    /// ([`crate::local_refine`]).
+    /// (`crate::local_refine`).
     pub local: LocalRefineOptions,
     /// Local geometry, the vertices' geodesic ball areas ([`crate::ball_area`]), in the scores
     /// and the functional-map refinement (symmetry maps: only where the mesh is given).
@@ -266,7 +266,7 @@ impl SearchOptions {
         }
     }
 
-    /// The symmetry of Y that the correspondence's orientation repair ([`crate::mirror`])
+    /// The symmetry of Y that the correspondence's orientation repair (`crate::mirror`)
     /// composes mirrored patches with: [`SearchOptions::for_symmetry`]'s three searches with 6
     /// candidates, 2 finalists and one refinement round per basis size (a quicker search: the
     /// map is sharpened locally after the repair). The partial search stays: without it the

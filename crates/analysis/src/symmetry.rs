@@ -45,14 +45,14 @@
 //!    code for why.)
 //! 5. Given the mesh and [`SearchOptions::orientation`] (off by default: see
 //!    [`SearchOptions::for_symmetry`]), maps that reverse its orientation, as a left/right
-//!    reflection does ([`crate::orientation`]), are preferred: at least half of the
+//!    reflection does (`crate::orientation`), are preferred: at least half of the
 //!    finalists reverse it where enough candidates do, and a reversing map wins over a less
 //!    distorted one that keeps the orientation (a map collapsed towards the identity, or a
-//!    fold) while within [`crate::refine::ORIENTATION_SLACK`] of its score (also between the
+//!    fold) while within `crate::refine::ORIENTATION_SLACK` of its score (also between the
 //!    two searches). Shapes whose symmetry is a rotation (orientation-preserving) should be
 //!    searched with `orientation: false`.
 //! 6. The winner is sharpened locally by distances to each vertex's nearest anchors, as the
-//!    correspondence is ([`crate::local_refine`]; a local search, so a part left in place stays
+//!    correspondence is (`crate::local_refine`; a local search, so a part left in place stays
 //!    in place — unlike the global refinement by distances, which is not used here).
 
 use crate::ball_area::{BallAreas, BallWeights};

@@ -204,7 +204,7 @@ impl FimSolver {
     /// decreasing distance from an extreme vertex A (farthest from the component's lowest vertex),
     /// the same from B (farthest from A), and decreasing distance from a centre C (least
     /// max(d_A, d_B)). Each is priced by the vertices its stopped marches accept from
-    /// [`SWEEP_SAMPLES`] sources at evenly spaced ranks; the cheapest wins (ties: the first).
+    /// `SWEEP_SAMPLES` sources at evenly spaced ranks; the cheapest wins (ties: the first).
     pub fn sweep_ranks(&self) -> Vec<u32> {
         let n = self.n;
         if n == 0 {

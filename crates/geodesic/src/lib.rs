@@ -1,25 +1,25 @@
 //! Geodesic distances on triangle meshes: the Fast Iterative Method for many sources at once
-//! ([`fim`], with its triangle [`local_solver`] and obtuse-corner [`unfold`]ing; the same stencils in
-//! fast-marching order in [`fast_march`]), Dijkstra on the
-//! edge graph ([`dijkstra`]), and distance matrices ([`matrix`], [`npy`], memory-mapped [`mapped`]).
+//! (`fim`, with its triangle [`local_solver`] and obtuse-corner `unfold`ing; the same stencils in
+//! fast-marching order in `fast_march`), Dijkstra on the
+//! edge graph (`dijkstra`), and distance matrices (`matrix`, [`npy`], memory-mapped `mapped`).
 //!
 //! Not here: the GPU engine (`isoscope-gpu`), spectra, analysis.
 
 // Lane loops index several parallel arrays by lane; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
-pub mod accuracy;
-pub mod dijkstra;
-pub mod error;
-pub mod fast_march;
-pub mod fim;
+mod accuracy;
+mod dijkstra;
+mod error;
+mod fast_march;
+mod fim;
 pub mod local_solver;
-pub mod mapped;
-pub mod matrix;
+mod mapped;
+mod matrix;
 pub mod npy;
-pub mod sampling;
-pub mod trial_heap;
-pub mod unfold;
+mod sampling;
+mod trial_heap;
+mod unfold;
 
 pub use accuracy::{ErrorStats, Reference, read_reference, relative_errors};
 pub use dijkstra::dijkstra_rows;

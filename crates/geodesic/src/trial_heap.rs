@@ -16,11 +16,13 @@ const ARITY: usize = 4;
 
 impl TrialHeap {
     /// Number of entries (stale ones included).
+    #[cfg(test)]
     pub fn len(&self) -> usize {
         self.keys.len()
     }
 
     /// Whether no entry is left.
+    #[cfg(test)]
     pub fn is_empty(&self) -> bool {
         self.keys.is_empty()
     }

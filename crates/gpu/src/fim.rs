@@ -11,13 +11,13 @@
 //! contiguous bytes — the GPU form of the CPU engine's struct-of-arrays lanes (coalesced on a GPU,
 //! one 256-bit vector on lavapipe). Three kernels iterate on that layout ([`GpuKernel`]):
 //!
-//! - [`crate::jacobi`] (`shaders/fim.wgsl`): every active (tile, lane) of the whole batch
+//! - `crate::jacobi` (`shaders/fim.wgsl`): every active (tile, lane) of the whole batch
 //!   re-solved in parallel from the values of the last iteration, the active list rebuilt on the
 //!   device, three dispatches per iteration — parallel over the whole batch, for GPUs;
-//! - [`crate::lanes`] (`shaders/fim_lanes.wgsl`): one subgroup per group of 8 sources runs the
+//! - `crate::lanes` (`shaders/fim_lanes.wgsl`): one subgroup per group of 8 sources runs the
 //!   CPU engine's Gauss–Seidel active-list sweeps in lock step — fewer solves, no atomics; twice
 //!   as fast as Jacobi on lavapipe;
-//! - [`crate::sweep`] (`shaders/fim_sweep.wgsl`): one subgroup per group of 8 nearby sources
+//! - `crate::sweep` (`shaders/fim_sweep.wgsl`): one subgroup per group of 8 nearby sources
 //!   re-solves every vertex, in the group's fast-marching order, until a sweep changes nothing —
 //!   no active list at all; on lavapipe (measured in `benches/gpu.rs`) 5× faster than `lanes` and
 //!   the default on software adapters.
@@ -77,13 +77,13 @@ pub enum GpuKernel {
     /// The sweep kernel on a software adapter where it is supported, the Jacobi kernel otherwise.
     #[default]
     Auto,
-    /// Whole-batch Jacobi iterations ([`crate::jacobi`]).
+    /// Whole-batch Jacobi iterations (`crate::jacobi`).
     Jacobi,
-    /// A subgroup per group of sources, Gauss–Seidel sweeps ([`crate::lanes`]); an error where
+    /// A subgroup per group of sources, Gauss–Seidel sweeps (`crate::lanes`); an error where
     /// the device lacks subgroup operations.
     Lanes,
     /// A subgroup per group of nearby sources, sweeps over every vertex in the group's
-    /// fast-marching order ([`crate::sweep`]); an error where the device lacks subgroup
+    /// fast-marching order (`crate::sweep`); an error where the device lacks subgroup
     /// operations.
     Sweep,
 }
@@ -150,7 +150,7 @@ pub struct GpuFimOptions {
     /// Which kernel iterates.
     pub kernel: GpuKernel,
     /// Loop trips a group of the lanes kernel spends per dispatch before it pauses (`None`: the
-    /// most llvmpipe allows, with a margin; see [`crate::lanes::LOOP_TRIPS`]). A larger budget
+    /// most llvmpipe allows, with a margin; see `crate::lanes::LOOP_TRIPS`). A larger budget
     /// fits devices without llvmpipe's limit; on llvmpipe it ends in an error, not wrong rows.
     pub loop_budget: Option<u32>,
 }

@@ -63,14 +63,9 @@ struct Params {
     budget: u32,
 }
 
-/// Whether the lanes kernel can run on `ctx`'s device: subgroup operations with subgroups of at
-/// least [`LANES`] invocations (a workgroup of 8 must be one subgroup), enough storage bindings,
-/// and vertex ids that fit the converged list's 24 bits.
-pub fn supported(ctx: &crate::GpuContext, n: usize) -> bool {
-    unsupported(ctx, n).is_none()
-}
-
-/// Why the lanes kernel cannot run on `ctx` for `n` vertices (see [`supported`]), if it cannot.
+/// Why the lanes kernel cannot run on `ctx` for `n` vertices, if it cannot: it needs subgroup
+/// operations with subgroups of at least [`LANES`] invocations (a workgroup of 8 must be one
+/// subgroup), enough storage bindings, and vertex ids that fit the converged list's 24 bits.
 pub fn unsupported(ctx: &crate::GpuContext, n: usize) -> Option<String> {
     group_kernel::unsupported(ctx, STORAGE_BINDINGS, 0).or_else(|| {
         (n >= 1 << 24)

@@ -32,17 +32,17 @@
 // Index loops over xyz components and parallel arrays read better than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
 
-pub mod argument;
-pub mod csr;
-pub mod decimate;
-pub mod error;
+mod argument;
+mod csr;
+mod decimate;
+mod error;
 pub mod io;
-pub mod normalize;
+mod normalize;
 pub mod orientation;
 pub mod repair;
-pub mod sampling;
+mod sampling;
 pub mod shapes;
-pub mod topology;
+mod topology;
 pub mod trimesh;
 
 pub use argument::load_argument;

@@ -3,16 +3,17 @@
 //! (`shaders/mesh.wgsl`), an offscreen [`RenderTarget`] with depth and MSAA, ray picking, PNG,
 //! and per-vertex [`Field`]s (kinds, default colormaps and ranges, reading from `.npz`/PLY).
 
-pub mod camera;
-pub mod colormap;
-pub mod field;
-pub mod gpu_mesh;
-pub mod headless;
+mod camera;
+mod colormap;
+mod field;
+mod gpu_mesh;
+mod headless;
 pub mod image;
 pub mod layout;
 pub mod pick;
 pub mod renderer;
-pub mod target;
+mod target;
+#[cfg(feature = "testing")]
 pub mod testing;
 
 pub use camera::OrbitCamera;

@@ -1,13 +1,13 @@
 //! The spectrum of a geodesic distance matrix: the top-k eigenpairs of D_g (or D∘D, or the
 //! classical-MDS kernel) by largest |eigenvalue| ([`eigen`]), computed with faer's Krylov–Schur
-//! solver on an operator that reads the f32 matrix in place ([`operator`]), or approximated from
+//! solver on an operator that reads the f32 matrix in place (`operator`), or approximated from
 //! landmark rows ([`nystrom`]); written as `.npz` ([`npz`]).
 
 pub mod eigen;
-pub mod error;
+mod error;
 pub mod npz;
 pub mod nystrom;
-pub mod operator;
+mod operator;
 
 pub use eigen::{Spectrum, top_k};
 pub use error::{Result, SpectralError};

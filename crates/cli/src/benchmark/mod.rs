@@ -3,7 +3,6 @@
 //! counted and forgiven — resumable, with cached distance matrices, CSV, JSON, plots and an
 //! HTML report.
 
-pub mod cache;
 pub mod pairs;
 pub mod plots;
 pub mod report;

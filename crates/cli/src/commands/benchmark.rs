@@ -8,14 +8,9 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope_analysis::{
-    CorrespondenceOptions, Shape, StableOptions, SymmetryOptions, correspond, map_error_at,
-    stable_regions, symmetry_map, validate_stable,
-};
-use isoscope_geodesic::DistanceMatrix;
+use isoscope::{CorrespondenceOptions, Shape, SymmetryOptions, Truth, Unattended};
+use isoscope_mesh::RepairOptions;
 use isoscope_mesh::io::read_ids;
-use isoscope_mesh::{RepairOptions, TriMesh};
-use isoscope_spectral::Spectrum;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -23,7 +18,7 @@ use super::{Context, UsageError};
 use crate::benchmark::results::{
     Aggregate, Appender, Row, STABLE_HEADINGS, Stable, by_class, by_half, read_rows,
 };
-use crate::benchmark::{cache, pairs, plots, report, split};
+use crate::benchmark::{pairs, plots, report, split};
 
 /// Arguments of `isoscope benchmark`.
 #[derive(clap::Args, Debug)]
@@ -65,18 +60,6 @@ pub struct Args {
     json: bool,
 }
 
-/// What the evaluation needs about one shape.
-struct Prepared {
-    n: usize,
-    mesh: TriMesh,
-    area: f64,
-    matrix: PathBuf,
-    spectrum: Spectrum,
-    /// Its symmetry map for the correspondence's orientation repair, computed once when first
-    /// needed and shared by every pair with this shape.
-    symmetry: std::sync::OnceLock<isoscope_analysis::SymmetryMap>,
-}
-
 #[derive(Serialize)]
 struct Summary<'a> {
     pairs_file: &'a Path,
@@ -96,132 +79,99 @@ fn gt_file(data: &Path, name: &str, ext: &str) -> PathBuf {
     data.join("corres").join(format!("{name}.{ext}"))
 }
 
-/// Distances (cached) and spectrum of each shape in `names`.
+/// Distances (cached, memory-mapped) and spectrum of each shape in `names`; also the seconds
+/// spent on distances and on spectra.
 fn prepare(
     names: &[String],
     data: &Path,
     cache_dir: &Path,
     k: usize,
     quiet: bool,
-) -> Result<(HashMap<String, Prepared>, f64, f64)> {
+) -> Result<(HashMap<String, Shape>, f64, f64)> {
     let (mut t_dist, mut t_eig) = (0.0, 0.0);
     let mut out = HashMap::new();
     let pb = crate::progress::bar(names.len(), "shapes", quiet);
     for name in names {
         let path = pairs::mesh_path(data, name)?;
-        let m = isoscope_mesh::load(&path, &RepairOptions::default())?;
-        let n = m.mesh.vertex_count();
-        let matrix = cache::matrix_path(cache_dir, &path)?;
+        let shape = Shape::load(&path, &RepairOptions::default())?;
         let t = Instant::now();
-        let (spectrum, computed) = cache::cached_spectrum(
-            &m.mesh,
-            &m.topology,
-            &matrix,
-            k,
-            &path.display().to_string(),
-        )?;
-        let distances = computed.unwrap_or(0.0);
+        let distances = isoscope::cache::cached_distances(
+            &shape,
+            cache_dir,
+            name,
+            isoscope::cache::file_key(&path)?,
+            &Unattended,
+        )
+        .with_context(|| format!("distances of {}", path.display()))?
+        .unwrap_or(0.0);
+        shape.spectrum(k.min(shape.vertex_count()), &Unattended)?;
         t_dist += distances;
         t_eig += t.elapsed().as_secs_f64() - distances;
-        out.insert(
-            name.clone(),
-            Prepared {
-                n,
-                area: m.mesh.total_area(),
-                mesh: m.mesh,
-                matrix,
-                spectrum,
-                symmetry: std::sync::OnceLock::new(),
-            },
-        );
+        out.insert(name.clone(), shape);
         pb.inc(1);
     }
     pb.finish_and_clear();
     Ok((out, t_dist, t_eig))
 }
 
+/// The ground truth of the pair `a` → `b`: the identity, or the listed points with their true
+/// and (where `corres/b.sym.vts` exists) mirrored images.
+fn truth_of(a: &str, b: &str, x: &Shape, y: &Shape, data: &Path, gt: &str) -> Result<Truth> {
+    let (nx, ny) = (x.vertex_count(), y.vertex_count());
+    if gt == "identity" {
+        if nx != ny {
+            return Err(
+                UsageError(format!("--gt identity: {a} has {nx} vertices and {b} {ny}")).into(),
+            );
+        }
+        return Ok(Truth::identity(nx, None));
+    }
+    let points = read_ids(&gt_file(data, a, "vts"), nx, None, true)?;
+    let targets = read_ids(&gt_file(data, b, "vts"), ny, Some(points.len()), true)?;
+    let sym = gt_file(data, b, "sym.vts");
+    let flipped = sym
+        .is_file()
+        .then(|| read_ids(&sym, ny, Some(points.len()), true))
+        .transpose()?;
+    Ok(Truth {
+        points,
+        targets,
+        flipped,
+    })
+}
+
 /// The correspondence of one pair, evaluated.
 fn run_pair(
     a: &str,
     b: &str,
-    shapes: &HashMap<String, Prepared>,
+    shapes: &HashMap<String, Shape>,
     data: &Path,
+    k: usize,
     gt: &str,
 ) -> Result<Row> {
     let t = Instant::now();
     let (x, y) = (&shapes[a], &shapes[b]);
-    let dx = DistanceMatrix::read_npy(&x.matrix)?;
-    let dy = DistanceMatrix::read_npy(&y.matrix)?;
-    fn side<'a>(s: &'a Prepared, d: &'a DistanceMatrix) -> Shape<'a> {
-        Shape {
-            distances: d.as_slice(),
-            spectrum: &s.spectrum,
-            area: s.area,
-            surface: Some(&s.mesh),
-            symmetry: Some(&s.symmetry),
-        }
-    }
-    let c = correspond(side(x, &dx), side(y, &dy), CorrespondenceOptions::default())?;
-    let (points, truth, flip) = if gt == "identity" {
-        if x.n != y.n {
-            return Err(UsageError(format!(
-                "--gt identity: {a} has {} vertices and {b} {}",
-                x.n, y.n
-            ))
-            .into());
-        }
-        let id: Vec<u32> = (0..x.n as u32).collect();
-        (id.clone(), id, None)
-    } else {
-        let points = read_ids(&gt_file(data, a, "vts"), x.n, None, true)?;
-        let truth = read_ids(&gt_file(data, b, "vts"), y.n, Some(points.len()), true)?;
-        let sym = gt_file(data, b, "sym.vts");
-        let flip = sym
-            .is_file()
-            .then(|| read_ids(&sym, y.n, Some(points.len()), true))
-            .transpose()?;
-        (points, truth, flip)
-    };
-    let stable = stable_regions(
-        dx.as_slice(),
-        dy.as_slice(),
-        &y.spectrum,
-        &c.map,
-        &c.stability,
-        StableOptions::for_areas(x.area, y.area),
-    );
-    let valid = validate_stable(
-        dx.as_slice(),
-        dy.as_slice(),
-        (x.n, y.n),
-        (&points, &truth),
-        (&c.stability, &stable),
-        (x.area, y.area),
-    );
-    let counted = map_error_at(dy.as_slice(), y.n, y.area, &c.map, &points, &truth, None)?;
-    let forgiven = map_error_at(
-        dy.as_slice(),
-        y.n,
-        y.area,
-        &c.map,
-        &points,
-        &truth,
-        flip.as_deref(),
-    )?;
+    let k = k.min(x.vertex_count()).min(y.vertex_count());
+    let c = isoscope::correspond(x, y, k, CorrespondenceOptions::default(), &Unattended)?;
+    let truth = truth_of(a, b, x, y, data, gt)?;
+    let stable = isoscope::stable(x, y, &c, k, None, &Unattended)?;
+    let valid = isoscope::validate_stable(x, y, &c, &stable, &truth, &Unattended)?;
+    let e = isoscope::evaluate(y, &c.map, &truth, &Unattended)?;
+    let forgiven = e.forgiven.as_ref().unwrap_or(&e.counted);
     Ok(Row {
         a: a.into(),
         b: b.into(),
         class: pairs::class_of(a),
-        points: points.len(),
-        mean_counted: counted.mean,
-        within_counted: counted.within_quarter,
+        points: truth.points.len(),
+        mean_counted: e.counted.mean,
+        within_counted: e.counted.within_quarter,
         mean_forgiven: forgiven.mean,
         within_forgiven: forgiven.within_quarter,
         flipped: forgiven.flipped,
         c_xy: c.c_xy,
         distortion: c.distortion,
         seconds: t.elapsed().as_secs_f64(),
-        curve_counted: counted.curve.iter().map(|p| p.1).collect(),
+        curve_counted: e.counted.curve.iter().map(|p| p.1).collect(),
         curve_forgiven: forgiven.curve.iter().map(|p| p.1).collect(),
         epsilon: None,
         stable: Some(Stable {
@@ -236,25 +186,25 @@ fn run_pair(
 }
 
 /// The symmetry map of one shape against `corres/NAME.vts` ↔ `corres/NAME.sym.vts`.
-fn run_symmetry(a: &str, shapes: &HashMap<String, Prepared>, data: &Path) -> Result<Row> {
+fn run_symmetry(a: &str, shapes: &HashMap<String, Shape>, data: &Path, k: usize) -> Result<Row> {
     let t = Instant::now();
     let x = &shapes[a];
-    let d = DistanceMatrix::read_npy(&x.matrix)?;
-    let s = symmetry_map(
-        d.as_slice(),
-        &x.spectrum,
-        Some(&x.mesh),
-        SymmetryOptions::for_symmetry(),
-    )?;
-    let points = read_ids(&gt_file(data, a, "vts"), x.n, None, true)?;
-    let truth = read_ids(&gt_file(data, a, "sym.vts"), x.n, Some(points.len()), true)?;
-    let e = map_error_at(d.as_slice(), x.n, x.area, &s.map, &points, &truth, None)?;
+    let n = x.vertex_count();
+    let s = isoscope::symmetry(x, k.min(n), SymmetryOptions::for_symmetry(), &Unattended)?;
+    let points = read_ids(&gt_file(data, a, "vts"), n, None, true)?;
+    let targets = read_ids(&gt_file(data, a, "sym.vts"), n, Some(points.len()), true)?;
+    let truth = Truth {
+        points,
+        targets,
+        flipped: None,
+    };
+    let e = isoscope::evaluate(x, &s.map, &truth, &Unattended)?.counted;
     let curve: Vec<f64> = e.curve.iter().map(|p| p.1).collect();
     Ok(Row {
         a: a.into(),
         b: String::new(),
         class: pairs::class_of(a),
-        points: points.len(),
+        points: truth.points.len(),
         mean_counted: e.mean,
         within_counted: e.within_quarter,
         mean_forgiven: e.mean,
@@ -315,7 +265,7 @@ impl RunKey {
             "k": args.k,
             "gt": args.gt,
             "correspond": CorrespondenceOptions::default(),
-            "symmetry": isoscope_analysis::SymmetryOptions::default(),
+            "symmetry": SymmetryOptions::for_symmetry(),
         });
         let meshes = names
             .iter()
@@ -478,7 +428,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let mut csv = Appender::open(&pairs_csv, &rows)?;
     let computed = todo.len();
     rows.extend(run_all(&todo, jobs, "pairs", quiet, &mut csv, |(a, b)| {
-        run_pair(a, b, &shapes, &data, &args.gt).with_context(|| format!("pair {a} → {b}"))
+        run_pair(a, b, &shapes, &data, args.k, &args.gt).with_context(|| format!("pair {a} → {b}"))
     })?);
     if args.symmetry {
         let mut csv = Appender::open(&sym_csv, &sym_rows)?;
@@ -488,7 +438,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             "symmetry",
             quiet,
             &mut csv,
-            |a| run_symmetry(a, &shapes, &data).with_context(|| format!("symmetry of {a}")),
+            |a| run_symmetry(a, &shapes, &data, args.k).with_context(|| format!("symmetry of {a}")),
         )?);
     }
     let t_pairs = t.elapsed().as_secs_f64();

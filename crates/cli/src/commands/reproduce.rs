@@ -10,17 +10,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope_analysis::{
-    CorrespondenceOptions, Shape, StableOptions, SymmetryOptions, correspond, map_error_at,
-    stable_regions, symmetry_map,
-};
-use isoscope_geodesic::DistanceMatrix;
-use isoscope_mesh::{RepairOptions, Topology, TriMesh};
-use isoscope_spectral::Spectrum;
+use isoscope::{CorrespondenceOptions, Shape, SymmetryOptions, Truth, Unattended};
+use isoscope_mesh::{RepairOptions, TriMesh};
 use serde::{Deserialize, Serialize};
 
 use super::{Context, UsageError};
-use crate::benchmark::cache::cached_spectrum;
 
 /// Arguments of `isoscope reproduce`.
 #[derive(clap::Args, Debug)]
@@ -124,26 +118,15 @@ fn discover(dir: &Path) -> Result<BTreeMap<String, Vec<(u32, PathBuf)>>> {
     Ok(classes)
 }
 
-/// A decimated pose with its distances (cached by content) and spectrum.
-struct Pose {
-    name: String,
-    mesh: TriMesh,
-    matrix: PathBuf,
-    spectrum: Spectrum,
-}
-
-fn prepare(name: String, mesh: TriMesh, cache: &Path, k: usize) -> Result<(Pose, bool)> {
-    let matrix = isoscope::cache::matrix_path(cache, &name, isoscope::cache::mesh_key(&mesh));
-    let (spectrum, computed) = cached_spectrum(&mesh, &Topology::build(&mesh), &matrix, k, &name)?;
-    Ok((
-        Pose {
-            name,
-            mesh,
-            matrix,
-            spectrum,
-        },
-        computed.is_some(),
-    ))
+/// A decimated pose with its distances (cached by content, memory-mapped) and spectrum; true
+/// when its matrix was computed now.
+fn prepare(name: &str, mesh: TriMesh, cache: &Path, k: usize) -> Result<(Shape, bool)> {
+    let key = isoscope::cache::mesh_key(&mesh);
+    let shape = Shape::from_mesh(name, mesh);
+    let computed = isoscope::cache::cached_distances(&shape, cache, name, key, &Unattended)
+        .with_context(|| format!("distances of {name}"))?;
+    shape.spectrum(k.min(shape.vertex_count()), &Unattended)?;
+    Ok((shape, computed.is_some()))
 }
 
 /// Runs `isoscope reproduce`.
@@ -192,7 +175,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             let options = serde_json::json!({
                 "k": args.k,
                 "correspond": CorrespondenceOptions::default(),
-                "symmetry": SymmetryOptions::default(),
+                "symmetry": SymmetryOptions::for_symmetry(),
             });
             let meshes: Vec<u64> = decimated
                 .iter()
@@ -212,69 +195,36 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         }
         let mut prepared = Vec::new();
         for (name, d) in names.iter().zip(decimated) {
-            let (pose, fresh) = prepare(name.clone(), d.mesh, &cache, args.k)?;
+            let (pose, fresh) = prepare(name, d.mesh, &cache, args.k)?;
             matrices += fresh as usize;
             analysed += 1;
             prepared.push(pose);
             pb.inc(1);
         }
-        let after = prepared[0].mesh.vertex_count();
+        let after = prepared[0].vertex_count();
+        let k = args.k.min(after);
         // Table 1: ε of each pose's symmetry map; the symmetry maps also forgive flips below.
         let mut eps = Vec::new();
         let mut sym_maps = Vec::new();
         for p in &prepared {
-            let d = DistanceMatrix::read_npy(&p.matrix)?;
-            let s = symmetry_map(
-                d.as_slice(),
-                &p.spectrum,
-                Some(&p.mesh),
-                SymmetryOptions::for_symmetry(),
-            )?;
+            let s = isoscope::symmetry(p, k, SymmetryOptions::for_symmetry(), &Unattended)?;
             eps.push(s.epsilon);
             sym_maps.push(s.map);
         }
         // Tables 2 and 3: every pose against pose 0, identity ground truth (shared topology).
         let x = &prepared[0];
-        let dx = DistanceMatrix::read_npy(&x.matrix)?;
-        let ax = x.mesh.total_area();
         let mut pairs = Vec::new();
-        for (y, sym) in prepared.iter().zip(&sym_maps).skip(1) {
-            let dy = DistanceMatrix::read_npy(&y.matrix)?;
-            let ay = y.mesh.total_area();
-            let c = correspond(
-                Shape {
-                    distances: dx.as_slice(),
-                    spectrum: &x.spectrum,
-                    area: ax,
-                    surface: Some(&x.mesh),
-                    symmetry: None,
-                },
-                Shape {
-                    distances: dy.as_slice(),
-                    spectrum: &y.spectrum,
-                    area: ay,
-                    surface: Some(&y.mesh),
-                    symmetry: None,
-                },
-                CorrespondenceOptions::default(),
-            )?;
-            let n = y.mesh.vertex_count();
-            let id: Vec<u32> = (0..n as u32).collect();
-            let counted = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, None)?;
-            let forgiven = map_error_at(dy.as_slice(), n, ay, &c.map, &id, &id, Some(sym))?;
-            let st = stable_regions(
-                dx.as_slice(),
-                dy.as_slice(),
-                &y.spectrum,
-                &c.map,
-                &c.stability,
-                StableOptions::for_areas(ax, ay),
-            );
+        for (y, sym) in prepared.iter().zip(sym_maps).skip(1) {
+            let c = isoscope::correspond(x, y, k, CorrespondenceOptions::default(), &Unattended)?;
+            let truth = Truth::identity(y.vertex_count(), Some(sym));
+            let e = isoscope::evaluate(y, &c.map, &truth, &Unattended)?;
+            let forgiven = e.forgiven.as_ref().unwrap_or(&e.counted);
+            let st = isoscope::stable(x, y, &c, k, None, &Unattended)?;
             pairs.push(PairResult {
                 pose: y.name.clone(),
                 c_xy: c.c_xy,
-                mean_counted: counted.mean,
-                within_counted: counted.within_quarter,
+                mean_counted: e.counted.mean,
+                within_counted: e.counted.within_quarter,
                 mean_forgiven: forgiven.mean,
                 within_forgiven: forgiven.within_quarter,
                 flipped: forgiven.flipped,
