@@ -22,8 +22,14 @@ def test_ctrl_c_interrupts_an_all_pairs_computation_within_a_second():
             sent["t"] = time.monotonic()
             threading.Thread(target=os.kill, args=(os.getpid(), signal.SIGINT)).start()
 
-    with pytest.raises(KeyboardInterrupt):
-        isoscope.distances(mesh, backend="fmm", progress=progress)
+    # Python turns SIGINT into KeyboardInterrupt only when it was not ignored at start-up; a
+    # suite started in the background (nohup, `cmd &` in a script) inherits SIGINT ignored.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            isoscope.distances(mesh, backend="fmm", progress=progress)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     late = time.monotonic() - sent["t"]
     assert late < 1.0, f"stopped {late:.2f} s after Ctrl-C"
     # Nothing half-computed was kept: the next call computes the matrix afresh.
