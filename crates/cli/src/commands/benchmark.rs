@@ -55,9 +55,22 @@ pub struct Args {
     /// (FAUST tr_reg_000–024, TOSCA cat and horse), `report` (the rest), or `all`.
     #[arg(long, default_value = "all", value_parser = ["all", "tuning", "report"])]
     half: String,
+    /// Options as JSON: `{"correspond": {…}, "symmetry": {…}}`, each any subset of that
+    /// analysis's options (`isoscope correspond --print-config` shows them); unknown fields are
+    /// refused.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+}
+
+/// The options of both analyses a benchmark runs (`--config`).
+#[derive(Serialize, serde::Deserialize, Default, Debug, Clone, Copy)]
+#[serde(default, deny_unknown_fields)]
+struct Options {
+    correspond: CorrespondenceOptions,
+    symmetry: SymmetryOptions,
 }
 
 #[derive(Serialize)]
@@ -148,11 +161,12 @@ fn run_pair(
     data: &Path,
     k: usize,
     gt: &str,
+    options: &Options,
 ) -> Result<Row> {
     let t = Instant::now();
     let (x, y) = (&shapes[a], &shapes[b]);
     let k = k.min(x.vertex_count()).min(y.vertex_count());
-    let c = isoscope::correspond(x, y, k, CorrespondenceOptions::default(), &Unattended)?;
+    let c = isoscope::correspond(x, y, k, options.correspond, &Unattended)?;
     let truth = truth_of(a, b, x, y, data, gt)?;
     let stable = isoscope::stable(x, y, &c, k, None, &Unattended)?;
     let valid = isoscope::validate_stable(x, y, &c, &stable, &truth, &Unattended)?;
@@ -186,11 +200,17 @@ fn run_pair(
 }
 
 /// The symmetry map of one shape against `corres/NAME.vts` ↔ `corres/NAME.sym.vts`.
-fn run_symmetry(a: &str, shapes: &HashMap<String, Shape>, data: &Path, k: usize) -> Result<Row> {
+fn run_symmetry(
+    a: &str,
+    shapes: &HashMap<String, Shape>,
+    data: &Path,
+    k: usize,
+    options: &Options,
+) -> Result<Row> {
     let t = Instant::now();
     let x = &shapes[a];
     let n = x.vertex_count();
-    let s = isoscope::symmetry(x, k.min(n), SymmetryOptions::for_symmetry(), &Unattended)?;
+    let s = isoscope::symmetry(x, k.min(n), options.symmetry, &Unattended)?;
     let points = read_ids(&gt_file(data, a, "vts"), n, None, true)?;
     let targets = read_ids(&gt_file(data, a, "sym.vts"), n, Some(points.len()), true)?;
     let truth = Truth {
@@ -260,12 +280,12 @@ struct RunKey {
 }
 
 impl RunKey {
-    fn new(args: &Args, names: &[String], data: &Path) -> Result<Self> {
+    fn new(args: &Args, options: &Options, names: &[String], data: &Path) -> Result<Self> {
         let settings = serde_json::json!({
             "k": args.k,
             "gt": args.gt,
-            "correspond": CorrespondenceOptions::default(),
-            "symmetry": SymmetryOptions::for_symmetry(),
+            "correspond": options.correspond,
+            "symmetry": options.symmetry,
         });
         let meshes = names
             .iter()
@@ -399,7 +419,8 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     } else {
         Vec::new()
     };
-    let key = RunKey::new(&args, &names, &data)?;
+    let options: Options = super::read_config(args.config.as_deref())?;
+    let key = RunKey::new(&args, &options, &names, &data)?;
     key.keep_valid(&args.output, &mut rows, &mut sym_rows, quiet)?;
     let todo: Vec<(String, String)> = list
         .iter()
@@ -428,7 +449,8 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let mut csv = Appender::open(&pairs_csv, &rows)?;
     let computed = todo.len();
     rows.extend(run_all(&todo, jobs, "pairs", quiet, &mut csv, |(a, b)| {
-        run_pair(a, b, &shapes, &data, args.k, &args.gt).with_context(|| format!("pair {a} → {b}"))
+        run_pair(a, b, &shapes, &data, args.k, &args.gt, &options)
+            .with_context(|| format!("pair {a} → {b}"))
     })?);
     if args.symmetry {
         let mut csv = Appender::open(&sym_csv, &sym_rows)?;
@@ -438,7 +460,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             "symmetry",
             quiet,
             &mut csv,
-            |a| run_symmetry(a, &shapes, &data, args.k).with_context(|| format!("symmetry of {a}")),
+            |a| {
+                run_symmetry(a, &shapes, &data, args.k, &options)
+                    .with_context(|| format!("symmetry of {a}"))
+            },
         )?);
     }
     let t_pairs = t.elapsed().as_secs_f64();
@@ -552,7 +577,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
                 ("ground truth".into(), args.gt.clone()),
                 ("eigenpairs per shape".into(), args.k.to_string()),
                 ("parallel pairs".into(), jobs.to_string()),
-                ("correspondence options".into(), format!("{:?}", CorrespondenceOptions::default())),
+                ("correspondence options".into(), format!("{:?}", options.correspond)),
             ],
             timings: vec![
                 ("distance matrices computed now".into(), t_dist),
