@@ -177,9 +177,11 @@ pub struct SearchOptions {
     pub finalists: usize,
     /// A second sign search on fewer eigenvectors, (k0, free), beside the main one; the better
     /// of the two results wins (correspondence: the less distorted; symmetry: see
-    /// [`crate::symmetry::INJECTIVITY_WEIGHT`]). Symmetry maps: (6, 5). Correspondence: None —
+    /// [`crate::symmetry::INJECTIVITY_WEIGHT`]). Off by default for both: for correspondence,
     /// with the orientation decided after the search it did not change the tuning half's worst
-    /// cat pairs and doubled the search's time (docs/METHOD.md).
+    /// cat pairs and doubled the search's time; for symmetry maps, since the partial search, (6,
+    /// 5) changed none of the tuning half's 44 maps by more than 0.002 and took 27 % of the time
+    /// (docs/METHOD.md).
     pub coarse_search: Option<(usize, usize)>,
     /// Symmetry maps only: a third search whose patterns are on this many eigenvectors, each
     /// but the Perron vector +1, −1 or left out of the embedding (3^(k − 1) patterns), refined
@@ -258,7 +260,7 @@ impl SearchOptions {
             candidates: 16,
             finalists: 8,
             rounds: 2,
-            coarse_search: Some((6, 5)),
+            coarse_search: None,
             partial_search: Some(8),
             involution: true,
             orientation: false,
@@ -267,7 +269,7 @@ impl SearchOptions {
     }
 
     /// The symmetry of Y that the correspondence's orientation repair (`crate::mirror`)
-    /// composes mirrored patches with: [`SearchOptions::for_symmetry`]'s three searches with 6
+    /// composes mirrored patches with: [`SearchOptions::for_symmetry`]'s two searches with 6
     /// candidates, 2 finalists and one refinement round per basis size (a quicker search: the
     /// map is sharpened locally after the repair). The partial search stays: without it the
     /// symmetry of an asymmetric pose comes out wrong and so does the repair (tuning half, TOSCA

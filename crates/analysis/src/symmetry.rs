@@ -31,8 +31,8 @@
 //!    place beyond a plane's ([`PLANE_FRACTION`]) counts against the map ([`STILL_WEIGHT`]);
 //!    patterns whose first map leaves over a third of the sampled vertices in place are not
 //!    refined ([`MAX_STILL_START`]).
-//! 4. With [`SearchOptions::coarse_search`] (the symmetry defaults: 6 eigenvectors, 5 free),
-//!    steps 1–3 run again on fewer eigenvectors; with [`SearchOptions::partial_search`] (8)
+//! 4. With [`SearchOptions::coarse_search`] (off by default) steps 1–3 run again on fewer
+//!    eigenvectors; with [`SearchOptions::partial_search`] (8)
 //!    once more on patterns that may also leave eigenvectors out of the embedding (each of
 //!    φ2..φ8 +1, −1 or 0: 3^7 patterns, refined from the main search's k0): an asymmetric pose
 //!    mixes eigenvectors under the symmetry (TOSCA cat10: φ4, φ5, φ6 carried onto mixtures of
