@@ -1141,7 +1141,11 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     std::fs::write(&config, r#"{"correspond": {"finalists": 1}}"#).unwrap();
     let with_config = [&args[..], &["--config", config.to_str().unwrap()]].concat();
     let o6 = isoscope(&with_config);
-    assert!(o6.status.success(), "{}", String::from_utf8_lossy(&o6.stderr));
+    assert!(
+        o6.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o6.stderr)
+    );
     let s6: serde_json::Value = serde_json::from_slice(&o6.stdout).unwrap();
     assert_eq!(s6["computed_now"], 2, "{s6}");
     // A field neither analysis has is refused before any work, naming the file and the field.
@@ -1149,7 +1153,10 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     let o7 = isoscope(&with_config);
     assert_eq!(o7.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o7.stderr);
-    assert!(err.contains("options.json") && err.contains("finalist"), "{err}");
+    assert!(
+        err.contains("options.json") && err.contains("finalist"),
+        "{err}"
+    );
     // A missing ground-truth file is refused up front, naming it.
     std::fs::remove_file(data.join("corres/crit2.vts")).unwrap();
     let o3 = isoscope(&[
