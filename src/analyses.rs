@@ -152,38 +152,13 @@ pub fn validate_stable(
     truth: &Truth,
     control: &dyn Control,
 ) -> Result<StableValidation> {
-    let (nx, ny) = (x.vertex_count(), y.vertex_count());
-    if truth.points.len() != truth.targets.len() {
-        return Err(Error::Invalid(format!(
-            "{} ground-truth points with {} images",
-            truth.points.len(),
-            truth.targets.len()
-        )));
-    }
-    if let Some(&p) = truth.points.iter().find(|&&p| p as usize >= nx) {
-        return Err(Error::Invalid(format!(
-            "ground-truth point {p} on X of {nx} vertices"
-        )));
-    }
-    if let Some(&t) = truth.targets.iter().find(|&&t| t as usize >= ny) {
-        return Err(Error::Invalid(format!(
-            "ground-truth image {t} on Y of {ny} vertices"
-        )));
-    }
-    if c.stability.len() != nx || stable.mask.len() != nx {
-        return Err(Error::Invalid(format!(
-            "a stability field of {} and stable regions of {} vertices for X of {nx}",
-            c.stability.len(),
-            stable.mask.len()
-        )));
-    }
     let (dx, dy) = (x.distances(control)?, y.distances(control)?);
     Ok(isoscope_analysis::validate_stable(
         dx.as_slice(),
         dy.as_slice(),
-        (nx, ny),
+        (x.vertex_count(), y.vertex_count()),
         (&truth.points, &truth.targets),
         (&c.stability, stable),
         (x.area(), y.area()),
-    ))
+    )?)
 }

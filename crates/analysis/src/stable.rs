@@ -9,6 +9,7 @@
 use isoscope_spectral::Spectrum;
 use rayon::prelude::*;
 
+use crate::error::{AnalysisError, check_ids};
 use crate::evaluate::roc_auc;
 
 /// Default scale of the stable regions as a fraction of √area(X): the local distortion's
@@ -202,7 +203,7 @@ pub struct StableValidation {
 
 /// Validation of `stable` (found under some map) against the true map at the listed `points` of
 /// X and their true images `truth` in Y (the first listing of a vertex counts); `areas` are the
-/// two shapes' surface areas.
+/// two shapes' surface areas. Inputs whose sizes disagree or ids out of range are errors.
 pub fn validate(
     dx: &[f32],
     dy: &[f32],
@@ -210,7 +211,30 @@ pub fn validate(
     (points, truth): (&[u32], &[u32]),
     (stability, stable): (&[f64], &StableRegions),
     areas: (f64, f64),
-) -> StableValidation {
+) -> Result<StableValidation, AnalysisError> {
+    if dx.len() != nx * nx || dy.len() != ny * ny {
+        return Err(AnalysisError::Input(format!(
+            "{} and {} distances for shapes of {nx} and {ny} vertices",
+            dx.len(),
+            dy.len()
+        )));
+    }
+    if points.len() != truth.len() {
+        return Err(AnalysisError::Input(format!(
+            "{} ground-truth points with {} images",
+            points.len(),
+            truth.len()
+        )));
+    }
+    check_ids("ground-truth points", points, nx)?;
+    check_ids("ground-truth images", truth, ny)?;
+    if stability.len() != nx || stable.mask.len() != nx || stable.local_distortion.len() != nx {
+        return Err(AnalysisError::Input(format!(
+            "a stability field of {} and stable regions of {} vertices for X of {nx}",
+            stability.len(),
+            stable.mask.len()
+        )));
+    }
     let mut seen = vec![false; nx];
     let matched: Vec<(u32, u32)> = points
         .iter()
@@ -234,13 +258,13 @@ pub fn validate(
     let share = |a: usize, b: usize| (b > 0).then(|| a as f64 / b as f64);
     let kept = count(&|i| !distorted[i]);
     let hits = count(&|i| flagged(i) && !distorted[i]);
-    StableValidation {
+    Ok(StableValidation {
         distorted: share(matched.len() - kept, matched.len()).unwrap_or(0.0),
         auc_stability: roc_auc(&at(stability), &distorted),
         auc_local_distortion: roc_auc(&at(&stable.local_distortion), &distorted),
         precision: share(hits, count(&flagged)),
         recall: share(hits, kept),
-    }
+    })
 }
 
 /// The spectral stability field of X under a given map (e.g. ground truth), free of eigenvector
@@ -334,7 +358,7 @@ mod tests {
         // Validated against the identity as the truth: the stretched points are the distorted
         // ones, and a field rising to the right finds them.
         let area = (1.5 / TRUTH_RADIUS).powi(2);
-        let v = validate(&dx, &dy, (6, 6), (&id, &id), (&stab, &s), (area, area));
+        let v = validate(&dx, &dy, (6, 6), (&id, &id), (&stab, &s), (area, area)).unwrap();
         assert!((v.distorted - 4.0 / 6.0).abs() < 1e-12, "{v:?}");
         assert_eq!(v.auc_stability, Some(1.0));
         assert_eq!(v.auc_local_distortion, Some(1.0));

@@ -182,4 +182,28 @@ fn inputs_that_disagree_in_size_are_errors_not_panics() {
     let e = map_error_at(&dx, n, area, &map, &points, &[0, 1], None);
     assert!(matches!(e, Err(AnalysisError::Input(m)) if m.contains("3 points and 2")));
     assert!(map_error_at(&dx, n, area, &map, &points, &points, None).is_ok());
+    // The stable regions' validation: an image out of range is an error, not a panic.
+    let stability = vec![0.0; n];
+    let regions = isoscope_analysis::stable_regions(
+        &dx,
+        &dx,
+        &sx,
+        &map,
+        &stability,
+        isoscope_analysis::StableOptions::for_areas(area, area),
+    );
+    let validate = |truth: &[u32]| {
+        isoscope_analysis::validate_stable(
+            &dx,
+            &dx,
+            (n, n),
+            (&points, truth),
+            (&stability, &regions),
+            (area, area),
+        )
+    };
+    assert!(
+        matches!(validate(&out_of_range), Err(AnalysisError::Input(m)) if m.contains("out of range"))
+    );
+    assert!(validate(&points).is_ok());
 }
