@@ -2,7 +2,7 @@
 //! pair in a BCICP-style pair list, evaluated with the standard protocol, in parallel and
 //! resumable; per-pair CSV, summary JSON, plots (SVG and PNG), an optional HTML report.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -92,10 +92,12 @@ fn gt_file(data: &Path, name: &str, ext: &str) -> PathBuf {
     data.join("corres").join(format!("{name}.{ext}"))
 }
 
-/// Distances (cached, memory-mapped) and spectrum of each shape in `names`; also the seconds
+/// Distances (cached under the file's content hash in `contents`, memory-mapped) and spectrum
+/// of each shape in `names`; also the seconds
 /// spent on distances and on spectra.
 fn prepare(
     names: &[String],
+    contents: &BTreeMap<String, u64>,
     data: &Path,
     cache_dir: &Path,
     k: usize,
@@ -108,15 +110,10 @@ fn prepare(
         let path = pairs::mesh_path(data, name)?;
         let shape = Shape::load(&path, &RepairOptions::default())?;
         let t = Instant::now();
-        let distances = isoscope::cache::cached_distances(
-            &shape,
-            cache_dir,
-            name,
-            isoscope::cache::file_key(&path)?,
-            &Unattended,
-        )
-        .with_context(|| format!("distances of {}", path.display()))?
-        .unwrap_or(0.0);
+        let distances =
+            isoscope::cache::cached_distances(&shape, cache_dir, name, contents[name], &Unattended)
+                .with_context(|| format!("distances of {}", path.display()))?
+                .unwrap_or(0.0);
         shape.spectrum(k.min(shape.vertex_count()), &Unattended)?;
         t_dist += distances;
         t_eig += t.elapsed().as_secs_f64() - distances;
@@ -280,28 +277,22 @@ struct RunKey {
 }
 
 impl RunKey {
-    fn new(args: &Args, options: &Options, names: &[String], data: &Path) -> Result<Self> {
+    fn new(args: &Args, options: &Options, contents: &BTreeMap<String, u64>) -> Self {
         let settings = serde_json::json!({
             "k": args.k,
             "gt": args.gt,
             "correspond": options.correspond,
             "symmetry": options.symmetry,
         });
-        let meshes = names
+        let meshes = contents
             .iter()
-            .map(|n| {
-                let path = pairs::mesh_path(data, n)?;
-                Ok((
-                    n.clone(),
-                    format!("{:016x}", isoscope::cache::file_key(&path)?),
-                ))
-            })
-            .collect::<Result<_>>()?;
-        Ok(RunKey {
+            .map(|(n, key)| (n.clone(), format!("{key:016x}")))
+            .collect();
+        RunKey {
             code: isoscope::cache::code_version::ANALYSES.to_string(),
             settings,
             meshes,
-        })
+        }
     }
 
     /// Drops the rows that other code, settings or mesh contents produced (with a warning), then
@@ -420,7 +411,17 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         Vec::new()
     };
     let options: Options = super::read_config(args.config.as_deref())?;
-    let key = RunKey::new(&args, &options, &names, &data)?;
+    // Each mesh file's content hash, read once: the run key's and the matrix cache's.
+    let contents: BTreeMap<String, u64> = names
+        .iter()
+        .map(|n| {
+            Ok((
+                n.clone(),
+                isoscope::cache::file_key(&pairs::mesh_path(&data, n)?)?,
+            ))
+        })
+        .collect::<Result<_>>()?;
+    let key = RunKey::new(&args, &options, &contents);
     key.keep_valid(&args.output, &mut rows, &mut sym_rows, quiet)?;
     let todo: Vec<(String, String)> = list
         .iter()
@@ -443,7 +444,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .collect();
     needed.sort();
     needed.dedup();
-    let (shapes, t_dist, t_eig) = prepare(&needed, &data, &cache_dir, args.k, quiet)?;
+    let (shapes, t_dist, t_eig) = prepare(&needed, &contents, &data, &cache_dir, args.k, quiet)?;
     let jobs = args.jobs.unwrap_or_else(rayon::current_num_threads);
     let t = Instant::now();
     let mut csv = Appender::open(&pairs_csv, &rows)?;
