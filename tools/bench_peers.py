@@ -26,8 +26,38 @@ from exact_geodesics import read_off
 
 
 def rel_err(d, exact, rows):
+    """Mean |d − d_exact| / d_exact over the exact rows (`rows` of `d`)."""
     mask = exact > 0
     return float(np.mean(np.abs(d[rows][mask] - exact[mask]) / exact[mask]))
+
+
+def exact_rows(v, f):
+    """20 evenly spaced source rows and their exact MMP geodesics (pygeodesic)."""
+    n = len(v)
+    rows = np.unique(np.round(np.linspace(0, n - 1, 20)).astype(np.int64))
+    alg = geodesic.PyGeodesicAlgorithmExact(v, f.astype(np.int32))
+    exact = np.stack([alg.geodesicDistances(np.array([s]), None)[0] for s in rows]).astype(np.float64)
+    return rows, exact
+
+
+def heat_loop(v, f):
+    """All pairs as users loop them with potpourri3d: prefactored once, one solve per source."""
+    n = len(v)
+    solver = pp3d.MeshHeatMethodDistanceSolver(v, f)
+    d = np.empty((n, n), dtype=np.float32)
+    for s in range(n):
+        d[s] = solver.compute_distance(s)
+    return d
+
+
+def dijkstra_all(v, f):
+    """All pairs by scipy's Dijkstra on the edge graph, every source in one call."""
+    n = len(v)
+    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    w = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
+    g = sp.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
+    g = g.maximum(g.T)
+    return dijkstra(g, directed=False).astype(np.float32)
 
 
 def main():
@@ -38,9 +68,7 @@ def main():
     a = ap.parse_args()
     v, f = read_off(a.mesh)
     n = len(v)
-    rows = np.unique(np.round(np.linspace(0, n - 1, 20)).astype(np.int64))
-    alg = geodesic.PyGeodesicAlgorithmExact(v, f)
-    exact = np.stack([alg.geodesicDistances(np.array([s]), None)[0] for s in rows]).astype(np.float64)
+    rows, exact = exact_rows(v, f)
 
     results = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -57,20 +85,13 @@ def main():
             del d
 
     t = time.time()
-    solver = pp3d.MeshHeatMethodDistanceSolver(v, f)
-    d = np.empty((n, n), dtype=np.float32)
-    for s in range(n):
-        d[s] = solver.compute_distance(s)
+    d = heat_loop(v, f)
     dt = time.time() - t
     results.append(("potpourri3d heat method, loop over sources", dt, rel_err(d, exact, rows)))
     del d
 
     t = time.time()
-    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    w = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
-    g = sp.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
-    g = g.maximum(g.T)
-    d = dijkstra(g, directed=False).astype(np.float32)
+    d = dijkstra_all(v, f)
     dt = time.time() - t
     results.append(("scipy csgraph.dijkstra, all sources", dt, rel_err(d, exact, rows)))
 

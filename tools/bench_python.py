@@ -14,27 +14,15 @@ mean |d − d_exact| / d_exact on 20 evenly spaced rows, exact MMP from pygeodes
 import argparse
 import time
 
-import numpy as np
-import potpourri3d as pp3d
-import pygeodesic.geodesic as geodesic
-import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
-
 import isoscope
-
-
-def rel_err(d, exact, rows):
-    mask = exact > 0
-    return float(np.mean(np.abs(d[rows][mask] - exact[mask]) / exact[mask]))
+from bench_peers import dijkstra_all, exact_rows, heat_loop, rel_err
 
 
 def bench(path, threads):
     m = isoscope.load(path)
     v, f = m.vertices, m.faces
     n = len(v)
-    rows = np.unique(np.round(np.linspace(0, n - 1, 20)).astype(np.int64))
-    alg = geodesic.PyGeodesicAlgorithmExact(v, f.astype(np.int32))
-    exact = np.stack([alg.geodesicDistances(np.array([s]), None)[0] for s in rows])
+    rows, exact = exact_rows(v, f)
 
     out = []
     t = time.perf_counter()
@@ -43,19 +31,12 @@ def bench(path, threads):
     del d
 
     t = time.perf_counter()
-    solver = pp3d.MeshHeatMethodDistanceSolver(v, f)
-    d = np.empty((n, n), dtype=np.float32)
-    for s in range(n):
-        d[s] = solver.compute_distance(s)
+    d = heat_loop(v, f)
     out.append(("potpourri3d heat method, loop over sources", time.perf_counter() - t, rel_err(d, exact, rows)))
     del d
 
     t = time.perf_counter()
-    e = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    w = np.linalg.norm(v[e[:, 0]] - v[e[:, 1]], axis=1)
-    g = sp.coo_matrix((w, (e[:, 0], e[:, 1])), shape=(n, n)).tocsr()
-    g = g.maximum(g.T)
-    d = dijkstra(g, directed=False).astype(np.float32)
+    d = dijkstra_all(v, f)
     out.append(("scipy csgraph.dijkstra, all sources", time.perf_counter() - t, rel_err(d, exact, rows)))
 
     base = out[0][1]
