@@ -1,21 +1,14 @@
 //! The FIM's stencils and local solver in fast-marching order (Kimmel & Sethian 1998): one source
 //! at a time, vertices accepted in increasing order of value from a trial heap, so every stencil
-//! is evaluated from final inputs and no convergence test is needed.
-//!
-//! All pairs by symmetric reuse ([`FimSolver::marching_all_pairs`]). Sources are taken in a sweep
-//! order (by geodesic distance from an extreme or central vertex, [`FimSolver::sweep_ranks`]); the march from the source of rank
-//! r stops as soon as every vertex of higher rank is accepted, and the entries towards lower ranks
-//! come from those vertices' own rows. A vertex's value is final when it is accepted, so each
-//! kept entry equals the full march's; the matrix is exactly symmetric (entry (i, j) is the march
-//! from whichever of i, j comes first in the sweep) and never holds a second copy. On the
-//! creature, the sweep cuts the accepted vertices to about half of n² (see the `distances` bench).
+//! is evaluated from final inputs and no convergence test is needed. Single rows (a click in the
+//! viewer, farthest-point sampling, landmark rows) march here; all pairs march [`crate::LANES`]
+//! sources at a time ([`crate::lane_march`]) in the sweep order chosen here
+//! ([`FimSolver::sweep_ranks`]).
 
 use rayon::prelude::*;
 
-use crate::error::Result;
 use crate::fim::{FimSolver, MARCH_WIDTH};
 use crate::local_solver::{UNREACHED, update_virtual_source_edge_soa};
-use crate::matrix::DistanceMatrix;
 use crate::trial_heap::TrialHeap;
 
 /// Sources per candidate order when [`FimSolver::sweep_ranks`] prices the orders.
@@ -199,7 +192,7 @@ impl FimSolver {
             });
     }
 
-    /// The sweep order of [`FimSolver::marching_all_pairs`] as every vertex's rank. Candidates,
+    /// The sweep order that [`FimSolver::sweep_plan`] groups, as every vertex's rank. Candidates,
     /// per connected component (components one after another, by lowest vertex): increasing and
     /// decreasing distance from an extreme vertex A (farthest from the component's lowest vertex),
     /// the same from B (farthest from A), and decreasing distance from a centre C (least
@@ -290,176 +283,5 @@ impl FimSolver {
             component += 1;
         }
         fields
-    }
-
-    /// The rows of `sources` for an all-pairs matrix by symmetric reuse under the sweep `rank`
-    /// ([`FimSolver::sweep_ranks`]): the march from each source stops once every vertex of higher
-    /// rank is accepted, so only those entries (and the source's own) are final; the others are to
-    /// be taken from the transposed entries once every row is done (as
-    /// [`FimSolver::marching_all_pairs`] does in memory, and
-    /// [`crate::npy::mirror_file_by_rank`] on disk). In parallel over sources; `progress` is called
-    /// with the number of rows finished. Returns the number of vertices accepted in all.
-    pub fn marching_rows_reusing(
-        &self,
-        sources: &[u32],
-        rank: &[u32],
-        out: &mut [f32],
-        progress: &(dyn Fn(usize) + Sync),
-    ) -> u64 {
-        let n = self.n;
-        assert_eq!(out.len(), sources.len() * n);
-        assert_eq!(rank.len(), n);
-        out.par_chunks_mut(n.max(1))
-            .zip(sources.par_iter())
-            .map(|(row, &s)| {
-                let stop = StopRule {
-                    rank,
-                    above: rank[s as usize],
-                };
-                let a = self.march(&[s], row, Some(stop), None);
-                progress(1);
-                a as u64
-            })
-            .sum()
-    }
-
-    /// The all-pairs matrix from fast marching with symmetric reuse (see the module doc): exactly
-    /// symmetric, refused up front when it does not fit in memory; `progress` is called with the
-    /// number of rows finished. Returns the matrix and the number of vertices accepted in all.
-    pub fn marching_all_pairs(
-        &self,
-        progress: &(dyn Fn(usize) + Sync),
-    ) -> Result<(DistanceMatrix, u64)> {
-        let done = self.marching_all_pairs_until(progress, &|| false)?;
-        Ok(done.expect("never stopped"))
-    }
-
-    /// [`FimSolver::marching_all_pairs`] in blocks of rows, asking `stop` between blocks (a
-    /// cancel button, Ctrl-C): None once it returned true. The same matrix, bit for bit: each
-    /// row is marched on its own whatever the blocks.
-    pub fn marching_all_pairs_until(
-        &self,
-        progress: &(dyn Fn(usize) + Sync),
-        stop: &dyn Fn() -> bool,
-    ) -> Result<Option<(DistanceMatrix, u64)>> {
-        let n = self.n;
-        let mut d = DistanceMatrix::zeros(n, n)?;
-        if n == 0 {
-            return Ok(Some((d, 0)));
-        }
-        let rank = self.sweep_ranks();
-        let all: Vec<u32> = (0..n as u32).collect();
-        // Enough rows per block to keep every worker busy, few enough to stop within ~0.1 s.
-        let block = (rayon::current_num_threads() * 32).max(64);
-        let mut accepted = 0;
-        for (sources, rows) in all
-            .chunks(block)
-            .zip(d.as_mut_slice().chunks_mut(block * n))
-        {
-            if stop() {
-                return Ok(None);
-            }
-            accepted += self.marching_rows_reusing(sources, &rank, rows, progress);
-        }
-        mirror_by_rank(d.as_mut_slice(), n, &rank);
-        Ok(Some((d, accepted)))
-    }
-}
-
-/// Makes an n×n row-major matrix symmetric by copying each entry (i, j) whose row comes first in
-/// the sweep (`rank[i] < rank[j]`) over its transpose; in tiles, so both sides stay in cache, and
-/// in parallel over rows of tiles.
-fn mirror_by_rank(data: &mut [f32], n: usize, rank: &[u32]) {
-    const TILE: usize = 64;
-    assert_eq!(data.len(), n * n);
-    let shared = SharedEntries(data.as_mut_ptr());
-    (0..n.div_ceil(TILE)).into_par_iter().for_each(|ti| {
-        let shared = &shared;
-        let bi = ti * TILE;
-        for bj in (bi..n).step_by(TILE) {
-            for i in bi..(bi + TILE).min(n) {
-                let j0 = if bi == bj { i + 1 } else { bj };
-                for j in j0..(bj + TILE).min(n) {
-                    let (a, b) = (i * n + j, j * n + i);
-                    // SAFETY: a, b < n² = data.len(). The task of tile row ti touches only the
-                    // entries (i, j) and (j, i) with i in tile row ti and j ≥ i, so two tasks never
-                    // touch the same entry: (j, i) of task ti would be (i', j') of task ti' only
-                    // if j lies in tile row ti' and i ≥ j, i.e. i and j in one tile row, ti = ti'.
-                    unsafe {
-                        if rank[i] < rank[j] {
-                            *shared.0.add(b) = *shared.0.add(a);
-                        } else {
-                            *shared.0.add(a) = *shared.0.add(b);
-                        }
-                    }
-                }
-            }
-        }
-    });
-}
-
-/// The matrix's entries as a raw pointer shared by the tasks of [`mirror_by_rank`], which touch
-/// disjoint entries.
-struct SharedEntries(*mut f32);
-
-// SAFETY: the pointer is only dereferenced by `mirror_by_rank`, whose tasks touch disjoint entries
-// while the matrix is borrowed mutably for the whole parallel section.
-unsafe impl Sync for SharedEntries {}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::fim::FimOptions;
-    use isoscope_mesh::{Topology, shapes};
-
-    #[test]
-    fn symmetric_reuse_keeps_the_earlier_march() {
-        let s = shapes::creature_with_vertices(900, 0.5);
-        let topo = Topology::build(&s.mesh);
-        let fim = FimSolver::new(&s.mesh, &topo, FimOptions::default());
-        let n = fim.vertex_count();
-        let (d, accepted) = fim.marching_all_pairs(&|_| {}).unwrap();
-        let all: Vec<u32> = (0..n as u32).collect();
-        let mut full = vec![0.0f32; n * n];
-        fim.marching_rows_into(&all, &mut full, &|_| {});
-        let rank = fim.sweep_ranks();
-        for i in 0..n {
-            for j in 0..n {
-                let want = if rank[i] <= rank[j] {
-                    full[i * n + j]
-                } else {
-                    full[j * n + i]
-                };
-                assert_eq!(d.get(i, j), want, "entry ({i}, {j})");
-            }
-        }
-        assert!(
-            accepted < (n * n) as u64 * 9 / 10,
-            "{accepted} of {}",
-            n * n
-        );
-        // The same bits for any thread count.
-        for threads in [1, 3] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            let (again, _) = pool.install(|| fim.marching_all_pairs(&|_| {}).unwrap());
-            assert!(again == d, "{threads} threads");
-        }
-        // Asked to stop after the first block: no matrix, fewer rows marched.
-        let rows = std::sync::atomic::AtomicUsize::new(0);
-        let blocks = std::sync::atomic::AtomicUsize::new(0);
-        let stopped = fim
-            .marching_all_pairs_until(
-                &|k| {
-                    rows.fetch_add(k, std::sync::atomic::Ordering::Relaxed);
-                },
-                &|| blocks.fetch_add(1, std::sync::atomic::Ordering::Relaxed) == 1,
-            )
-            .unwrap();
-        assert!(stopped.is_none());
-        let marched = rows.into_inner();
-        assert!(marched > 0 && marched < n, "{marched} rows of {n}");
     }
 }

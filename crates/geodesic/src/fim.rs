@@ -137,7 +137,7 @@ pub struct FimSolver {
     pub(crate) n: usize,
     offsets: Vec<u32>,
     stencils: Vec<Stencil>,
-    neighbours: isoscope_mesh::Csr,
+    pub(crate) neighbours: isoscope_mesh::Csr,
     /// For each vertex u, the stencils (of other vertices w) that read u, grouped by w:
     /// `dependents[u]` lists (w, stencil index) sorted by w.
     dep_offsets: Vec<u32>,

@@ -33,6 +33,19 @@ impl TrialHeap {
         self.keys.first().map(|&k| k as u32)
     }
 
+    /// The value of the smallest entry, if any.
+    #[inline(always)]
+    pub fn peek_value(&self) -> Option<f32> {
+        self.keys.first().map(|&k| f32::from_bits((k >> 32) as u32))
+    }
+
+    /// Every entry (stale ones included), in no particular order.
+    pub fn entries(&self) -> impl Iterator<Item = (f32, u32)> + '_ {
+        self.keys
+            .iter()
+            .map(|&k| (f32::from_bits((k >> 32) as u32), k as u32))
+    }
+
     /// Adds `vertex` with `value` (non-negative).
     #[inline(always)]
     pub fn push(&mut self, value: f32, vertex: u32) {

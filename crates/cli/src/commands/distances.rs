@@ -287,18 +287,23 @@ fn run_in_pool(args: &Args, ctx: &Context, threads: usize) -> Result<()> {
         .symmetric_reuse()
         .filter(|_| rows == n && is_identity(&sources));
     if let Some(solver) = reuse {
-        let rank = solver.sweep_ranks();
         if args.stream {
+            // Groups of sources marched together, their rows written where they belong.
+            let plan = solver.sweep_plan();
             let mut w = NpyRowWriter::create(&args.output, rows, n)?;
-            let mut block = vec![0.0f32; block_rows * n];
-            for chunk in sources.chunks(block_rows) {
-                let out = &mut block[..chunk.len() * n];
-                solver.marching_rows_reusing(chunk, &rank, out, &tick);
-                w.write_rows(out)?;
+            let groups_per_block = block_rows.div_ceil(LANES).max(1);
+            let mut block = vec![0.0f32; groups_per_block * LANES * n];
+            for groups in plan.groups.chunks(groups_per_block) {
+                let count: usize = groups.iter().map(Vec::len).sum();
+                let out = &mut block[..count * n];
+                solver.lane_rows_reusing(&plan, groups, out, &tick);
+                for (&s, row) in groups.iter().flatten().zip(out.chunks_exact(n)) {
+                    w.write_row(s as usize, row)?;
+                }
             }
             let out = args.output.clone();
             w.finish_with(|f, offset| {
-                isoscope_geodesic::npy::mirror_file_by_rank(&out, f, offset, n, 2048, &rank)
+                isoscope_geodesic::npy::mirror_file_by_rank(&out, f, offset, n, 2048, &plan.rank)
             })?;
         } else {
             let (d, _) = solver.marching_all_pairs(&tick)?;
