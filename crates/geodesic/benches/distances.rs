@@ -1,6 +1,7 @@
 //! Distance-matrix benchmark: FIM, the same stencils in fast-marching order (one full march per
-//! row, and the all-pairs matrix with symmetric reuse — the default engine), and Dijkstra, on
-//! generated creatures of about 1k, 5k and 20k vertices, with 1 and 2 threads, in the same run.
+//! row), the all-pairs matrix by lane marches with symmetric reuse (the default engine), and
+//! Dijkstra, on generated creatures of about 1k, 5k and 20k vertices, with 1 and 2 threads, in the
+//! same run.
 //! Prints wall time, (source, vertex) pairs/s and ratios against Dijkstra with the same thread
 //! count.
 //!
@@ -14,7 +15,7 @@
 
 use std::time::Instant;
 
-use isoscope_geodesic::{FimOptions, FimSolver, dijkstra_rows};
+use isoscope_geodesic::{FimOptions, FimSolver, LANES, dijkstra_rows};
 use isoscope_mesh::{Topology, shapes};
 
 fn main() {
@@ -31,7 +32,7 @@ fn main() {
         .map(|s| s.parse().expect("rows"))
         .unwrap_or(6000);
     println!(
-        "| mesh | vertices | rows timed | threads | FIM s (all pairs) | FIM pairs/s | FMM order s | FMM pairs/s | FMM reuse s (measured whole) | reuse pairs/s | accepted / n² | Dijkstra s | Dijkstra pairs/s | FIM / Dijkstra | FMM / Dijkstra | reuse / Dijkstra |"
+        "| mesh | vertices | rows timed | threads | FIM s (all pairs) | FIM pairs/s | FMM order s | FMM pairs/s | lane marches, reuse s (measured whole) | reuse pairs/s | processings × 8 / n² | Dijkstra s | Dijkstra pairs/s | FIM / Dijkstra | FMM / Dijkstra | reuse / Dijkstra |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for target in sizes {
@@ -66,7 +67,7 @@ fn main() {
             let fmm_s = t.elapsed().as_secs_f64() * scale;
             std::hint::black_box(rows);
             let t = Instant::now();
-            let (m, accepted) = pool
+            let (m, processed) = pool
                 .install(|| fim.marching_all_pairs(&|_| {}))
                 .expect("the matrix fits");
             let reuse_s = t.elapsed().as_secs_f64();
@@ -83,7 +84,7 @@ fn main() {
                 pairs / fim_s,
                 pairs / fmm_s,
                 pairs / reuse_s,
-                accepted as f64 / pairs,
+                (processed * LANES as u64) as f64 / pairs,
                 pairs / dj_s,
                 fim_s / dj_s,
                 fmm_s / dj_s,
