@@ -162,7 +162,7 @@ impl FimSolver {
 
     /// Asks the CPU to bring the first stencil block of vertex `u` into cache.
     #[inline(always)]
-    fn prefetch_blocks(&self, u: usize) {
+    pub(crate) fn prefetch_blocks(&self, u: usize) {
         #[cfg(target_arch = "x86_64")]
         if let Some(blk) = self.march_blocks.get(self.march_offsets[u] as usize) {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};

@@ -339,6 +339,10 @@ impl FimSolver {
                     }
                 }
             }
+            // The next vertex is likely the heap's top now: start loading its stencils.
+            if let Some(u) = heap.peek_vertex() {
+                self.prefetch_blocks(u as usize);
+            }
             let blocks = &self.march_blocks
                 [self.march_offsets[v] as usize..self.march_offsets[v + 1] as usize];
             for blk in blocks {
