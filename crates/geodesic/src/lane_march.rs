@@ -43,15 +43,15 @@ struct Mask([u32; LANES]);
 /// Vertices looked at (breadth first from a group's first source) to fill the group.
 const GROUP_SEARCH: usize = 96;
 
-/// The order of an all-pairs computation by symmetric reuse: sources in groups of up to
-/// [`LANES`] mesh neighbours, each group marched together, and every vertex's rank (its place in
-/// the groups' order). Entry (i, j) of the matrix comes from the row of whichever of i, j has the
-/// lower rank.
+/// The order of an all-pairs computation by symmetric reuse: every vertex's sweep rank, and the
+/// sources in groups of up to [`LANES`] mesh neighbours, each group marched together, its first
+/// source the lowest ranked. Entry (i, j) of the matrix comes from the row of whichever of i, j
+/// has the lower rank.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SweepPlan {
-    /// Rank of every vertex: groups in order, each group's sources consecutive.
+    /// Sweep rank of every vertex ([`FimSolver::sweep_ranks`]).
     pub rank: Vec<u32>,
-    /// The groups' sources, in rank order.
+    /// The groups' sources, in the order of their first sources' ranks.
     pub groups: Vec<Vec<u32>>,
 }
 
@@ -81,24 +81,25 @@ impl FimSolver {
         self.lane_march(sources, &mut rows, None)
     }
 
-    /// The groups and ranks of an all-pairs computation: vertices taken in the sweep order of
-    /// [`FimSolver::sweep_ranks`]; the first not yet grouped starts a group, filled with the
-    /// nearest ungrouped vertices breadth first over the mesh's edges (at most
-    /// `GROUP_SEARCH` looked at, so a group never strays far).
+    /// The groups and ranks of an all-pairs computation: the ranks are the sweep order of
+    /// [`FimSolver::sweep_ranks`]; the first vertex of that order not yet grouped starts a group,
+    /// filled with the nearest ungrouped vertices breadth first over the mesh's edges (at most
+    /// `GROUP_SEARCH` looked at, so a group never strays far). So a group's first source has
+    /// its lowest rank, and which of (i, j) and (j, i) is marched depends on the sweep alone, not
+    /// on the grouping: on a mirror-symmetric mesh the matrix keeps the mirror symmetry.
     pub fn sweep_plan(&self) -> SweepPlan {
         let n = self.n;
-        let sweep = self.sweep_ranks();
+        let rank = self.sweep_ranks();
         let mut order = vec![0u32; n];
-        for (v, &r) in sweep.iter().enumerate() {
+        for (v, &r) in rank.iter().enumerate() {
             order[r as usize] = v as u32;
         }
-        let mut rank = vec![u32::MAX; n];
+        let mut grouped = vec![false; n];
         let mut seen = vec![u32::MAX; n];
         let mut groups = Vec::with_capacity(n.div_ceil(LANES));
-        let mut next = 0u32;
         let mut queue = std::collections::VecDeque::new();
         for &u in &order {
-            if rank[u as usize] != u32::MAX {
+            if grouped[u as usize] {
                 continue;
             }
             let stamp = groups.len() as u32;
@@ -108,9 +109,8 @@ impl FimSolver {
             seen[u as usize] = stamp;
             let mut looked = 0;
             while let Some(v) = queue.pop_front() {
-                if rank[v as usize] == u32::MAX {
-                    rank[v as usize] = next;
-                    next += 1;
+                if !grouped[v as usize] {
+                    grouped[v as usize] = true;
                     group.push(v);
                     if group.len() == LANES {
                         break;
@@ -520,6 +520,42 @@ mod tests {
                 .unwrap()
                 .unwrap();
             assert!(again == d, "{threads} threads");
+        }
+    }
+
+    #[test]
+    fn all_pairs_keep_a_mirror_symmetry() {
+        // The creature at rest is its own mirror image in x, vertex for vertex.
+        let s = shapes::creature(32, 0.0);
+        let topo = Topology::build(&s.mesh);
+        let fim = FimSolver::new(&s.mesh, &topo, FimOptions::default());
+        let p = &s.mesh.positions;
+        let n = p.len();
+        let mirror: Vec<usize> = (0..n)
+            .map(|i| {
+                let q = [-p[i][0], p[i][1], p[i][2]];
+                let j = (0..n)
+                    .min_by(|&a, &b| {
+                        let d = |v: usize| (0..3).map(|k| (p[v][k] - q[k]).powi(2)).sum::<f64>();
+                        d(a).total_cmp(&d(b))
+                    })
+                    .unwrap();
+                assert!(
+                    (0..3).all(|k| (p[j][k] - q[k]).abs() < 1e-9),
+                    "vertex {i} has no twin"
+                );
+                j
+            })
+            .collect();
+        let (d, _) = fim.marching_all_pairs(&|_| {}).unwrap();
+        for i in 0..n {
+            for j in 0..n {
+                let (a, b) = (d.get(i, j), d.get(mirror[i], mirror[j]));
+                assert!(
+                    (a - b).abs() <= 1e-5 * a.max(b),
+                    "({i}, {j}): {a} against {b}"
+                );
+            }
         }
     }
 }
