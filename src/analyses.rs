@@ -18,6 +18,7 @@ pub fn symmetry(
     options: SymmetryOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap> {
+    crate::budget::check_analysis("the symmetry map", &[shape])?;
     let spectrum = shape.spectrum(k, control)?;
     let d = shape.distances(control)?.as_slice();
     control.check()?;
@@ -44,6 +45,7 @@ pub fn correspond(
             options.k0
         )));
     }
+    crate::budget::check_analysis("the correspondence", &[x, y])?;
     let sx = x.spectrum(k, control)?;
     let sy = y.spectrum(k, control)?;
     control.check()?;
@@ -69,6 +71,7 @@ pub fn stable(
             c.stability.len()
         )));
     }
+    crate::budget::check_analysis("the stable regions", &[x, y])?;
     let sy = y.spectrum(k, control)?;
     let options = options.unwrap_or_else(|| StableOptions::for_areas(x.area(), y.area()));
     let (dx, dy) = (x.distances(control)?, y.distances(control)?);

@@ -6,6 +6,7 @@
 //! [`stable`], [`evaluate`]) take shapes. The stage crates are re-exported for what lies below.
 
 pub mod analyses;
+pub mod budget;
 pub mod cache;
 pub mod distances;
 pub mod engine;
@@ -19,6 +20,7 @@ pub use isoscope_mesh as mesh;
 pub use isoscope_spectral as spectral;
 
 pub use analyses::{Evaluation, Truth, correspond, evaluate, stable, symmetry, validate_stable};
+pub use budget::check_analysis;
 pub use distances::{Sources, all_pairs, distance_rows};
 pub use engine::{Backend, DistanceEngine, DistanceOptions, GpuKernelChoice, hardware_gpu_present};
 pub use error::{Error, Result};

@@ -16,7 +16,11 @@ pub fn to_py(e: Error) -> PyErr {
         Error::Mesh(MeshError::Io { .. }) | Error::Geodesic(GeodesicError::Io { .. }) => {
             PyOSError::new_err(message)
         }
-        Error::Geodesic(GeodesicError::TooLarge { .. }) => PyMemoryError::new_err(message),
+        Error::Geodesic(
+            GeodesicError::TooLarge { .. }
+            | GeodesicError::JobTooLarge { .. }
+            | GeodesicError::AllocationFailed { .. },
+        ) => PyMemoryError::new_err(message),
         Error::Gpu(_) => PyRuntimeError::new_err(message),
         Error::Cancelled | Error::Analysis(isoscope::AnalysisError::Cancelled) => {
             PyKeyboardInterrupt::new_err(message)

@@ -45,14 +45,34 @@ pub fn ensure_distances(shape: &Shape, cached: Option<&Path>, quiet: bool) -> Re
     Ok(())
 }
 
-/// Loads `arg`, its distances and `k` eigenpairs.
-pub fn analyse(
-    arg: &Path,
-    cached: Option<&Path>,
+/// Loads both shapes of a pair analysis (`job`), checks the whole job against memory before any
+/// distances are computed (both matrices, spectra, working set), then gives each its distances
+/// and `k` eigenpairs.
+pub fn analyse_pair(
+    job: &str,
+    (x, x_cached): (&Path, Option<&Path>),
+    (y, y_cached): (&Path, Option<&Path>),
     k: usize,
     repair: &RepairOptions,
     quiet: bool,
-) -> Result<Analysed> {
+) -> Result<(Analysed, Analysed)> {
+    let (sx, lx) = load_checked(x, k, repair)?;
+    let (sy, ly) = load_checked(y, k, repair)?;
+    // Cached matrices first: a matrix held already is not counted again.
+    for (s, c) in [(&sx, x_cached), (&sy, y_cached)] {
+        if c.is_some() {
+            ensure_distances(s, c, quiet)?;
+        }
+    }
+    isoscope::check_analysis(job, &[&sx, &sy])?;
+    Ok((
+        finish(sx, x, x_cached, k, lx, quiet)?,
+        finish(sy, y, y_cached, k, ly, quiet)?,
+    ))
+}
+
+/// Loads `arg` and checks `k` against its vertex count; returns the seconds it took.
+fn load_checked(arg: &Path, k: usize, repair: &RepairOptions) -> Result<(Shape, f64)> {
     let t = Instant::now();
     let shape = load(arg, repair)?;
     let loaded = t.elapsed().as_secs_f64();
@@ -60,8 +80,22 @@ pub fn analyse(
     if k == 0 || k > n {
         return Err(UsageError(format!("-k {k}: between 1 and {n} for {}", arg.display())).into());
     }
+    Ok((shape, loaded))
+}
+
+/// Gives a loaded shape its distances (read or computed) and spectrum, timed.
+fn finish(
+    shape: Shape,
+    arg: &Path,
+    cached: Option<&Path>,
+    k: usize,
+    loaded: f64,
+    quiet: bool,
+) -> Result<Analysed> {
     let t = Instant::now();
-    ensure_distances(&shape, cached, quiet)?;
+    if shape.distances_if_known().is_none() {
+        ensure_distances(&shape, cached, quiet)?;
+    }
     let measured = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let spectrum = shape

@@ -1302,3 +1302,57 @@ fn options_come_from_the_library_a_config_file_and_flags_in_that_order() {
     let out = isoscope(&["symmetry", "x.off", "-o", "s.ply", "--anchors", "8"]);
     assert_eq!(out.status.code(), Some(2), "symmetry has no --anchors");
 }
+
+#[test]
+fn a_job_that_will_not_fit_is_refused_before_it_starts() {
+    // Two 20k creatures: 1.5 GiB a matrix. Under a 1.2 GiB address-space limit neither the pair
+    // nor one symmetry map fits: refused up front, with the parts, the limit and what would fit,
+    // and nothing written.
+    let dir = tempfile::tempdir().unwrap();
+    let limited = |args: &str| {
+        Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v 1200000 && exec {} {args}",
+                env!("CARGO_BIN_EXE_isoscope")
+            ))
+            .output()
+            .unwrap()
+    };
+    let map = dir.path().join("map.txt");
+    let out = limited(&format!(
+        "-q correspond builtin:creature:155 builtin:creature:155:0.5 -o {}",
+        map.display()
+    ));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("memory allocation"),
+        "{err}"
+    );
+    for needle in [
+        "the correspondence needs",
+        "D_g of builtin:creature:155",
+        "spectra and working set",
+        "address-space limit",
+        "decimate the meshes to about",
+    ] {
+        assert!(err.contains(needle), "{needle:?} not in {err}");
+    }
+    assert!(!map.exists());
+    let sym = dir.path().join("s.ply");
+    let out = limited(&format!(
+        "-q symmetry builtin:creature:155 -o {}",
+        sym.display()
+    ));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("the symmetry map needs"),
+        "{err}"
+    );
+    assert!(
+        files_in(dir.path()).is_empty(),
+        "{:?}",
+        files_in(dir.path())
+    );
+}

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 pub enum GeodesicError {
     /// The matrix would not fit in the memory available now.
     #[error(
-        "a {rows}×{cols} f32 distance matrix needs {need_mib} MiB but only {available_mib} MiB are available; \
+        "a {rows}×{cols} f32 distance matrix needs {need_mib} MiB but only {available_mib} MiB are free ({limit}); \
          stream it to disk instead (--stream) or use fewer sources"
     )]
     TooLarge {
@@ -19,6 +19,38 @@ pub enum GeodesicError {
         need_mib: u64,
         /// Bytes available, in MiB.
         available_mib: u64,
+        /// What limits them ([`crate::memory_room`]).
+        limit: &'static str,
+    },
+    /// A whole job (several matrices and their analyses) would not fit, checked before it starts.
+    #[error(
+        "{job} needs {need_mib} MiB ({parts}) but only {available_mib} MiB are free ({limit}); {advice}"
+    )]
+    JobTooLarge {
+        /// The job.
+        job: String,
+        /// Its parts and their sizes.
+        parts: String,
+        /// Bytes needed, in MiB.
+        need_mib: u64,
+        /// Bytes available, in MiB.
+        available_mib: u64,
+        /// What limits them ([`crate::memory_room`]).
+        limit: &'static str,
+        /// What would fit.
+        advice: String,
+    },
+    /// The allocator refused memory that the check had allowed.
+    #[error(
+        "could not allocate a {rows}×{cols} f32 distance matrix ({need_mib} MiB): out of memory"
+    )]
+    AllocationFailed {
+        /// Rows requested.
+        rows: usize,
+        /// Columns requested.
+        cols: usize,
+        /// Bytes asked for, in MiB.
+        need_mib: u64,
     },
     /// A file could not be read or written.
     #[error("{}: {message}: {source}", path.display())]

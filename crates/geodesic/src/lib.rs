@@ -28,5 +28,7 @@ pub use error::{GeodesicError, Result};
 pub use fim::{FimOptions, FimSolver, FimStats, LANES, LocalSolver, StencilTables};
 pub use lane_march::SweepPlan;
 pub use mapped::MappedMatrix;
-pub use matrix::{Asymmetry, DistanceMatrix, check_fits, matrix_bytes};
+pub use matrix::{
+    Asymmetry, DistanceMatrix, address_space_room, check_fits, check_job, matrix_bytes, memory_room,
+};
 pub use sampling::{geodesic_fps, geodesic_fps_rows};

@@ -20,21 +20,91 @@ pub fn available_memory() -> Option<u64> {
     Some(kib * 1024)
 }
 
+/// Room left under this process's address-space limit (`ulimit -v`, RLIMIT_AS): the soft limit
+/// less the virtual memory in use now; None without a limit (or off Linux).
+pub fn address_space_room() -> Option<u64> {
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits
+        .lines()
+        .find(|l| l.starts_with("Max address space"))?;
+    let soft: u64 = line.split_whitespace().nth(3)?.parse().ok()?;
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let used_kib: u64 = status
+        .lines()
+        .find(|l| l.starts_with("VmSize:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some(soft.saturating_sub(used_kib * 1024))
+}
+
+/// What new allocations may use now, and what sets it: 90 % of the available memory, or 90 % of
+/// the room under the address-space limit where that is smaller. None when neither is known.
+pub fn memory_room() -> Option<(u64, &'static str)> {
+    let avail = available_memory().map(|a| (a / 10 * 9, "available memory"));
+    let limit = address_space_room().map(|r| (r / 10 * 9, "under the address-space limit"));
+    match (avail, limit) {
+        (Some(a), Some(l)) => Some(if l.0 < a.0 { l } else { a }),
+        (a, l) => a.or(l),
+    }
+}
+
 /// Refuses, with the estimate, an allocation of `extra + rows × cols × 4` bytes that would not
-/// fit in 90 % of the available memory.
+/// fit in [`memory_room`].
 pub fn check_fits(rows: usize, cols: usize, extra: u64) -> Result<()> {
     let need = matrix_bytes(rows, cols) + extra;
-    if let Some(avail) = available_memory()
-        && need > avail / 10 * 9
+    if let Some((room, limit)) = memory_room()
+        && need > room
     {
         return Err(GeodesicError::TooLarge {
             rows,
             cols,
             need_mib: need.div_ceil(1 << 20),
-            available_mib: avail >> 20,
+            available_mib: room >> 20,
+            limit,
         });
     }
     Ok(())
+}
+
+/// Refuses, before any of it starts, a job whose parts (each a description and its bytes) would
+/// not fit in [`memory_room`] together; the error lists the parts and gives `advice`.
+pub fn check_job(job: &str, parts: &[(String, u64)], advice: &str) -> Result<()> {
+    let need: u64 = parts.iter().map(|p| p.1).sum();
+    if let Some((room, limit)) = memory_room()
+        && need > room
+    {
+        let parts = parts
+            .iter()
+            .map(|(what, b)| format!("{what} {} MiB", b.div_ceil(1 << 20)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(GeodesicError::JobTooLarge {
+            job: job.to_string(),
+            parts,
+            need_mib: need.div_ceil(1 << 20),
+            available_mib: room >> 20,
+            limit,
+            advice: advice.to_string(),
+        });
+    }
+    Ok(())
+}
+
+/// `len` zeroed f32s, or None where the allocator refuses (instead of aborting the process).
+fn try_zeroed(len: usize) -> Option<Vec<f32>> {
+    if len == 0 {
+        return Some(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f32>(len).ok()?;
+    // SAFETY: the layout has a non-zero size; a non-null result is a zeroed block of `len` f32s
+    // from the global allocator with f32's alignment, which is what `Vec::from_raw_parts` needs
+    // (capacity = length = len; zero bits are 0.0).
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout).cast::<f32>();
+        (!p.is_null()).then(|| Vec::from_raw_parts(p, len, len))
+    }
 }
 
 /// How far a square matrix was from symmetric before [`DistanceMatrix::symmetrize`].
@@ -108,14 +178,18 @@ impl DistanceMatrix {
         self.data
     }
 
-    /// A zero matrix, after checking that it fits in memory.
+    /// A zero matrix, after checking that it fits in memory; an allocation that still fails is
+    /// an error, not an abort.
     pub fn zeros(rows: usize, cols: usize) -> Result<Self> {
         check_fits(rows, cols, 0)?;
-        Ok(DistanceMatrix {
+        let too_large = || GeodesicError::AllocationFailed {
             rows,
             cols,
-            data: vec![0.0; rows * cols],
-        })
+            need_mib: matrix_bytes(rows, cols).div_ceil(1 << 20),
+        };
+        let len = rows.checked_mul(cols).ok_or_else(too_large)?;
+        let data = try_zeroed(len).ok_or_else(too_large)?;
+        Ok(DistanceMatrix { rows, cols, data })
     }
 
     /// Number of rows (sources).

@@ -11,7 +11,7 @@ use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
-use crate::analysed::{analyse, ensure_distances, load};
+use crate::analysed::{analyse_pair, ensure_distances, load};
 use isoscope_mesh::io::read_ids;
 
 /// Ground truth options shared by `correspond` and `evaluate`.
@@ -210,8 +210,14 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         return Err(UsageError(format!("k0 = {}: between 1 and -k {}", options.k0, args.k)).into());
     }
     let repair = args.repair.options();
-    let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
-    let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
+    let (x, y) = analyse_pair(
+        "the correspondence",
+        (&args.x, args.distances_x.as_deref()),
+        (&args.y, args.distances_y.as_deref()),
+        args.k,
+        &repair,
+        quiet,
+    )?;
     let c = isoscope::correspond(&x.shape, &y.shape, args.k, options, &isoscope::Unattended)?;
     let nx = x.shape.vertex_count();
     let dy = y.shape.distances(&isoscope::Unattended)?.as_slice();

@@ -13,7 +13,7 @@ use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, UsageError};
-use crate::analysed::analyse;
+use crate::analysed::analyse_pair;
 use isoscope_mesh::io::read_ids;
 
 /// Arguments of `isoscope stable`.
@@ -68,8 +68,14 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     }
     let quiet = ctx.quiet || args.json;
     let repair = args.repair.options();
-    let x = analyse(&args.x, args.distances_x.as_deref(), args.k, &repair, quiet)?;
-    let y = analyse(&args.y, args.distances_y.as_deref(), args.k, &repair, quiet)?;
+    let (x, y) = analyse_pair(
+        "the stable regions",
+        (&args.x, args.distances_x.as_deref()),
+        (&args.y, args.distances_y.as_deref()),
+        args.k,
+        &repair,
+        quiet,
+    )?;
     let (nx, ny) = (x.shape.mesh.vertex_count(), y.shape.mesh.vertex_count());
     let (map, stability) = match &args.map {
         Some(path) => {

@@ -111,7 +111,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         ))
         .into());
     }
-    crate::analysed::ensure_distances(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
+    if args.distances.is_some() {
+        crate::analysed::ensure_distances(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
+    }
+    isoscope::check_analysis("the symmetry map", &[&m])?;
+    crate::analysed::ensure_distances(&m, None, ctx.quiet || args.json)?;
     let d = m.distances(&isoscope::Unattended)?.as_slice();
     let sym = isoscope::symmetry(&m, args.k, options, &isoscope::Unattended)?;
     let evaluation = truth

@@ -1,0 +1,77 @@
+//! The memory of a whole analysis, checked before any of it starts: every distance matrix it will
+//! compute, and the spectra and working set of the analyses on top.
+
+use isoscope_geodesic::{check_job, matrix_bytes, memory_room};
+
+use crate::error::Result;
+use crate::shape::Shape;
+
+/// Bytes an analysis holds per vertex of each shape besides the distance matrices: spectra,
+/// ball areas, neighbourhoods and anchor rows (m × n for m up to 1,024), embeddings and maps. An
+/// upper bound: a 5k ↔ 5k correspondence peaks at 270–290 MB, of which 200 MB are the matrices
+/// (about 8 KiB per vertex beyond them, the program itself included).
+pub const WORKING_BYTES_PER_VERTEX: u64 = 16 << 10;
+
+/// Refuses `job` on `shapes` (a shape given twice counts once) when the distance matrices not yet
+/// held plus the working set would not fit in the memory free now; the error lists the parts and
+/// the vertex count at which the same job would fit.
+pub fn check_analysis(job: &str, shapes: &[&Shape]) -> Result<()> {
+    let mut distinct: Vec<&Shape> = Vec::new();
+    for &s in shapes {
+        if !distinct.iter().any(|d| std::ptr::eq(*d, s)) {
+            distinct.push(s);
+        }
+    }
+    let mut parts = Vec::new();
+    let mut computed = 0u64;
+    for s in &distinct {
+        let n = s.vertex_count();
+        if s.distances_if_known().is_none() {
+            computed += 1;
+            parts.push((format!("D_g of {} ({n}²)", s.name), matrix_bytes(n, n)));
+        }
+    }
+    let vertices: u64 = distinct.iter().map(|s| s.vertex_count() as u64).sum();
+    parts.push((
+        "spectra and working set".to_string(),
+        vertices * WORKING_BYTES_PER_VERTEX,
+    ));
+    let shapes = distinct.len() as u64;
+    let fits = memory_room().map(|(room, _)| fitting_vertices(room, computed, shapes));
+    let advice = match fits {
+        Some(v) => format!(
+            "decimate the meshes to about {v} vertices (`isoscope decimate MESH --vertices {v} \
+             --independent -o DIR`)"
+        ),
+        None => "decimate the meshes (`isoscope decimate`)".to_string(),
+    };
+    Ok(check_job(job, &parts, &advice)?)
+}
+
+/// The largest vertex count per shape at which `computed` matrices and `shapes` working sets fit
+/// in `room` bytes.
+fn fitting_vertices(room: u64, computed: u64, shapes: u64) -> u64 {
+    let fits = |n: u64| computed * n * n * 4 + shapes * n * WORKING_BYTES_PER_VERTEX <= room;
+    let (mut lo, mut hi) = (0u64, 1u64 << 24);
+    while lo < hi {
+        let mid = (lo + hi).div_ceil(2);
+        if fits(mid) { lo = mid } else { hi = mid - 1 }
+    }
+    // A round figure below the limit.
+    if lo >= 1000 { lo / 500 * 500 } else { lo }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_advice_fits_the_room() {
+        let room = 4u64 << 30;
+        let n = fitting_vertices(room, 2, 2);
+        assert!(2 * n * n * 4 + 2 * n * WORKING_BYTES_PER_VERTEX <= room);
+        assert!(n > 20_000 && n < 24_000, "{n}");
+        // Matrices held already: only the working sets count.
+        assert_eq!(fitting_vertices(room, 0, 2), 131_000);
+    }
+}
