@@ -191,8 +191,20 @@ pub struct NpyRowWriter {
 }
 
 /// `values` as little-endian bytes, the `.npy` payload.
-fn le_bytes(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+/// The little-endian bytes of `values`: a view of them where the machine is little-endian.
+fn le_bytes(values: &[f32]) -> std::borrow::Cow<'_, [u8]> {
+    #[cfg(target_endian = "little")]
+    {
+        // SAFETY: any f32 is 4 initialised bytes, u8 has alignment 1, and the view borrows
+        // `values` for its whole life; on a little-endian machine they are the file's bytes.
+        std::borrow::Cow::Borrowed(unsafe {
+            std::slice::from_raw_parts(values.as_ptr().cast::<u8>(), std::mem::size_of_val(values))
+        })
+    }
+    #[cfg(not(target_endian = "little"))]
+    {
+        std::borrow::Cow::Owned(values.iter().flat_map(|v| v.to_le_bytes()).collect())
+    }
 }
 
 impl NpyRowWriter {
