@@ -7,7 +7,7 @@
 //! mostly settled too — and processing it relaxes every stencil reading it in all lanes at once.
 //! Where the lanes' orders disagree (near the sources, where fronts cross) a lane can still fall
 //! after its vertex was processed: it becomes pending again and the vertex is processed once more
-//! (about 3 % of the processings on 5k meshes). The march is label-correcting: run to the end,
+//! (1–3 % of the processings on 5k–7k meshes). The march is label-correcting: run to the end,
 //! every lane is at the fixed point of the stencils, where no update lowers any value — the
 //! values [`FimSolver::solve_rows`] converges to, which can be slightly below the single-source
 //! march's (that one evaluates a stencil when either input is accepted, with the other's value as
@@ -15,10 +15,12 @@
 //!
 //! **Stopping early** (all pairs by symmetric reuse, as [`crate::fast_march`] does one source at a
 //! time): the march of a group may stop once every vertex of sweep rank at least the group's
-//! first is final in every lane. Every update produces a value no smaller than the pending value
-//! it comes from (the edge updates add a length; the virtual-source update is only taken where the
-//! line from the source crosses the edge beyond both inputs' fronts), so a lane value no larger
-//! than μ, the smallest pending value in the queue, can never fall again. The march counts the
+//! first is final in every lane. An update produces a value no smaller than the pending value it
+//! comes from — the edge updates add a length, and the virtual-source value (the distance from
+//! the unfolded point source, through the edge) exceeds both inputs where the updated corner is not
+//! obtuse, and obtuse corners are unfolded into ones that are not — so a lane value no larger
+//! than μ, the smallest pending value in the queue, cannot fall again (the tests compare stopped
+//! marches with full ones bit for bit). The march counts the
 //! required vertices processed with every lane reached, keeps M, the largest lane value of those,
 //! and stops when all are counted and μ > M.
 
