@@ -163,13 +163,7 @@ impl FimSolver {
             .zip(groups.par_iter())
             .map(|(rows, g)| {
                 let mut rows: Vec<&mut [f32]> = rows.chunks_mut(n.max(1)).collect();
-                let stop = LaneStop {
-                    rank: &plan.rank,
-                    from: plan.rank[g[0] as usize],
-                };
-                let p = self.lane_march(g, &mut rows, Some(stop));
-                progress(g.len());
-                p as u64
+                self.march_group(plan, g, &mut rows, progress)
             })
             .sum()
     }
@@ -192,33 +186,50 @@ impl FimSolver {
         progress: &(dyn Fn(usize) + Sync),
         stop: &dyn Fn() -> bool,
     ) -> Result<Option<(DistanceMatrix, u64)>> {
-        let n = self.n;
-        // Refuse before planning.
-        crate::matrix::check_fits(n, n, 0)?;
+        // Allocated (or refused) before the planning's marches.
+        let d = DistanceMatrix::zeros(self.n, self.n)?;
         let plan = self.sweep_plan();
-        self.lane_all_pairs_until(&plan, progress, stop)
+        Ok(self.lane_all_pairs_until(&plan, d, progress, stop))
+    }
+
+    /// One group of `plan` marched with its stop rule into `rows`; `progress` is told its rows.
+    fn march_group(
+        &self,
+        plan: &SweepPlan,
+        group: &[u32],
+        rows: &mut [&mut [f32]],
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> u64 {
+        let stop = LaneStop {
+            rank: &plan.rank,
+            from: plan.rank[group[0] as usize],
+        };
+        let processed = self.lane_march(group, rows, Some(stop));
+        progress(group.len());
+        processed as u64
     }
 
     /// The all-pairs matrix of `plan` (entry (i, j) from the march of whichever of i, j ranks
-    /// first), in blocks of groups, asking `stop` between blocks. Each group is marched on its
-    /// own: the same bits for any thread count and block size.
+    /// first) into `d` (n × n), in blocks of groups, asking `stop` between blocks. Each group is
+    /// marched on its own: the same bits for any thread count and block size.
     fn lane_all_pairs_until(
         &self,
         plan: &SweepPlan,
+        mut d: DistanceMatrix,
         progress: &(dyn Fn(usize) + Sync),
         stop: &dyn Fn() -> bool,
-    ) -> Result<Option<(DistanceMatrix, u64)>> {
+    ) -> Option<(DistanceMatrix, u64)> {
         let n = self.n;
-        let mut d = DistanceMatrix::zeros(n, n)?;
+        assert_eq!((d.rows(), d.cols()), (n, n));
         if n == 0 {
-            return Ok(Some((d, 0)));
+            return Some((d, 0));
         }
         let shared = SharedEntries(d.as_mut_slice().as_mut_ptr());
         let block = (rayon::current_num_threads() * 8).max(16);
         let mut processed = 0;
         for groups in plan.groups.chunks(block) {
             if stop() {
-                return Ok(None);
+                return None;
             }
             let shared = &shared;
             processed += groups
@@ -232,18 +243,12 @@ impl FimSolver {
                             std::slice::from_raw_parts_mut(shared.0.add(s as usize * n), n)
                         })
                         .collect();
-                    let stop = LaneStop {
-                        rank: &plan.rank,
-                        from: plan.rank[g[0] as usize],
-                    };
-                    let p = self.lane_march(g, &mut rows, Some(stop));
-                    progress(g.len());
-                    p as u64
+                    self.march_group(plan, g, &mut rows, progress)
                 })
                 .sum::<u64>();
         }
         mirror_by_rank(d.as_mut_slice(), n, &plan.rank);
-        Ok(Some((d, processed)))
+        Some((d, processed))
     }
 
     /// The march, AVX2 build where the CPU has it.
@@ -494,9 +499,9 @@ mod tests {
             (0..n as u32).collect::<Vec<_>>(),
             "every vertex in one group"
         );
+        let zeros = || DistanceMatrix::zeros(n, n).unwrap();
         let (d, processed) = fim
-            .lane_all_pairs_until(&plan, &|_| {}, &|| false)
-            .unwrap()
+            .lane_all_pairs_until(&plan, zeros(), &|_| {}, &|| false)
             .unwrap();
         assert!(processed < (n * n / 8) as u64, "{processed}");
         // Each group's full march, entry by entry, where the plan takes the entry from it.
@@ -518,8 +523,7 @@ mod tests {
                 .build()
                 .unwrap();
             let (again, _) = pool
-                .install(|| fim.lane_all_pairs_until(&plan, &|_| {}, &|| false))
-                .unwrap()
+                .install(|| fim.lane_all_pairs_until(&plan, zeros(), &|_| {}, &|| false))
                 .unwrap();
             assert!(again == d, "{threads} threads");
         }
