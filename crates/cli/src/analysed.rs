@@ -58,16 +58,20 @@ pub fn analyse_pair(
 ) -> Result<(Analysed, Analysed)> {
     let (sx, lx) = load_checked(x, k, repair)?;
     let (sy, ly) = load_checked(y, k, repair)?;
-    // Cached matrices first: a matrix held already is not counted again.
-    for (s, c) in [(&sx, x_cached), (&sy, y_cached)] {
-        if c.is_some() {
-            ensure_distances(s, c, quiet)?;
+    // Cached matrices first (timed as the shape's distances): a matrix held already is not
+    // counted again.
+    let read = |s: &Shape, cached: Option<&Path>| -> Result<f64> {
+        let t = Instant::now();
+        if cached.is_some() {
+            ensure_distances(s, cached, quiet)?;
         }
-    }
+        Ok(t.elapsed().as_secs_f64())
+    };
+    let (rx, ry) = (read(&sx, x_cached)?, read(&sy, y_cached)?);
     isoscope::check_analysis(job, &[&sx, &sy])?;
     Ok((
-        finish(sx, x, x_cached, k, lx, quiet)?,
-        finish(sy, y, y_cached, k, ly, quiet)?,
+        finish(sx, x, k, [lx, rx], quiet)?,
+        finish(sy, y, k, [ly, ry], quiet)?,
     ))
 }
 
@@ -83,20 +87,18 @@ fn load_checked(arg: &Path, k: usize, repair: &RepairOptions) -> Result<(Shape, 
     Ok((shape, loaded))
 }
 
-/// Gives a loaded shape its distances (read or computed) and spectrum, timed.
+/// Gives a loaded shape its distances (computed unless read already) and spectrum, timed;
+/// `[loaded, read]` are the seconds its loading and the reading of a cached matrix took.
 fn finish(
     shape: Shape,
     arg: &Path,
-    cached: Option<&Path>,
     k: usize,
-    loaded: f64,
+    [loaded, read]: [f64; 2],
     quiet: bool,
 ) -> Result<Analysed> {
     let t = Instant::now();
-    if shape.distances_if_known().is_none() {
-        ensure_distances(&shape, cached, quiet)?;
-    }
-    let measured = t.elapsed().as_secs_f64();
+    ensure_distances(&shape, None, quiet)?;
+    let measured = read + t.elapsed().as_secs_f64();
     let t = Instant::now();
     let spectrum = shape
         .spectrum(k, &isoscope::Unattended)
