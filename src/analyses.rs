@@ -5,14 +5,30 @@
 use isoscope_analysis::{
     Control, Correspondence, CorrespondenceOptions, MapError, StableOptions, StableRegions,
     StableValidation, SymmetryMap, SymmetryOptions, correspond_with, map_error_at, stable_regions,
-    symmetry_map_with,
+    summarise_errors, symmetry_map_with,
 };
 
 use crate::error::{Error, Result};
+use crate::multires::Multiresolution;
 use crate::shape::Shape;
 
-/// The intrinsic self-symmetry map of `shape` from `k` eigenpairs of its D_g.
+/// The intrinsic self-symmetry map of `shape` from `k` eigenpairs of its D_g; above
+/// `options.multiresolution.above` vertices, found on a decimation and lifted to every vertex
+/// ([`crate::multires`]).
 pub fn symmetry(
+    shape: &Shape,
+    k: usize,
+    options: SymmetryOptions,
+    control: &dyn Control,
+) -> Result<SymmetryMap> {
+    if options.multiresolution.decimates(shape.vertex_count()) {
+        return Ok(crate::multires::symmetry(shape, k, options, control)?.0);
+    }
+    symmetry_direct(shape, k, options, control)
+}
+
+/// [`symmetry`] on the shape as it is, whatever its size.
+pub(crate) fn symmetry_direct(
     shape: &Shape,
     k: usize,
     options: SymmetryOptions,
@@ -31,8 +47,36 @@ pub fn symmetry(
     )?)
 }
 
-/// The correspondence X → Y from `k` eigenpairs of each shape's D_g, with no prior map.
+/// The correspondence X → Y from `k` eigenpairs of each shape's D_g, with no prior map; where
+/// either shape has more than `options.multiresolution.above` vertices, found on decimations and
+/// lifted to every vertex ([`crate::multires`]).
 pub fn correspond(
+    x: &Shape,
+    y: &Shape,
+    k: usize,
+    options: CorrespondenceOptions,
+    control: &dyn Control,
+) -> Result<Correspondence> {
+    Ok(correspond_detailed(x, y, k, options, control)?.0)
+}
+
+/// [`correspond`], with what the multi-resolution path did where it ran.
+pub fn correspond_detailed(
+    x: &Shape,
+    y: &Shape,
+    k: usize,
+    options: CorrespondenceOptions,
+    control: &dyn Control,
+) -> Result<(Correspondence, Option<Multiresolution>)> {
+    if crate::multires::decimates_pair(x, y, &options.multiresolution) {
+        let (c, m) = crate::multires::correspond(x, y, k, options, control)?;
+        return Ok((c, Some(m)));
+    }
+    Ok((correspond_direct(x, y, k, options, control)?, None))
+}
+
+/// [`correspond`] on the shapes as they are, whatever their size.
+pub(crate) fn correspond_direct(
     x: &Shape,
     y: &Shape,
     k: usize,
@@ -110,14 +154,31 @@ impl Truth {
     }
 }
 
+/// Truth points at most in an evaluation by distance rows ([`evaluate`] on a shape whose matrix is
+/// not held and above [`DIRECT_EVALUATION_LIMIT`] vertices): evenly spaced in the truth's list.
+pub const EVALUATION_POINTS: usize = 2000;
+
+/// Vertices of Y up to which [`evaluate`] computes Y's whole matrix when it is not held; above,
+/// it marches from the truth's points only.
+pub const DIRECT_EVALUATION_LIMIT: usize = 6000;
+
 /// The geodesic errors of `map` (X → Y) against `truth`, measured on Y's distances (÷ √area Y):
-/// with flips counted, and with flips forgiven where `truth.flipped` is given.
+/// with flips counted, and with flips forgiven where `truth.flipped` is given. Y's matrix is used
+/// where held (or computed up to [`DIRECT_EVALUATION_LIMIT`] vertices); above, distances come
+/// from fast-marching rows of at most [`EVALUATION_POINTS`] truth points ([`evaluate_by_rows`]).
 pub fn evaluate(
     y: &Shape,
     map: &[u32],
     truth: &Truth,
     control: &dyn Control,
 ) -> Result<Evaluation> {
+    if y.distances_if_known().is_none() && y.vertex_count() > DIRECT_EVALUATION_LIMIT {
+        return Ok(
+            evaluate_by_rows(y, &[map], truth, EVALUATION_POINTS, control)?
+                .pop()
+                .expect("one map"),
+        );
+    }
     let d = y.distances(control)?.as_slice();
     let (n, area) = (y.vertex_count(), y.area());
     let counted = map_error_at(d, n, area, map, &truth.points, &truth.targets, None)?;
@@ -134,6 +195,91 @@ pub fn evaluate(
         None => None,
     };
     Ok(Evaluation { counted, forgiven })
+}
+
+/// The errors of each of `maps` (X → Y) against `truth` at up to `points` of its points (evenly
+/// spaced in its list; 0: all), from one fast march on Y per distinct true (and flipped) image:
+/// O(rows × n) memory in blocks, never Y's matrix.
+pub fn evaluate_by_rows(
+    y: &Shape,
+    maps: &[&[u32]],
+    truth: &Truth,
+    points: usize,
+    control: &dyn Control,
+) -> Result<Vec<Evaluation>> {
+    let ny = y.vertex_count();
+    let total = truth.points.len();
+    if truth.targets.len() != total || truth.flipped.as_ref().is_some_and(|f| f.len() != total) {
+        return Err(Error::Invalid(format!(
+            "a truth of {total} points with {} targets",
+            truth.targets.len()
+        )));
+    }
+    for map in maps {
+        isoscope_analysis::check_vertex_ids("the map", map, ny)?;
+        isoscope_analysis::check_vertex_ids("the points", &truth.points, map.len())?;
+    }
+    isoscope_analysis::check_vertex_ids("the truth", &truth.targets, ny)?;
+    if let Some(f) = &truth.flipped {
+        isoscope_analysis::check_vertex_ids("the flipped truth", f, ny)?;
+    }
+    let stride = if points == 0 {
+        1
+    } else {
+        total.div_ceil(points).max(1)
+    };
+    let chosen: Vec<usize> = (0..total).step_by(stride).collect();
+    // The sources: every chosen point's true image and flipped image.
+    let mut sources: Vec<u32> = chosen.iter().map(|&j| truth.targets[j]).collect();
+    if let Some(f) = &truth.flipped {
+        sources.extend(chosen.iter().map(|&j| f[j]));
+    }
+    sources.sort_unstable();
+    sources.dedup();
+    let solver = isoscope_geodesic::FimSolver::new(
+        &y.mesh,
+        &y.topology,
+        isoscope_geodesic::FimOptions::default(),
+    );
+    let scale = y.area().sqrt();
+    // errors[m][0 | 1][j]: map m's error at chosen point j against the truth / the flipped truth.
+    let mut errors = vec![[vec![0.0f64; chosen.len()], vec![0.0f64; chosen.len()]]; maps.len()];
+    let row_of = |v: u32| sources.binary_search(&v).expect("a source");
+    // For each source, the (point, which truth) entries it serves.
+    let mut serves: Vec<Vec<(usize, usize)>> = vec![Vec::new(); sources.len()];
+    for (j, &c) in chosen.iter().enumerate() {
+        serves[row_of(truth.targets[c])].push((j, 0));
+        if let Some(f) = &truth.flipped {
+            serves[row_of(f[c])].push((j, 1));
+        }
+    }
+    control.stage("evaluation rows");
+    control.steps(sources.len() as u64);
+    const BLOCK: usize = 64;
+    let mut buf = vec![0.0f32; BLOCK.min(sources.len()) * ny];
+    for (b, chunk) in sources.chunks(BLOCK).enumerate() {
+        control.check()?;
+        let out = &mut buf[..chunk.len() * ny];
+        solver.marching_rows_into(chunk, out, &|k| control.advance(k as u64));
+        for (r, row) in out.chunks_exact(ny).enumerate() {
+            for &(j, which) in &serves[b * BLOCK + r] {
+                let p = truth.points[chosen[j]] as usize;
+                for (m, map) in maps.iter().enumerate() {
+                    errors[m][which][j] = row[map[p] as usize] as f64 / scale;
+                }
+            }
+        }
+    }
+    Ok(errors
+        .into_iter()
+        .map(|[direct, flipped]| Evaluation {
+            counted: summarise_errors(direct.clone(), None),
+            forgiven: truth
+                .flipped
+                .as_ref()
+                .map(|_| summarise_errors(direct, Some(flipped))),
+        })
+        .collect())
 }
 
 /// A map's errors with flips counted and, where the symmetric truth is known, forgiven.

@@ -3,6 +3,8 @@
 
 use isoscope_geodesic::{check_job, matrix_bytes, memory_room};
 
+use isoscope_analysis::MultiresolutionOptions;
+
 use crate::error::Result;
 use crate::shape::Shape;
 
@@ -47,6 +49,69 @@ pub fn check_analysis(job: &str, shapes: &[&Shape]) -> Result<()> {
     };
     Ok(check_job(job, &parts, &advice)?)
 }
+
+/// Refuses a multi-resolution `job` on `shapes` ([`crate::multires`]) that would not fit: per
+/// shape analysed as it is, its matrix (unless held) and working set; per decimated shape, the
+/// decimation's matrix and working set; the anchor rows (m × n for X, twice for Y: the rows
+/// and their per-vertex copy), Y's candidate lists and the full-resolution maps and labels.
+pub fn check_multires(
+    job: &str,
+    shapes: &[&Shape],
+    options: &MultiresolutionOptions,
+) -> Result<()> {
+    let mut parts = Vec::new();
+    let same = shapes.len() == 2 && std::ptr::eq(shapes[0], shapes[1]);
+    let shapes = if same { &shapes[..1] } else { shapes };
+    let m = options.lift.anchors.max(1) as u64;
+    for (i, s) in shapes.iter().enumerate() {
+        let n = s.vertex_count();
+        let analysed = if options.decimates(n) {
+            options.vertices.min(n)
+        } else {
+            n
+        };
+        if options.decimates(n) || s.distances_if_known().is_none() {
+            let what = if options.decimates(n) {
+                format!("D_g of the decimation of {} ({analysed}²)", s.name)
+            } else {
+                format!("D_g of {} ({n}²)", s.name)
+            };
+            parts.push((what, matrix_bytes(analysed, analysed)));
+        }
+        parts.push((
+            format!("working set of the analysis of {}", s.name),
+            analysed as u64 * WORKING_BYTES_PER_VERTEX,
+        ));
+        // X: its rows; Y (the last shape, or the only one of a symmetry map): rows twice, and
+        // candidates.
+        let target = i + 1 == shapes.len();
+        let copies = if target { 2 } else { 1 } + u64::from(same || shapes.len() == 1);
+        parts.push((
+            format!("anchor rows on {} ({m} × {n}, {copies}×)", s.name),
+            copies * m * n as u64 * 4,
+        ));
+        if target {
+            parts.push((
+                format!("candidate lists on {}", s.name),
+                options.lift.candidates.max(1) as u64 * n as u64 * 4,
+            ));
+        }
+        parts.push((
+            format!("maps and labels of {}", s.name),
+            n as u64 * LIFT_BYTES_PER_VERTEX,
+        ));
+    }
+    Ok(check_job(
+        job,
+        &parts,
+        "use fewer anchors (`\"multiresolution\": {\"lift\": {\"anchors\": …}}` in --config) or a \
+         smaller decimation (`--coarse-vertices`)",
+    )?)
+}
+
+/// Bytes per full-resolution vertex of a lift besides its rows: maps, labels, nearest anchors
+/// and their distances (32 each), the stability field.
+const LIFT_BYTES_PER_VERTEX: u64 = 512;
 
 /// The largest vertex count per shape at which `computed` matrices and `shapes` working sets fit
 /// in `room` bytes.

@@ -11,6 +11,7 @@ pub mod cache;
 pub mod distances;
 pub mod engine;
 pub mod error;
+pub mod multires;
 pub mod shape;
 
 pub use isoscope_analysis as analysis;
@@ -19,13 +20,18 @@ pub use isoscope_gpu as gpu;
 pub use isoscope_mesh as mesh;
 pub use isoscope_spectral as spectral;
 
-pub use analyses::{Evaluation, Truth, correspond, evaluate, stable, symmetry, validate_stable};
+pub use analyses::{
+    DIRECT_EVALUATION_LIMIT, EVALUATION_POINTS, Evaluation, Truth, correspond, correspond_detailed,
+    evaluate, evaluate_by_rows, stable, symmetry, validate_stable,
+};
 pub use budget::check_analysis;
 pub use distances::{Sources, all_pairs, distance_rows};
 pub use engine::{Backend, DistanceEngine, DistanceOptions, GpuKernelChoice, hardware_gpu_present};
 pub use error::{Error, Result};
 pub use isoscope_analysis::{
-    AnalysisError, Control, Correspondence, CorrespondenceOptions, SearchOptions, StableOptions,
-    StableRegions, StableValidation, SymmetryMap, SymmetryOptions, Unattended,
+    AnalysisError, Control, Correspondence, CorrespondenceOptions, LiftOptions,
+    MultiresolutionOptions, SearchOptions, StableOptions, StableRegions, StableValidation,
+    SymmetryMap, SymmetryOptions, Unattended,
 };
+pub use multires::Multiresolution;
 pub use shape::{DEFAULT_K, Distances, MatrixStorage, Shape, spectrum_of};

@@ -72,6 +72,7 @@ pub struct Shape {
     distances: OnceLock<Distances>,
     spectrum: Mutex<Option<Arc<Spectrum>>>,
     symmetry: OnceLock<SymmetryMap>,
+    coarse: Mutex<Option<Arc<crate::multires::Coarse>>>,
 }
 
 impl Shape {
@@ -92,6 +93,7 @@ impl Shape {
             distances: OnceLock::new(),
             spectrum: Mutex::new(None),
             symmetry: OnceLock::new(),
+            coarse: Mutex::new(None),
         }
     }
 
@@ -152,6 +154,7 @@ impl Shape {
             distances: OnceLock::new(),
             spectrum: Mutex::new(None),
             symmetry: OnceLock::new(),
+            coarse: Mutex::new(None),
         }
     }
 
@@ -196,6 +199,19 @@ impl Shape {
             )));
         }
         self.set_distances(d)
+    }
+
+    /// Its decimation to about `vertices` vertices for multi-resolution analyses
+    /// ([`crate::multires`]), made on first need and kept (with its own distances and spectrum)
+    /// while the same size is asked for.
+    pub fn coarse(&self, vertices: usize) -> Result<Arc<crate::multires::Coarse>> {
+        let mut held = self.coarse.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(c) = held.as_ref().filter(|c| c.target == vertices) {
+            return Ok(c.clone());
+        }
+        let c = Arc::new(crate::multires::Coarse::of(self, vertices)?);
+        *held = Some(c.clone());
+        Ok(c)
     }
 
     /// The distances if known, without computing them.

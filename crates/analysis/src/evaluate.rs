@@ -103,15 +103,22 @@ pub fn map_error_at(
             .map(|(&p, &q)| d_y[map[p as usize] as usize * n_y + q as usize] as f64 / scale)
             .collect()
     };
+    Ok(summarise_errors(errors(truth), flipped_truth.map(errors)))
+}
+
+/// A map's [`MapError`] from its per-point errors against the truth and, where known, against
+/// the flipped truth (the whole map counts as flipped when that is smaller on average): for
+/// errors measured elsewhere, as from distance rows of the truth points at full resolution.
+pub fn summarise_errors(direct: Vec<f64>, flipped: Option<Vec<f64>>) -> MapError {
     let mean_of = |e: &[f64]| e.iter().sum::<f64>() / e.len().max(1) as f64;
-    let mut per_point = errors(truth);
-    let mut flipped = false;
-    if let Some(ft) = flipped_truth {
-        let alt = errors(ft);
-        if mean_of(&alt) < mean_of(&per_point) {
-            per_point = alt;
-            flipped = true;
-        }
+    let mut per_point = direct;
+    let mut is_flipped = false;
+    if let Some(alt) = flipped
+        && alt.len() == per_point.len()
+        && mean_of(&alt) < mean_of(&per_point)
+    {
+        per_point = alt;
+        is_flipped = true;
     }
     let count = per_point.len().max(1) as f64;
     let share = |t: f64| per_point.iter().filter(|&&e| e <= t).count() as f64 / count;
@@ -119,13 +126,13 @@ pub fn map_error_at(
         .map(|i| i as f64 / 100.0)
         .map(|t| (t, share(t)))
         .collect();
-    Ok(MapError {
+    MapError {
         mean: mean_of(&per_point),
         within_quarter: share(0.25),
         curve,
-        flipped,
+        flipped: is_flipped,
         per_point,
-    })
+    }
 }
 
 /// ROC AUC of `scores` as a detector of `positive`: the probability that a positive item scores

@@ -17,9 +17,11 @@ pub mod embedding;
 mod error;
 mod evaluate;
 mod kd_tree;
+mod lift;
 mod local_refine;
 mod mirror;
 pub mod nearest;
+pub mod neighbourhood;
 mod options;
 mod orientation;
 mod refine;
@@ -33,8 +35,9 @@ pub use correspondence::{Correspondence, Shape, correspond, correspond_with};
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
-pub use error::AnalysisError;
-pub use evaluate::{MapError, map_error, map_error_at, roc_auc};
+pub use error::{AnalysisError, check_vertex_ids};
+pub use evaluate::{MapError, map_error, map_error_at, roc_auc, summarise_errors};
+pub use lift::{LiftOptions, Lifted, MultiresolutionOptions, refine_by_rows};
 pub use local_refine::{LocalRefineOptions, refine_locally};
 pub use options::{CorrespondenceOptions, SymmetryOptions};
 pub use orientation::Orientation;
@@ -43,4 +46,5 @@ pub use stable::{
     StableOptions, StableRegions, StableValidation, displacement_epsilon, local_distortion,
     stability_under_map, stable_regions, validate as validate_stable,
 };
+pub use stages::Stages;
 pub use symmetry::{SymmetryMap, symmetry_map, symmetry_map_with};

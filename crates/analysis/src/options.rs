@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::ball_area::BallWeights;
 use crate::coverage::CoverageOptions;
 use crate::distance_refine::DistanceRefineOptions;
+use crate::lift::MultiresolutionOptions;
 use crate::local_refine::LocalRefineOptions;
 use crate::refine::SearchOptions;
 
@@ -37,6 +38,9 @@ pub struct CorrespondenceOptions {
     pub local: LocalRefineOptions,
     /// Local geometry (geodesic ball areas) in the scores and the refinement.
     pub balls: BallWeights,
+    /// Shapes above a size are analysed on a decimation and the map lifted to every vertex
+    /// (the facade's `isoscope::correspond`; this crate's `correspond` takes what it is given).
+    pub multiresolution: MultiresolutionOptions,
 }
 
 impl Default for CorrespondenceOptions {
@@ -54,6 +58,7 @@ impl Default for CorrespondenceOptions {
             coverage: s.coverage,
             local: s.local,
             balls: s.balls,
+            multiresolution: MultiresolutionOptions::default(),
         }
     }
 }
@@ -110,6 +115,9 @@ pub struct SymmetryOptions {
     pub local: LocalRefineOptions,
     /// Local geometry (geodesic ball areas) in the scores and the refinement.
     pub balls: BallWeights,
+    /// Shapes above a size are analysed on a decimation and the map lifted to every vertex
+    /// (the facade's `isoscope::symmetry`).
+    pub multiresolution: MultiresolutionOptions,
 }
 
 impl Default for SymmetryOptions {
@@ -134,6 +142,7 @@ impl SymmetryOptions {
             orientation: s.orientation,
             local: s.local,
             balls: s.balls,
+            multiresolution: MultiresolutionOptions::default(),
         }
     }
 

@@ -58,6 +58,17 @@ pub fn analyse_pair(
 ) -> Result<(Analysed, Analysed)> {
     let (sx, lx) = load_checked(x, k, repair)?;
     let (sy, ly) = load_checked(y, k, repair)?;
+    analyse_loaded(job, (sx, lx, x, x_cached), (sy, ly, y, y_cached), k, quiet)
+}
+
+/// [`analyse_pair`] on shapes loaded already (`loaded`: the seconds their loading took).
+pub fn analyse_loaded(
+    job: &str,
+    (sx, lx, x, x_cached): (Shape, f64, &Path, Option<&Path>),
+    (sy, ly, y, y_cached): (Shape, f64, &Path, Option<&Path>),
+    k: usize,
+    quiet: bool,
+) -> Result<(Analysed, Analysed)> {
     // Cached matrices first (timed as the shape's distances): a matrix held already is not
     // counted again.
     let read = |s: &Shape, cached: Option<&Path>| -> Result<f64> {
@@ -76,7 +87,7 @@ pub fn analyse_pair(
 }
 
 /// Loads `arg` and checks `k` against its vertex count; returns the seconds it took.
-fn load_checked(arg: &Path, k: usize, repair: &RepairOptions) -> Result<(Shape, f64)> {
+pub fn load_checked(arg: &Path, k: usize, repair: &RepairOptions) -> Result<(Shape, f64)> {
     let t = Instant::now();
     let shape = load(arg, repair)?;
     let loaded = t.elapsed().as_secs_f64();

@@ -11,7 +11,8 @@ use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
 use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
-use crate::analysed::{analyse_pair, ensure_distances, load};
+use crate::analysed::{analyse_loaded, ensure_distances, load, load_checked};
+use crate::progress::BarControl;
 use isoscope_mesh::io::read_ids;
 
 /// Ground truth options shared by `correspond` and `evaluate`.
@@ -122,13 +123,52 @@ struct Report {
     evaluation: Option<Evaluation>,
     /// Patches of X carried over by Y's symmetry (mirrored parts of the map repaired).
     mirrored_patches: usize,
+    /// Where the shapes were analysed on decimations: what that path did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    multiresolution: Option<MultiresReport>,
     /// Wall seconds of each stage, in order: both shapes' loading, distances and spectra, then
     /// the correspondence's steps.
     stages: Vec<(String, f64)>,
     seconds: f64,
 }
 
-/// Evaluates `map` (X → Y) against the ground truth options.
+/// The ground truth of the options for maps X (`nx` vertices) → Y (`ny`), or None without `--gt`.
+fn truth_of(truth: &TruthArgs, nx: usize, ny: usize) -> Result<Option<isoscope::Truth>> {
+    let Some(gt) = &truth.gt else {
+        return Ok(None);
+    };
+    if gt == "identity" {
+        if nx != ny {
+            return Err(
+                UsageError(format!("--gt identity: X has {nx} vertices and Y {ny}")).into(),
+            );
+        }
+        let flipped = truth
+            .flip
+            .as_deref()
+            .map(|p| read_ids(p, ny, Some(ny), false))
+            .transpose()?;
+        return Ok(Some(isoscope::Truth::identity(nx, flipped)));
+    }
+    let (a, b) = gt
+        .split_once(',')
+        .ok_or_else(|| UsageError(format!("--gt {gt}: `identity` or `A.vts,B.vts`")))?;
+    let points = read_ids(Path::new(a), nx, None, true)?;
+    let targets = read_ids(Path::new(b), ny, Some(points.len()), true)?;
+    let flipped = truth
+        .flip
+        .as_deref()
+        .map(|p| read_ids(p, ny, Some(points.len()), true))
+        .transpose()?;
+    Ok(Some(isoscope::Truth {
+        points,
+        targets,
+        flipped,
+    }))
+}
+
+/// Evaluates `map` (X → Y) against the ground truth options on Y's matrix `dy` (flips forgiven
+/// where `--flip` gives the symmetric truth).
 fn evaluate_map(
     truth: &TruthArgs,
     map: &[u32],
@@ -136,45 +176,39 @@ fn evaluate_map(
     y: &isoscope::Shape,
     dy: &[f32],
 ) -> Result<Option<MapError>> {
-    let Some(gt) = &truth.gt else {
-        return Ok(None);
-    };
     let ny = y.vertex_count();
-    let (points, targets, flipped) = if gt == "identity" {
-        if nx != ny {
-            return Err(
-                UsageError(format!("--gt identity: X has {nx} vertices and Y {ny}")).into(),
-            );
-        }
-        let points: Vec<u32> = (0..nx as u32).collect();
-        let flipped = truth
-            .flip
-            .as_deref()
-            .map(|p| read_ids(p, ny, Some(ny), false))
-            .transpose()?;
-        (points.clone(), points, flipped)
-    } else {
-        let (a, b) = gt
-            .split_once(',')
-            .ok_or_else(|| UsageError(format!("--gt {gt}: `identity` or `A.vts,B.vts`")))?;
-        let points = read_ids(Path::new(a), nx, None, true)?;
-        let targets = read_ids(Path::new(b), ny, Some(points.len()), true)?;
-        let flipped = truth
-            .flip
-            .as_deref()
-            .map(|p| read_ids(p, ny, Some(points.len()), true))
-            .transpose()?;
-        (points, targets, flipped)
+    let Some(t) = truth_of(truth, nx, ny)? else {
+        return Ok(None);
     };
     Ok(Some(map_error_at(
         dy,
         ny,
         y.area(),
         map,
-        &points,
-        &targets,
-        flipped.as_deref(),
+        &t.points,
+        &t.targets,
+        t.flipped.as_deref(),
     )?))
+}
+
+/// The errors of each of `maps` from distance rows of the truth's points on Y (at most
+/// [`isoscope::EVALUATION_POINTS`] of them), flips forgiven where `--flip` is given.
+fn evaluate_by_rows(
+    truth: &TruthArgs,
+    maps: &[&[u32]],
+    nx: usize,
+    y: &isoscope::Shape,
+    control: &dyn isoscope::Control,
+) -> Result<Option<Vec<MapError>>> {
+    let Some(t) = truth_of(truth, nx, y.vertex_count())? else {
+        return Ok(None);
+    };
+    let e = isoscope::evaluate_by_rows(y, maps, &t, isoscope::EVALUATION_POINTS, control)?;
+    Ok(Some(
+        e.into_iter()
+            .map(|e| e.forgiven.unwrap_or(e.counted))
+            .collect(),
+    ))
 }
 
 fn print_evaluation(e: &MapError) {
@@ -189,6 +223,18 @@ fn print_evaluation(e: &MapError) {
             ""
         }
     );
+}
+
+/// What the multi-resolution path did, for the report.
+#[derive(Serialize)]
+struct MultiresReport {
+    /// Vertices of the shapes the analysis ran on (the decimations).
+    analysed_vertices: (usize, usize),
+    /// The decimations' map carried up to every vertex, before the refinement at full
+    /// resolution, against the same truth.
+    evaluation_carried: Option<Evaluation>,
+    /// Vertices moved by each round of each pass of the lift.
+    moved: Vec<Vec<usize>>,
 }
 
 /// Runs `isoscope correspond`.
@@ -210,18 +256,84 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         return Err(UsageError(format!("k0 = {}: between 1 and -k {}", options.k0, args.k)).into());
     }
     let repair = args.repair.options();
-    let (x, y) = analyse_pair(
-        "the correspondence",
-        (&args.x, args.distances_x.as_deref()),
-        (&args.y, args.distances_y.as_deref()),
-        args.k,
-        &repair,
-        quiet,
-    )?;
-    let c = isoscope::correspond(&x.shape, &y.shape, args.k, options, &isoscope::Unattended)?;
-    let nx = x.shape.vertex_count();
-    let dy = y.shape.distances(&isoscope::Unattended)?.as_slice();
-    let evaluation = evaluate_map(&args.truth, &c.map, nx, &y.shape, dy)?;
+    let (sx, lx) = load_checked(&args.x, args.k, &repair)?;
+    let (sy, ly) = load_checked(&args.y, args.k, &repair)?;
+    let mr = options.multiresolution;
+    let ny = sy.vertex_count();
+    let (c, evaluation, multires, stages, sx) = if isoscope::multires::decimates_pair(&sx, &sy, &mr)
+    {
+        for (s, cached, flag) in [
+            (&sx, args.distances_x.as_deref(), "--distances-x"),
+            (&sy, args.distances_y.as_deref(), "--distances-y"),
+        ] {
+            if cached.is_some() && mr.decimates(s.vertex_count()) {
+                return Err(UsageError(format!(
+                    "{flag}: {} has {} vertices, above --multires-above {}, so it is analysed on \
+                     a decimation and its full matrix is not read; pass --multires-above 0 to \
+                     use the matrix",
+                    s.name,
+                    s.vertex_count(),
+                    mr.above
+                ))
+                .into());
+            }
+            if cached.is_some() {
+                ensure_distances(s, cached, quiet)?;
+            }
+        }
+        let control = BarControl::new(quiet);
+        let (c, info) = isoscope::correspond_detailed(&sx, &sy, args.k, options, &control)?;
+        let info = info.expect("the multi-resolution path ran");
+        let errors = evaluate_by_rows(
+            &args.truth,
+            &[&c.map, &info.carried],
+            sx.vertex_count(),
+            &sy,
+            &control,
+        )?;
+        let (evaluation, carried) = match errors {
+            Some(mut e) => {
+                let carried = e.pop();
+                (e.pop(), carried)
+            }
+            None => (None, None),
+        };
+        let stages: Vec<(String, f64)> = [("load x", lx), ("load y", ly)]
+            .into_iter()
+            .map(|(n, s)| (n.to_string(), s))
+            .chain(c.stages.merged())
+            .collect();
+        let report = MultiresReport {
+            analysed_vertices: info.analysed_vertices,
+            evaluation_carried: carried.as_ref().map(Evaluation::from),
+            moved: info.moved,
+        };
+        (c, evaluation, Some(report), stages, sx)
+    } else {
+        let (x, y) = analyse_loaded(
+            "the correspondence",
+            (sx, lx, &args.x, args.distances_x.as_deref()),
+            (sy, ly, &args.y, args.distances_y.as_deref()),
+            args.k,
+            quiet,
+        )?;
+        let c = isoscope::correspond(&x.shape, &y.shape, args.k, options, &isoscope::Unattended)?;
+        let nx = x.shape.vertex_count();
+        let dy = y.shape.distances(&isoscope::Unattended)?.as_slice();
+        let evaluation = evaluate_map(&args.truth, &c.map, nx, &y.shape, dy)?;
+        let stages = [("x", &x), ("y", &y)]
+            .into_iter()
+            .flat_map(|(side, a)| {
+                ["load", "distances", "spectrum"]
+                    .into_iter()
+                    .zip(a.seconds)
+                    .map(move |(stage, s)| (format!("{stage} {side}"), s))
+            })
+            .chain(c.stages.merged())
+            .collect();
+        (c, evaluation, None, stages, x.shape)
+    };
+    let nx = sx.vertex_count();
     write_id_list(&args.output, &c.map)?;
     if let Some(path) = &args.fields {
         let opts = SaveOptions {
@@ -241,27 +353,19 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             },
             ..Default::default()
         };
-        isoscope_mesh::save(path, &x.shape.mesh, &opts)?;
+        isoscope_mesh::save(path, &sx.mesh, &opts)?;
     }
     let report = Report {
-        x: x.shape.name.clone(),
-        y: y.shape.name.clone(),
+        x: sx.name.clone(),
+        y: args.y.display().to_string(),
         vertices_x: nx,
-        vertices_y: y.shape.vertex_count(),
+        vertices_y: ny,
         c_xy: c.c_xy,
         distortion: c.distortion,
         evaluation: evaluation.as_ref().map(Evaluation::from),
         mirrored_patches: c.mirrored_patches,
-        stages: [("x", &x), ("y", &y)]
-            .into_iter()
-            .flat_map(|(side, a)| {
-                ["load", "distances", "spectrum"]
-                    .into_iter()
-                    .zip(a.seconds)
-                    .map(move |(stage, s)| (format!("{stage} {side}"), s))
-            })
-            .chain(c.stages.merged())
-            .collect(),
+        multiresolution: multires,
+        stages,
         seconds: start.elapsed().as_secs_f64(),
     };
     for (stage, s) in &report.stages {
@@ -274,6 +378,12 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
             "vertices      {} → {}",
             report.vertices_x, report.vertices_y
         );
+        if let Some(m) = &report.multiresolution {
+            println!(
+                "analysed on   decimations of {} → {} vertices, lifted to every vertex",
+                m.analysed_vertices.0, m.analysed_vertices.1
+            );
+        }
         println!("C_XY          {:.4}", c.c_xy);
         println!(
             "distortion    {:.4}  (mean |D_X(p,q) − D_Y(π(p),π(q))| / mean D_X)",
@@ -281,6 +391,18 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         );
         if let Some(e) = &evaluation {
             print_evaluation(e);
+        }
+        if let Some(e) = report
+            .multiresolution
+            .as_ref()
+            .and_then(|m| m.evaluation_carried.as_ref())
+        {
+            println!(
+                "carried up    mean error {:.4}, {:.1} % within 0.25 (the decimations' map before \
+                 the lift)",
+                e.mean_error,
+                100.0 * e.within_quarter
+            );
         }
         if !ctx.quiet {
             eprintln!("wrote {} ({:.2} s)", args.output.display(), report.seconds);
@@ -299,9 +421,17 @@ pub fn run_evaluate(args: EvaluateArgs, ctx: &Context) -> Result<()> {
     let y = load(&args.y, &repair)?;
     let nx = x.vertex_count();
     let map = read_ids(&args.map, y.vertex_count(), Some(nx), false)?;
-    ensure_distances(&y, args.distances_y.as_deref(), ctx.quiet || args.json)?;
-    let dy = y.distances(&isoscope::Unattended)?.as_slice();
-    let e = evaluate_map(&args.truth, &map, nx, &y, dy)?.expect("--gt given");
+    let e = if args.distances_y.is_none() && y.vertex_count() > isoscope::DIRECT_EVALUATION_LIMIT {
+        // No n² matrix above the limit: rows from the truth's points only.
+        let control = BarControl::new(ctx.quiet || args.json);
+        evaluate_by_rows(&args.truth, &[&map], nx, &y, &control)?
+            .and_then(|mut e| e.pop())
+            .expect("--gt given")
+    } else {
+        ensure_distances(&y, args.distances_y.as_deref(), ctx.quiet || args.json)?;
+        let dy = y.distances(&isoscope::Unattended)?.as_slice();
+        evaluate_map(&args.truth, &map, nx, &y, dy)?.expect("--gt given")
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&Evaluation::from(&e))?);
     } else {

@@ -141,6 +141,13 @@ pub struct SearchArgs {
     /// Ignore the orientation.
     #[arg(long)]
     pub no_orientation: bool,
+    /// Shapes with more vertices than this are analysed on a decimation and the map lifted to
+    /// every vertex by distances to anchors (0: never; default 6000).
+    #[arg(long)]
+    pub multires_above: Option<usize>,
+    /// Vertices of that decimation (default 5000).
+    #[arg(long)]
+    pub coarse_vertices: Option<usize>,
 }
 
 /// The search settings both analyses have, borrowed from either options type.
@@ -152,6 +159,7 @@ struct Common<'a> {
     local: &'a mut isoscope_analysis::LocalRefineOptions,
     balls: &'a mut isoscope_analysis::BallWeights,
     orientation: &'a mut bool,
+    multiresolution: &'a mut isoscope_analysis::MultiresolutionOptions,
 }
 
 impl SearchArgs {
@@ -176,6 +184,14 @@ impl SearchArgs {
         if let Some(o) = flag_pair(self.orientation, self.no_orientation) {
             *c.orientation = o;
         }
+        set(&mut c.multiresolution.above, self.multires_above);
+        set(&mut c.multiresolution.vertices, self.coarse_vertices);
+        if c.multiresolution.vertices < 100 {
+            return Err(UsageError(format!(
+                "coarse vertices = {}: at least 100",
+                c.multiresolution.vertices
+            )));
+        }
         if *c.free > 12 {
             return Err(UsageError(format!(
                 "free = {}: at most 12 (4096 sign patterns)",
@@ -196,6 +212,7 @@ impl SearchArgs {
             local: &mut o.local,
             balls: &mut o.balls,
             orientation: &mut o.orientation,
+            multiresolution: &mut o.multiresolution,
         })?;
         Ok(o)
     }
@@ -211,6 +228,7 @@ impl SearchArgs {
             local: &mut o.local,
             balls: &mut o.balls,
             orientation: &mut o.orientation,
+            multiresolution: &mut o.multiresolution,
         })?;
         Ok(o)
     }

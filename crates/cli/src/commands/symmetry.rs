@@ -64,6 +64,9 @@ struct Report {
     signs: Vec<f64>,
     mean_error: Option<f64>,
     within_quarter: Option<f64>,
+    /// Vertices of the decimation the map was found on (None: found on the mesh itself).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    analysed_vertices: Option<usize>,
     seconds: f64,
 }
 
@@ -111,17 +114,67 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         ))
         .into());
     }
-    if args.distances.is_some() {
-        crate::analysed::ensure_distances(&m, args.distances.as_deref(), ctx.quiet || args.json)?;
+    let quiet = ctx.quiet || args.json;
+    let mr = options.multiresolution;
+    let multires = mr.decimates(n);
+    if multires && args.distances.is_some() {
+        return Err(UsageError(format!(
+            "--distances: {} has {n} vertices, above --multires-above {}, so it is analysed on a \
+             decimation and its full matrix is not read; pass --multires-above 0 to use the matrix",
+            m.name, mr.above
+        ))
+        .into());
     }
-    isoscope::check_analysis("the symmetry map", &[&m])?;
-    crate::analysed::ensure_distances(&m, None, ctx.quiet || args.json)?;
-    let d = m.distances(&isoscope::Unattended)?.as_slice();
-    let sym = isoscope::symmetry(&m, args.k, options, &isoscope::Unattended)?;
-    let evaluation = truth
-        .as_ref()
-        .map(|t| map_error(d, n, m.area(), &sym.map, t, None))
-        .transpose()?;
+    if !multires {
+        if args.distances.is_some() {
+            crate::analysed::ensure_distances(&m, args.distances.as_deref(), quiet)?;
+        }
+        isoscope::check_analysis("the symmetry map", &[&m])?;
+        crate::analysed::ensure_distances(&m, None, quiet)?;
+    }
+    let control = crate::progress::BarControl::new(quiet);
+    let sym = isoscope::symmetry(&m, args.k, options, &control)?;
+    // Geodesic distance to the partner: from the matrix, or above the size from the
+    // decimation's matrix between the vertices standing for the two (within its vertex spacing).
+    let (evaluation, displacement): (Option<isoscope_analysis::MapError>, Vec<f32>) = if multires {
+        let evaluation = match &truth {
+            Some(t) => {
+                let truth = isoscope::Truth {
+                    points: (0..n as u32).collect(),
+                    targets: t.clone(),
+                    flipped: None,
+                };
+                isoscope::evaluate_by_rows(
+                    &m,
+                    &[&sym.map],
+                    &truth,
+                    isoscope::EVALUATION_POINTS,
+                    &control,
+                )?
+                .pop()
+                .map(|e| e.counted)
+            }
+            None => None,
+        };
+        let c = m.coarse(mr.vertices)?;
+        let nc = c.shape.vertex_count();
+        let dc = c.shape.distances(&isoscope::Unattended)?.as_slice();
+        let displacement = (0..n)
+            .map(|p| dc[c.label[p] as usize * nc + c.label[sym.map[p] as usize] as usize])
+            .collect();
+        (evaluation, displacement)
+    } else {
+        let d = m.distances(&isoscope::Unattended)?.as_slice();
+        let evaluation = truth
+            .as_ref()
+            .map(|t| map_error(d, n, m.area(), &sym.map, t, None))
+            .transpose()?;
+        (
+            evaluation,
+            (0..n).map(|p| d[p * n + sym.map[p] as usize]).collect(),
+        )
+    };
+    drop(control);
     let fields = vec![
         VertexField {
             name: "partner".into(),
@@ -133,7 +186,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         },
         VertexField {
             name: "displacement".into(),
-            values: (0..n).map(|p| d[p * n + sym.map[p] as usize]).collect(),
+            values: displacement,
         },
     ];
     let opts = SaveOptions {
@@ -156,12 +209,19 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         signs: sym.signs.clone(),
         mean_error: evaluation.as_ref().map(|e| e.mean),
         within_quarter: evaluation.as_ref().map(|e| e.within_quarter),
+        analysed_vertices: multires.then(|| mr.vertices.min(n)),
         seconds: start.elapsed().as_secs_f64(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!("vertices      {n}");
+        if multires {
+            println!(
+                "analysed on   a decimation of {} vertices, lifted to every vertex",
+                mr.vertices.min(n)
+            );
+        }
         println!(
             "epsilon       {:.6}  (95th percentile of the symmetry measure)",
             sym.epsilon
