@@ -43,9 +43,12 @@ pub fn check_analysis(job: &str, shapes: &[&Shape]) -> Result<()> {
     let advice = match fits {
         Some(v) => format!(
             "decimate the meshes to about {v} vertices (`isoscope decimate MESH --vertices {v} \
-             --independent -o DIR`)"
+             --independent -o DIR`), or let the analysis run on decimations and lift the map to \
+             every vertex (`--multires-above N`, default 6000)"
         ),
-        None => "decimate the meshes (`isoscope decimate`)".to_string(),
+        None => "decimate the meshes (`isoscope decimate`), or let the analysis run on \
+                 decimations (`--multires-above N`)"
+            .to_string(),
     };
     Ok(check_job(job, &parts, &advice)?)
 }

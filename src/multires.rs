@@ -104,6 +104,10 @@ pub struct Multiresolution {
     pub moved: Vec<Vec<usize>>,
     /// Wall time of each step: the decimation, the analysis on it, the anchor rows, the lift.
     pub stages: Stages,
+    /// The analysis's own map, between the shapes it ran on.
+    pub coarse_map: Vec<u32>,
+    /// The options it ran with (which shapes were decimated, and to what size).
+    pub options: MultiresolutionOptions,
 }
 
 /// Fast-marching rows from `sources` on the full mesh of `shape` (m × n), in blocks with a
@@ -201,6 +205,8 @@ fn lift(
         carried,
         moved,
         stages,
+        coarse_map: coarse_map.to_vec(),
+        options: MultiresolutionOptions::default(),
     };
     Ok((map, distortion, info))
 }
@@ -295,4 +301,55 @@ pub fn symmetry(
         },
         info,
     ))
+}
+
+/// The stable regions of a multi-resolution correspondence `c` (X → Y, `info` from
+/// [`correspond`]): computed on the decimations with their map (the defaults of
+/// [`crate::stable`]), then carried up — each vertex takes the local distortion of the
+/// decimation vertex standing for it; the mask is its own (carried-up) stability against ε.
+pub fn stable(
+    x: &Shape,
+    y: &Shape,
+    c: &Correspondence,
+    info: &Multiresolution,
+    k: usize,
+    control: &dyn Control,
+) -> Result<isoscope_analysis::StableRegions> {
+    let (sx, sy) = (Side::of(x, &info.options)?, Side::of(y, &info.options)?);
+    let ncx = sx.shape().vertex_count();
+    if c.map.len() != x.vertex_count() || info.coarse_map.len() != ncx {
+        return Err(Error::Invalid(format!(
+            "a lifted map of {} vertices (analysed on {}) for X of {} ({ncx} analysed)",
+            c.map.len(),
+            info.coarse_map.len(),
+            x.vertex_count()
+        )));
+    }
+    let coarse = Correspondence {
+        map: info.coarse_map.clone(),
+        stability: (0..ncx as u32)
+            .map(|v| c.stability[sx.up(v) as usize])
+            .collect(),
+        stages: Stages::default(),
+        ..c.clone()
+    };
+    let st = crate::analyses::stable(sx.shape(), sy.shape(), &coarse, k, None, control)?;
+    let mask: Vec<bool> = c.stability.iter().map(|&s| s <= st.epsilon).collect();
+    let sum = c
+        .stability
+        .iter()
+        .zip(&mask)
+        .filter(|(_, m)| **m)
+        .map(|(s, _)| s)
+        .sum();
+    let share = mask.iter().filter(|&&m| m).count() as f64 / mask.len().max(1) as f64;
+    Ok(isoscope_analysis::StableRegions {
+        epsilon: st.epsilon,
+        local_distortion: (0..x.vertex_count())
+            .map(|p| st.local_distortion[sx.down(p)])
+            .collect(),
+        mask,
+        sum,
+        share,
+    })
 }

@@ -166,14 +166,29 @@ fn pipeline_shape(
     Ok(p)
 }
 
+/// The pipeline's shape for a job on decimations: the viewer's mesh alone.
+fn bare_shape(shape: &ShapeInput) -> isoscope::Shape {
+    isoscope::Shape::from_parts(
+        shape.name.clone(),
+        (*shape.mesh).clone(),
+        (*shape.topology).clone(),
+    )
+}
+
 /// The intrinsic symmetry map of a shape (what `isoscope symmetry` computes by default).
 pub fn symmetry(shape: &ShapeInput, progress: &Progress, tx: &Sender<Outcome>) -> Result<()> {
-    let (d, s) = analyse(shape, progress, tx)?;
+    let options = SymmetryOptions::for_symmetry();
+    // Above the size the pipeline works on a decimation and lifts the map (`isoscope::multires`):
+    // the shape's own matrix is neither needed nor computed.
+    let p = if options.multiresolution.decimates(shape.mesh.vertex_count()) {
+        bare_shape(shape)
+    } else {
+        let (d, s) = analyse(shape, progress, tx)?;
+        pipeline_shape(shape, d, s)?
+    };
     progress.check()?;
     progress.stage("symmetry map", 0);
-    let p = pipeline_shape(shape, d, s)?;
-    let map = isoscope::symmetry(&p, SPECTRUM_K, SymmetryOptions::for_symmetry(), progress)
-        .map_err(lifted)?;
+    let map = isoscope::symmetry(&p, SPECTRUM_K, options, progress).map_err(lifted)?;
     let _ = tx.send(Outcome::Symmetry {
         shape: shape.index,
         map: Arc::new(map),
@@ -190,14 +205,26 @@ pub fn correspondence(
     progress: &Progress,
     tx: &Sender<Outcome>,
 ) -> Result<()> {
-    let (dx, sx) = analyse(x, progress, tx)?;
-    let (dy, sy) = analyse(y, progress, tx)?;
+    let options = CorrespondenceOptions::default();
+    let mr = options.multiresolution;
+    // Above the size, on decimations lifted to every vertex (`isoscope::multires`), without the
+    // shapes' own matrices.
+    let (px, py) = if mr.decimates(x.mesh.vertex_count()) || mr.decimates(y.mesh.vertex_count()) {
+        (bare_shape(x), bare_shape(y))
+    } else {
+        let (dx, sx) = analyse(x, progress, tx)?;
+        let (dy, sy) = analyse(y, progress, tx)?;
+        (pipeline_shape(x, dx, sx)?, pipeline_shape(y, dy, sy)?)
+    };
     progress.check()?;
     progress.stage("correspondence", 0);
-    let (px, py) = (pipeline_shape(x, dx, sx)?, pipeline_shape(y, dy, sy)?);
-    let options = CorrespondenceOptions::default();
-    let result = isoscope::correspond(&px, &py, SPECTRUM_K, options, progress).map_err(lifted)?;
-    let stable = isoscope::stable(&px, &py, &result, SPECTRUM_K, None, progress).map_err(lifted)?;
+    let (result, multires) =
+        isoscope::correspond_detailed(&px, &py, SPECTRUM_K, options, progress).map_err(lifted)?;
+    let stable = match &multires {
+        Some(info) => isoscope::multires::stable(&px, &py, &result, info, SPECTRUM_K, progress),
+        None => isoscope::stable(&px, &py, &result, SPECTRUM_K, None, progress),
+    }
+    .map_err(lifted)?;
     let _ = tx.send(Outcome::Correspondence {
         result: Arc::new(result),
         stable: Arc::new(stable),

@@ -45,6 +45,11 @@ impl Progress {
         }
     }
 
+    /// Asks the job to stop at its next check (what a job's Cancel does).
+    pub fn request_cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
     /// The stage name and the fraction done (None when the stage has no step count).
     pub fn snapshot(&self) -> (String, Option<f32>) {
         let total = self.total.load(Ordering::Relaxed);

@@ -103,6 +103,41 @@ fn the_viewer_maps_a_builtin_pair_as_the_cli_does() {
 }
 
 #[test]
+fn the_viewer_maps_a_large_pair_on_decimations_as_the_cli_does() {
+    // 10,300 vertices: above the size where both run on decimations and lift the maps.
+    same_maps_as_the_cli(
+        Path::new("builtin:creature:110"),
+        Path::new("builtin:creature:110:0.5"),
+    );
+}
+
+#[test]
+fn cancel_stops_a_map_on_decimations_in_the_lift() {
+    let (sx, sy) = (
+        input(0, Path::new("builtin:creature:110")),
+        input(1, Path::new("builtin:creature:110:0.5")),
+    );
+    let progress = Arc::new(Progress::default());
+    let job = {
+        let progress = progress.clone();
+        std::thread::spawn(move || {
+            let (tx, _rx) = channel();
+            compute::correspondence(&sx, &sy, &progress, &tx)
+        })
+    };
+    // Cancel once the lift to full resolution has begun.
+    let start = std::time::Instant::now();
+    while progress.snapshot().0 != "anchor rows" {
+        assert!(!job.is_finished(), "finished before the lift");
+        assert!(start.elapsed().as_secs() < 600, "no lift after 10 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    progress.request_cancel();
+    let e = job.join().unwrap().expect_err("cancelled");
+    assert!(e.is::<isoscope_viewer::jobs::Cancelled>(), "{e:#}");
+}
+
+#[test]
 fn the_viewer_maps_a_bcicp_pair_as_the_cli_does() {
     let root = std::env::var_os("ISOSCOPE_DATA")
         .map(PathBuf::from)

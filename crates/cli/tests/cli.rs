@@ -1304,10 +1304,44 @@ fn options_come_from_the_library_a_config_file_and_flags_in_that_order() {
 }
 
 #[test]
+fn a_52k_pair_runs_on_decimations_under_a_limit_its_matrices_would_exceed() {
+    // Two 52,642-vertex creatures (rest pose and half bend, the same vertices: the identity is
+    // the truth). Their two matrices need 21 GiB; under a 1.5 GB address-space limit the pair
+    // runs on decimations and is lifted to every vertex, and the map is right.
+    let dir = tempfile::tempdir().unwrap();
+    let map = dir.path().join("map.txt");
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 1500000 && exec {} -q correspond builtin:creature:248 \
+             builtin:creature:248:0.5 -o {} --gt identity --json",
+            env!("CARGO_BIN_EXE_isoscope"),
+            map.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["vertices_x"], 52642);
+    let lifted = report["evaluation"]["mean_error"].as_f64().unwrap();
+    let carried = report["multiresolution"]["evaluation_carried"]["mean_error"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        lifted < 0.01 && lifted <= carried,
+        "{lifted} vs carried {carried}"
+    );
+    assert_eq!(report["evaluation"]["within_quarter"], 1.0);
+    let lines = std::fs::read_to_string(&map).unwrap().lines().count();
+    assert_eq!(lines, 52642);
+}
+
+#[test]
 fn a_job_that_will_not_fit_is_refused_before_it_starts() {
-    // Two 20k creatures: 1.5 GiB a matrix. Under a 1.2 GiB address-space limit neither the pair
-    // nor one symmetry map fits: refused up front, with the parts, the limit and what would fit,
-    // and nothing written.
+    // Two 20k creatures on the full-matrix path (--multires-above 0): 1.5 GiB a matrix. Under a
+    // 1.2 GiB address-space limit neither the pair nor one symmetry map fits: refused up front,
+    // with the parts, the limit and what would fit, and nothing written.
     let dir = tempfile::tempdir().unwrap();
     let limited = |args: &str| {
         Command::new("sh")
@@ -1321,7 +1355,7 @@ fn a_job_that_will_not_fit_is_refused_before_it_starts() {
     };
     let map = dir.path().join("map.txt");
     let out = limited(&format!(
-        "-q correspond builtin:creature:155 builtin:creature:155:0.5 -o {}",
+        "-q correspond builtin:creature:155 builtin:creature:155:0.5 -o {} --multires-above 0",
         map.display()
     ));
     let err = String::from_utf8_lossy(&out.stderr);
@@ -1336,13 +1370,14 @@ fn a_job_that_will_not_fit_is_refused_before_it_starts() {
         "spectra and working set",
         "address-space limit",
         "decimate the meshes to about",
+        "--multires-above",
     ] {
         assert!(err.contains(needle), "{needle:?} not in {err}");
     }
     assert!(!map.exists());
     let sym = dir.path().join("s.ply");
     let out = limited(&format!(
-        "-q symmetry builtin:creature:155 -o {}",
+        "-q symmetry builtin:creature:155 -o {} --multires-above 0",
         sym.display()
     ));
     let err = String::from_utf8_lossy(&out.stderr);
