@@ -1338,6 +1338,31 @@ fn a_52k_pair_runs_on_decimations_under_a_limit_its_matrices_would_exceed() {
 }
 
 #[test]
+fn a_spectrum_whose_matrix_will_not_fit_is_taken_by_nystrom_with_a_note() {
+    // A 20k creature's matrix is 1.5 GiB: under a 1.2 GB address-space limit the spectrum comes
+    // from landmark rows, said on stderr, instead of a refusal.
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("s.npz");
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 1200000 && exec {} spectrum builtin:creature:155 -k 6 -o {} --json",
+            env!("CARGO_BIN_EXE_isoscope"),
+            out_path.display()
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("Nyström from 1000 landmark rows"), "{err}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["landmarks"], 1000);
+    assert_eq!(report["values"].as_array().unwrap().len(), 6);
+    assert!(report["values"][0].as_f64().unwrap() > 0.0);
+    assert!(out_path.is_file());
+}
+
+#[test]
 fn a_job_that_will_not_fit_is_refused_before_it_starts() {
     // Two 20k creatures on the full-matrix path (--multires-above 0): 1.5 GiB a matrix. Under a
     // 1.2 GiB address-space limit neither the pair nor one symmetry map fits: refused up front,

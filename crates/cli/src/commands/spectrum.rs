@@ -66,6 +66,9 @@ struct Summary {
     n: usize,
     k: usize,
     values: Vec<f64>,
+    /// Landmark rows of a Nyström spectrum (None: the exact spectrum of the whole matrix).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    landmarks: Option<usize>,
     distance_seconds: f64,
     eigen_seconds: f64,
 }
@@ -104,6 +107,25 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         (mapped.as_slice(), mapped.rows())
     } else {
         computed = crate::analysed::load(&args.input, &args.repair.options())?;
+        let n = computed.vertex_count();
+        // A matrix that will not fit: Nyström from landmark rows instead of a refusal.
+        let need = isoscope_geodesic::matrix_bytes(n, n)
+            + n as u64 * isoscope::budget::WORKING_BYTES_PER_VERTEX;
+        if let Some((room, limit)) = isoscope_geodesic::memory_room()
+            && need > room
+        {
+            let m = AUTO_LANDMARKS.min(n);
+            if !ctx.quiet {
+                eprintln!(
+                    "note: the {n}×{n} distance matrix needs {} MiB but only {} MiB are free \
+                     ({limit}): Nyström from {m} landmark rows instead (`--landmarks M` to \
+                     choose how many)",
+                    need.div_ceil(1 << 20),
+                    room >> 20
+                );
+            }
+            return run_landmarks(&args, m, ctx, start);
+        }
         crate::analysed::ensure_distances(&computed, None, ctx.quiet || args.json)?;
         let n = computed.vertex_count();
         (computed.distances(&isoscope::Unattended)?.as_slice(), n)
@@ -148,6 +170,10 @@ fn finish(
         n,
         k: spectrum.k(),
         values: spectrum.values.clone(),
+        landmarks: how
+            .strip_prefix(", Nyström from ")
+            .and_then(|r| r.split(' ').next())
+            .and_then(|m| m.parse().ok()),
         distance_seconds,
         eigen_seconds,
     };
@@ -168,6 +194,9 @@ fn finish(
     }
     Ok(())
 }
+
+/// Landmarks of the Nyström spectrum taken when the n × n matrix does not fit.
+const AUTO_LANDMARKS: usize = 1000;
 
 /// `spectrum --landmarks M`: Nyström eigenpairs from M farthest-point landmark rows.
 fn run_landmarks(args: &Args, m: usize, ctx: &Context, start: Instant) -> Result<()> {
