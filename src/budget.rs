@@ -18,6 +18,12 @@ pub const WORKING_BYTES_PER_VERTEX: u64 = 16 << 10;
 /// held plus the working set would not fit in the memory free now; the error lists the parts and
 /// the vertex count at which the same job would fit.
 pub fn check_analysis(job: &str, shapes: &[&Shape]) -> Result<()> {
+    // Stable regions have no multi-resolution path: the advice is to decimate.
+    check_analysis_advising(job, shapes, job != "the stable regions")
+}
+
+/// [`check_analysis`], the advice naming the multi-resolution path where `can_lift`.
+fn check_analysis_advising(job: &str, shapes: &[&Shape], can_lift: bool) -> Result<()> {
     let mut distinct: Vec<&Shape> = Vec::new();
     for &s in shapes {
         if !distinct.iter().any(|d| std::ptr::eq(*d, s)) {
@@ -40,15 +46,18 @@ pub fn check_analysis(job: &str, shapes: &[&Shape]) -> Result<()> {
     ));
     let shapes = distinct.len() as u64;
     let fits = memory_room().map(|(room, _)| fitting_vertices(room, computed, shapes));
+    let lift = if can_lift {
+        ", or let the analysis run on decimations and lift the map to every vertex \
+         (`--multires-above N`, default 6000)"
+    } else {
+        ""
+    };
     let advice = match fits {
         Some(v) => format!(
             "decimate the meshes to about {v} vertices (`isoscope decimate MESH --vertices {v} \
-             --independent -o DIR`), or let the analysis run on decimations and lift the map to \
-             every vertex (`--multires-above N`, default 6000)"
+             --independent -o DIR`){lift}"
         ),
-        None => "decimate the meshes (`isoscope decimate`), or let the analysis run on \
-                 decimations (`--multires-above N`)"
-            .to_string(),
+        None => format!("decimate the meshes (`isoscope decimate`){lift}"),
     };
     Ok(check_job(job, &parts, &advice)?)
 }

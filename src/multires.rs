@@ -110,8 +110,8 @@ pub struct Multiresolution {
     pub options: MultiresolutionOptions,
 }
 
-/// Fast-marching rows from `sources` on the full mesh of `shape` (m × n), in blocks with a
-/// cancel check between them.
+/// Fast-marching rows from `sources` on the solver's mesh (m × n, row-major), in parallel over
+/// sources, in blocks with a cancel check between them.
 fn rows(solver: &FimSolver, sources: &[u32], control: &dyn Control) -> Result<Vec<f32>> {
     let n = solver.vertex_count();
     let mut out = Vec::new();
@@ -132,7 +132,7 @@ fn rows(solver: &FimSolver, sources: &[u32], control: &dyn Control) -> Result<Ve
 }
 
 /// Anchors of a lift: farthest points of the analysed shape of `side` (its distances are held),
-/// as mesh vertices, with their analysis ids.
+/// as its own vertex ids.
 fn anchors(side: &Side<'_>, options: &LiftOptions, control: &dyn Control) -> Result<Vec<u32>> {
     let s = side.shape();
     let d = s.distances(control)?.as_slice();

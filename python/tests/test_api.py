@@ -175,3 +175,20 @@ def test_options_are_the_clis_json_and_unknown_fields_are_refused(creature):
     assert s.partner.shape == (len(creature),)
     with pytest.raises(ValueError, match="unknown field `anchors`"):
         isoscope.correspond(creature, creature, options={"anchors": 3})
+
+
+def test_large_shapes_are_analysed_on_decimations_and_mapped_on_every_vertex():
+    # 10,300 vertices: above the default multiresolution size (6000), so the map is found on
+    # decimations and lifted; the evaluation reads distance rows of the truth points only.
+    x = isoscope.load("builtin:creature:110")
+    y = isoscope.load("builtin:creature:110:0.5")
+    assert isoscope.default_options()["correspond"]["multiresolution"]["above"] == 6000
+    c = isoscope.correspond(x, y)
+    assert c.map.shape == (len(x),)
+    ids = np.arange(len(x))
+    e = isoscope.evaluate(y, c.map, ids, ids)
+    assert e.mean_counted < 0.02 and e.within_counted == 1.0
+    stages = [name for name, _ in c.stages]
+    assert "lift" in stages and "anchor rows" in stages
+    s = isoscope.symmetry(x, options={"multiresolution": {"vertices": 3000}})
+    assert s.partner.shape == (len(x),)

@@ -1032,6 +1032,51 @@ fn render_writes_a_png_of_a_field_and_refuses_bad_fields() {
 }
 
 #[test]
+fn benchmark_maps_large_shapes_on_decimations_without_their_matrices() {
+    // Two 7k creature poses (above the default 6000): the pair runs on decimations, no matrix of
+    // either shape is cached, the error comes from rows of at most 2000 truth points, and the
+    // stable-region columns (which need the full matrices) are left empty.
+    let dir = tempfile::tempdir().unwrap();
+    for (name, pose) in [("big0", 0.0), ("big1", 0.5)] {
+        let s = isoscope_mesh::shapes::creature_with_vertices(7000, pose);
+        isoscope_mesh::save(
+            &dir.path().join(format!("{name}.off")),
+            &s.mesh,
+            &Default::default(),
+        )
+        .unwrap();
+    }
+    let pairs = dir.path().join("pairs.txt");
+    std::fs::write(&pairs, "big0\tbig1\n").unwrap();
+    let out = dir.path().join("out");
+    let o = isoscope(&[
+        "benchmark",
+        pairs.to_str().unwrap(),
+        "--gt",
+        "identity",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("pairs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+    let n: usize = col("points").parse().unwrap();
+    assert!((1000..=2000).contains(&n), "{n} points");
+    let mean: f64 = col("mean_counted").parse().unwrap();
+    assert!(mean < 0.03, "mean error {mean}");
+    assert_eq!(col("stable_share"), "");
+    let cached: Vec<PathBuf> = files_in(&out.join("cache"))
+        .into_iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "npy"))
+        .collect();
+    assert!(cached.is_empty(), "{cached:?}");
+}
+
+#[test]
 fn benchmark_runs_resumes_and_writes_its_outputs() {
     // Three poses of the creature (shared topology), BCICP-style files: meshes, corres/*.vts
     // (every 7th vertex, 1-based) and corres/*.sym.vts (their mirror images).

@@ -93,14 +93,14 @@ fn gt_file(data: &Path, name: &str, ext: &str) -> PathBuf {
 }
 
 /// Distances (cached under the file's content hash in `contents`, memory-mapped) and spectrum
-/// of each shape in `names`; also the seconds
-/// spent on distances and on spectra.
+/// of each shape in `names`; also the seconds spent on distances and on spectra. A shape that
+/// `decimated` says is analysed on decimations only gets neither (its analyses never read them).
 fn prepare(
     names: &[String],
     contents: &BTreeMap<String, u64>,
-    data: &Path,
-    cache_dir: &Path,
+    (data, cache_dir): (&Path, &Path),
     k: usize,
+    decimated: &dyn Fn(usize) -> bool,
     quiet: bool,
 ) -> Result<(HashMap<String, Shape>, f64, f64)> {
     let (mut t_dist, mut t_eig) = (0.0, 0.0);
@@ -109,6 +109,11 @@ fn prepare(
     for name in names {
         let path = pairs::mesh_path(data, name)?;
         let shape = Shape::load(&path, &RepairOptions::default())?;
+        if decimated(shape.vertex_count()) {
+            out.insert(name.clone(), shape);
+            pb.inc(1);
+            continue;
+        }
         let t = Instant::now();
         let distances =
             isoscope::cache::cached_distances(&shape, cache_dir, name, contents[name], &Unattended)
@@ -163,17 +168,32 @@ fn run_pair(
     let t = Instant::now();
     let (x, y) = (&shapes[a], &shapes[b]);
     let k = k.min(x.vertex_count()).min(y.vertex_count());
-    let c = isoscope::correspond(x, y, k, options.correspond, &Unattended)?;
+    let (c, multires) = isoscope::correspond_detailed(x, y, k, options.correspond, &Unattended)?;
     let truth = truth_of(a, b, x, y, data, gt)?;
-    let stable = isoscope::stable(x, y, &c, k, None, &Unattended)?;
-    let valid = isoscope::validate_stable(x, y, &c, &stable, &truth, &Unattended)?;
+    // Stable regions validated against the truth on full matrices only (the validation reads
+    // local distances at every truth point); on decimations the row leaves them empty.
+    let stable = match &multires {
+        None => {
+            let stable = isoscope::stable(x, y, &c, k, None, &Unattended)?;
+            let valid = isoscope::validate_stable(x, y, &c, &stable, &truth, &Unattended)?;
+            Some(Stable {
+                share: stable.share,
+                distorted: valid.distorted,
+                auc_stability: valid.auc_stability,
+                auc_local_distortion: valid.auc_local_distortion,
+                precision: valid.precision,
+                recall: valid.recall,
+            })
+        }
+        Some(_) => None,
+    };
     let e = isoscope::evaluate(y, &c.map, &truth, &Unattended)?;
     let forgiven = e.forgiven.as_ref().unwrap_or(&e.counted);
     Ok(Row {
         a: a.into(),
         b: b.into(),
         class: pairs::class_of(a),
-        points: truth.points.len(),
+        points: e.counted.per_point.len(),
         mean_counted: e.counted.mean,
         within_counted: e.counted.within_quarter,
         mean_forgiven: forgiven.mean,
@@ -185,14 +205,7 @@ fn run_pair(
         curve_counted: e.counted.curve.iter().map(|p| p.1).collect(),
         curve_forgiven: forgiven.curve.iter().map(|p| p.1).collect(),
         epsilon: None,
-        stable: Some(Stable {
-            share: stable.share,
-            distorted: valid.distorted,
-            auc_stability: valid.auc_stability,
-            auc_local_distortion: valid.auc_local_distortion,
-            precision: valid.precision,
-            recall: valid.recall,
-        }),
+        stable,
     })
 }
 
@@ -221,7 +234,7 @@ fn run_symmetry(
         a: a.into(),
         b: String::new(),
         class: pairs::class_of(a),
-        points: truth.points.len(),
+        points: e.per_point.len(),
         mean_counted: e.mean,
         within_counted: e.within_quarter,
         mean_forgiven: e.mean,
@@ -444,7 +457,19 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         .collect();
     needed.sort();
     needed.dedup();
-    let (shapes, t_dist, t_eig) = prepare(&needed, &contents, &data, &cache_dir, args.k, quiet)?;
+    // A shape every analysis of the run takes on a decimation needs no matrix of its own.
+    let decimated = |n: usize| {
+        options.correspond.multiresolution.decimates(n)
+            && (!args.symmetry || options.symmetry.multiresolution.decimates(n))
+    };
+    let (shapes, t_dist, t_eig) = prepare(
+        &needed,
+        &contents,
+        (&data, &cache_dir),
+        args.k,
+        &decimated,
+        quiet,
+    )?;
     let jobs = args.jobs.unwrap_or_else(rayon::current_num_threads);
     let t = Instant::now();
     let mut csv = Appender::open(&pairs_csv, &rows)?;
