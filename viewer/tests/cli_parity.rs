@@ -112,6 +112,46 @@ fn the_viewer_maps_a_large_pair_on_decimations_as_the_cli_does() {
 }
 
 #[test]
+#[ignore = "a minute of work on two cores: run with --ignored"]
+fn the_viewer_maps_a_52k_pair_and_its_symmetry_on_decimations() {
+    let (sx, sy) = (
+        input(0, Path::new("builtin:creature:248")),
+        input(1, Path::new("builtin:creature:248:0.5")),
+    );
+    let (tx, rx) = channel();
+    let progress = Progress::default();
+    compute::correspondence(&sx, &sy, &progress, &tx).unwrap();
+    compute::symmetry(&sx, &progress, &tx).unwrap();
+    drop(tx);
+    let n = sx.mesh.vertex_count();
+    assert_eq!(n, 52642);
+    let mut seen = 0;
+    for o in rx {
+        match o {
+            Outcome::Correspondence { result, stable } => {
+                // Same vertices in both poses: the identity is the truth.
+                let right = result
+                    .map
+                    .iter()
+                    .enumerate()
+                    .filter(|(p, q)| *p == **q as usize)
+                    .count();
+                assert!(right > n / 4, "{right} of {n} exactly right");
+                assert_eq!(stable.local_distortion.len(), n);
+                seen += 1;
+            }
+            Outcome::Symmetry { map, .. } => {
+                assert_eq!(map.map.len(), n);
+                seen += 1;
+            }
+            Outcome::Distances { .. } => panic!("no full matrix on the multi-resolution path"),
+            _ => {}
+        }
+    }
+    assert_eq!(seen, 2);
+}
+
+#[test]
 fn cancel_stops_a_map_on_decimations_in_the_lift() {
     let (sx, sy) = (
         input(0, Path::new("builtin:creature:110")),
