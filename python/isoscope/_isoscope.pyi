@@ -133,7 +133,8 @@ def symmetry(
     threads: Optional[int] = None,
     progress: Optional[Progress] = None,
 ) -> Symmetry:
-    """The intrinsic self-symmetry map (what `isoscope symmetry` computes). distances: an (n, n)
+    """The intrinsic self-symmetry map (what `isoscope symmetry` computes; above
+    options["multiresolution"]["above"] vertices, found on a decimation and lifted). distances: an (n, n)
     matrix to use instead of the mesh's own (read in place; do not change it during the call)."""
 
 def correspond(
@@ -146,7 +147,9 @@ def correspond(
     threads: Optional[int] = None,
     progress: Optional[Progress] = None,
 ) -> Correspondence:
-    """The correspondence X → Y with no prior map (what `isoscope correspond` computes)."""
+    """The correspondence X → Y with no prior map (what `isoscope correspond` computes). A mesh
+    above options["multiresolution"]["above"] vertices (default 6000) is analysed on a decimation
+    and the map lifted to every vertex; its distances are then not read."""
 
 def evaluate(
     mesh_y: Mesh,
