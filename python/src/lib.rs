@@ -274,6 +274,26 @@ fn analysed(mesh: &Mesh, d: Option<&Bound<'_, PyAny>>, what: &str) -> PyResult<A
     Ok(Arc::new(shape))
 }
 
+/// A ValueError where a matrix is given for a mesh the analysis takes on a decimation (it would
+/// not be read), naming the option that would read it.
+fn unread_matrix(
+    mesh: &Mesh,
+    d: Option<&Bound<'_, PyAny>>,
+    what: &str,
+    multires: &isoscope::MultiresolutionOptions,
+) -> PyResult<()> {
+    let n = mesh.shape.vertex_count();
+    if d.is_some() && multires.decimates(n) {
+        return Err(invalid(format!(
+            "{what}: the mesh has {n} vertices, above options[\"multiresolution\"][\"above\"] = \
+             {}, so it is analysed on a decimation and the matrix would not be read; pass \
+             options={{\"multiresolution\": {{\"above\": 0}}}} to use it",
+            multires.above
+        )));
+    }
+    Ok(())
+}
+
 /// Options of an analysis from a dict with any subset of its fields (as `--config` takes them):
 /// the library's defaults where None; unknown fields are a ValueError.
 fn options_from<T: serde::de::DeserializeOwned + Default>(
@@ -314,6 +334,7 @@ fn symmetry(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Symmetry> {
     let options: SymmetryOptions = options_from(options)?;
+    unread_matrix(mesh.get(), distances, "distances", &options.multiresolution)?;
     let shape = analysed(mesh.get(), distances, "distances")?;
     let s = control::run(py, threads, progress.as_ref(), |c| {
         isoscope::symmetry(&shape, k, options, c)
@@ -338,6 +359,18 @@ fn correspond(
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Correspondence> {
     let options: CorrespondenceOptions = options_from(options)?;
+    unread_matrix(
+        mesh_x.get(),
+        distances_x,
+        "distances_x",
+        &options.multiresolution,
+    )?;
+    unread_matrix(
+        mesh_y.get(),
+        distances_y,
+        "distances_y",
+        &options.multiresolution,
+    )?;
     let x = analysed(mesh_x.get(), distances_x, "distances_x")?;
     let y = analysed(mesh_y.get(), distances_y, "distances_y")?;
     let c = control::run(py, threads, progress.as_ref(), |c| {

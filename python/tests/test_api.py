@@ -192,3 +192,7 @@ def test_large_shapes_are_analysed_on_decimations_and_mapped_on_every_vertex():
     assert "lift" in stages and "anchor rows" in stages
     s = isoscope.symmetry(x, options={"multiresolution": {"vertices": 3000}})
     assert s.partner.shape == (len(x),)
+    # A matrix for such a mesh would not be read: refused, naming the option that reads it.
+    d = np.zeros((len(x), len(x)), dtype=np.float32)
+    with pytest.raises(ValueError, match="multiresolution"):
+        isoscope.symmetry(x, distances=d)
