@@ -115,7 +115,8 @@ pub fn stable(
             c.stability.len()
         )));
     }
-    crate::budget::check_analysis("the stable regions", &[x, y])?;
+    // No multi-resolution path for stable regions: the refusal advises decimating only.
+    crate::budget::check_analysis_advising("the stable regions", &[x, y], false)?;
     let sy = y.spectrum(k, control)?;
     let options = options.unwrap_or_else(|| StableOptions::for_areas(x.area(), y.area()));
     let (dx, dy) = (x.distances(control)?, y.distances(control)?);
@@ -216,12 +217,12 @@ pub fn evaluate_by_rows(
         )));
     }
     for map in maps {
-        isoscope_analysis::check_vertex_ids("the map", map, ny)?;
-        isoscope_analysis::check_vertex_ids("the points", &truth.points, map.len())?;
+        isoscope_analysis::check_ids("the map", map, ny)?;
+        isoscope_analysis::check_ids("the points", &truth.points, map.len())?;
     }
-    isoscope_analysis::check_vertex_ids("the truth", &truth.targets, ny)?;
+    isoscope_analysis::check_ids("the truth", &truth.targets, ny)?;
     if let Some(f) = &truth.flipped {
-        isoscope_analysis::check_vertex_ids("the flipped truth", f, ny)?;
+        isoscope_analysis::check_ids("the flipped truth", f, ny)?;
     }
     let stride = if points == 0 {
         1

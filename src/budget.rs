@@ -18,12 +18,12 @@ pub const WORKING_BYTES_PER_VERTEX: u64 = 16 << 10;
 /// held plus the working set would not fit in the memory free now; the error lists the parts and
 /// the vertex count at which the same job would fit.
 pub fn check_analysis(job: &str, shapes: &[&Shape]) -> Result<()> {
-    // Stable regions have no multi-resolution path: the advice is to decimate.
-    check_analysis_advising(job, shapes, job != "the stable regions")
+    check_analysis_advising(job, shapes, true)
 }
 
-/// [`check_analysis`], the advice naming the multi-resolution path where `can_lift`.
-fn check_analysis_advising(job: &str, shapes: &[&Shape], can_lift: bool) -> Result<()> {
+/// [`check_analysis`], the advice naming the multi-resolution path only where `can_lift` (the
+/// job has one).
+pub(crate) fn check_analysis_advising(job: &str, shapes: &[&Shape], can_lift: bool) -> Result<()> {
     let mut distinct: Vec<&Shape> = Vec::new();
     for &s in shapes {
         if !distinct.iter().any(|d| std::ptr::eq(*d, s)) {

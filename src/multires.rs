@@ -148,10 +148,11 @@ fn lift(
     (x, sx): (&Shape, &Side<'_>),
     (y, sy): (&Shape, &Side<'_>),
     coarse_map: &[u32],
-    options: &LiftOptions,
+    multiresolution: &MultiresolutionOptions,
     mut stages: Stages,
     control: &dyn Control,
 ) -> Result<(Vec<u32>, f64, Multiresolution)> {
+    let options = &multiresolution.lift;
     let carried: Vec<u32> = (0..x.vertex_count())
         .map(|p| sy.up(coarse_map[sx.down(p)]))
         .collect();
@@ -206,7 +207,7 @@ fn lift(
         moved,
         stages,
         coarse_map: coarse_map.to_vec(),
-        options: MultiresolutionOptions::default(),
+        options: *multiresolution,
     };
     Ok((map, distortion, info))
 }
@@ -243,7 +244,7 @@ pub fn correspond(
     }
     let coarse = crate::analyses::correspond_direct(sx.shape(), sy.shape(), k, options, control)?;
     stages.entries.extend(coarse.stages.entries.iter().cloned());
-    let (map, distortion, info) = lift((x, &sx), (y, &sy), &coarse.map, &mr.lift, stages, control)?;
+    let (map, distortion, info) = lift((x, &sx), (y, &sy), &coarse.map, &mr, stages, control)?;
     let stability = (0..x.vertex_count())
         .map(|p| coarse.stability[sx.down(p)])
         .collect();
@@ -283,7 +284,7 @@ pub fn symmetry(
         (shape, &side),
         (shape, &side),
         &coarse.map,
-        &mr.lift,
+        &mr,
         stages,
         control,
     )?;

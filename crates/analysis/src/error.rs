@@ -64,12 +64,7 @@ pub(crate) fn check_inputs(
 }
 
 /// Err unless every id in `ids` is below `n`; `what` names the list.
-/// An error naming `what` and the first entry of `ids` that is not a vertex of a shape of `n`.
-pub fn check_vertex_ids(what: &str, ids: &[u32], n: usize) -> Result<(), AnalysisError> {
-    check_ids(what, ids, n)
-}
-
-pub(crate) fn check_ids(what: &str, ids: &[u32], n: usize) -> Result<(), AnalysisError> {
+pub fn check_ids(what: &str, ids: &[u32], n: usize) -> Result<(), AnalysisError> {
     match ids.iter().enumerate().find(|(_, v)| **v as usize >= n) {
         Some((i, &v)) => Err(AnalysisError::Input(format!(
             "{what}: entry {i} is vertex {v}, out of range (0..{n})"

@@ -35,7 +35,7 @@ pub use correspondence::{Correspondence, Shape, correspond, correspond_with};
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
-pub use error::{AnalysisError, check_vertex_ids};
+pub use error::{AnalysisError, check_ids};
 pub use evaluate::{MapError, map_error, map_error_at, roc_auc, summarise_errors};
 pub use lift::{LiftOptions, Lifted, MultiresolutionOptions, refine_by_rows};
 pub use local_refine::{LocalRefineOptions, refine_locally};
