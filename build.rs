@@ -63,6 +63,17 @@ fn main() {
             "src/engine.rs",
         ],
     );
+    let spectra = version(
+        &root,
+        &[
+            "crates/mesh/src",
+            "crates/geodesic/src",
+            "crates/spectral/src",
+            "src/distances.rs",
+            "src/engine.rs",
+            "src/shape.rs",
+        ],
+    );
     let analyses = version(
         &root,
         &[
@@ -79,6 +90,8 @@ fn main() {
         format!(
             "/// Hash of the code that computes distance matrices.\n\
              pub const DISTANCES: &str = \"{distances}\";\n\
+             /// Hash of the code that computes spectra (and the distances).\n\
+             pub const SPECTRA: &str = \"{spectra}\";\n\
              /// Hash of the code that computes spectra and analyses (and the distances).\n\
              pub const ANALYSES: &str = \"{analyses}\";\n"
         ),

@@ -84,6 +84,44 @@ pub fn cached_distances(
     Ok(computed)
 }
 
+/// Where the top-`k` spectrum of a mesh whose content hash is `content` lives in `dir`:
+/// `<stem>-<key>-k<k>.npz`, the key covering the content, k and the spectral code's version.
+pub fn spectrum_path(dir: &Path, stem: &str, content: u64, k: usize) -> PathBuf {
+    let key = format!("{content:016x} raw top-{k} {}", code_version::SPECTRA);
+    dir.join(format!("{stem}-{:016x}-k{k}.npz", fnv1a(key.as_bytes())))
+}
+
+/// Gives `shape` its top-`k` spectrum from the cache folder `dir`, computed (from its
+/// distances, which must be set or computable) and written there first, atomically, when
+/// absent. Returns the seconds spent computing it, None when the cache had it.
+pub fn cached_spectrum(
+    shape: &Shape,
+    dir: &Path,
+    stem: &str,
+    content: u64,
+    k: usize,
+    control: &dyn Control,
+) -> Result<Option<f64>> {
+    let path = spectrum_path(dir, stem, content, k);
+    if path.is_file() {
+        let s = isoscope_spectral::npz::read_spectrum(&path)
+            .map_err(|e| Error::Invalid(format!("{e} (delete it to recompute)")))?;
+        if s.k() != k {
+            return Err(Error::Invalid(format!(
+                "{}: {} eigenpairs, not {k} (delete it to recompute)",
+                path.display(),
+                s.k()
+            )));
+        }
+        shape.set_spectrum(s)?;
+        return Ok(None);
+    }
+    let t = Instant::now();
+    let s = shape.spectrum(k, control)?;
+    isoscope_spectral::npz::write_spectrum(&path, &s)?;
+    Ok(Some(t.elapsed().as_secs_f64()))
+}
+
 /// A key for an analysis's results: the code version, the options as JSON and whatever else
 /// decides them (`parts`: mesh content hashes, k, …).
 pub fn results_key(options_json: &str, parts: &[u64]) -> u64 {
@@ -105,6 +143,14 @@ mod tests {
         assert_eq!(code_version::DISTANCES.len(), 16, "built from the sources");
         let dir = Path::new("cache");
         assert_ne!(matrix_path(dir, "cat0", 1), matrix_path(dir, "cat0", 2));
+        assert_ne!(
+            spectrum_path(dir, "cat0", 1, 20),
+            spectrum_path(dir, "cat0", 2, 20)
+        );
+        assert_ne!(
+            spectrum_path(dir, "cat0", 1, 20),
+            spectrum_path(dir, "cat0", 1, 10)
+        );
         assert_ne!(results_key("{}", &[1]), results_key("{\"k0\":8}", &[1]));
         assert_ne!(results_key("{}", &[1]), results_key("{}", &[2]));
     }

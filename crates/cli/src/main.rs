@@ -4,7 +4,6 @@
 //! failure. Errors print one line; `-v` adds the cause chain.
 
 mod analysed;
-mod benchmark;
 mod commands;
 mod input;
 mod progress;

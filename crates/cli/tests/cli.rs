@@ -1202,6 +1202,42 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
         err.contains("options.json") && err.contains("finalist"),
         "{err}"
     );
+    // A mesh that does not parse fails its own pairs (named in summary.json and on stderr, exit
+    // 1); the other pairs still run and their rows are written.
+    std::fs::write(data.join("broken.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n").unwrap();
+    std::fs::copy(
+        data.join("corres/crit1.vts"),
+        data.join("corres/broken.vts"),
+    )
+    .unwrap();
+    let with_broken = data.join("with_broken.txt");
+    std::fs::write(&with_broken, "crit0\tcrit1\ncrit0\tbroken\ncrit1\tcrit2\n").unwrap();
+    let o8_out = dir.path().join("o8");
+    let o8 = isoscope(&[
+        "benchmark",
+        with_broken.to_str().unwrap(),
+        "-q",
+        "--json",
+        "-o",
+        o8_out.to_str().unwrap(),
+    ]);
+    assert_eq!(o8.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o8.stderr);
+    assert!(
+        err.contains("1 of 3 maps failed") && err.contains("broken"),
+        "{err}"
+    );
+    let s8: serde_json::Value = serde_json::from_slice(&o8.stdout).unwrap();
+    assert_eq!(s8["computed_now"], 2, "{s8}");
+    assert_eq!(s8["failed"][0]["what"], "crit0 → broken", "{s8}");
+    assert!(
+        s8["failed"][0]["error"]
+            .as_str()
+            .unwrap()
+            .contains("broken.off"),
+        "{s8}"
+    );
+    assert_eq!(read_rows_count(&o8_out.join("pairs.csv")), 2);
     // A missing ground-truth file is refused up front, naming it.
     std::fs::remove_file(data.join("corres/crit2.vts")).unwrap();
     let o3 = isoscope(&[
@@ -1212,6 +1248,15 @@ fn benchmark_runs_resumes_and_writes_its_outputs() {
     ]);
     assert_eq!(o3.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o3.stderr).contains("crit2.vts"));
+}
+
+/// Data rows of a CSV (lines after the header).
+fn read_rows_count(csv: &Path) -> usize {
+    std::fs::read_to_string(csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .count()
 }
 
 #[test]

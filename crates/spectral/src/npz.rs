@@ -114,6 +114,43 @@ pub fn write_spectrum(path: &Path, spectrum: &Spectrum) -> isoscope_mesh::Result
     })
 }
 
+/// Reads a spectrum that [`write_spectrum`] wrote (`values` (k,), `vectors` (n, k)).
+pub fn read_spectrum(path: &Path) -> Result<Spectrum> {
+    let arrays = read_arrays(path)?;
+    let get = |name: &str| {
+        arrays
+            .iter()
+            .find(|a| a.name == name)
+            .ok_or_else(|| file_error(path, format!("no {name}.npy in the archive")))
+    };
+    let (values, vectors) = (get("values")?, get("vectors")?);
+    let k = values.data.len();
+    let (n, kv) = match vectors.shape[..] {
+        [n, kv] => (n, kv),
+        _ => {
+            return Err(file_error(
+                path,
+                format!("vectors of shape {:?}", vectors.shape),
+            ));
+        }
+    };
+    if values.shape.len() != 1 || kv != k {
+        return Err(file_error(
+            path,
+            format!("{k} values for {kv} vectors (shape {:?})", vectors.shape),
+        ));
+    }
+    // Stored row-major by read_arrays; the spectrum holds its vectors column by column.
+    let vectors = (0..k)
+        .flat_map(|j| (0..n).map(move |i| vectors.data[i * k + j]))
+        .collect();
+    Ok(Spectrum {
+        values: values.data.clone(),
+        vectors,
+        n,
+    })
+}
+
 /// One array read from an `.npz`: its name (without `.npy`), shape and values in C order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NpzArray {

@@ -27,11 +27,13 @@ pub struct Context {
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
         if let Some(p) = cause.downcast_ref::<isoscope::Error>() {
-            return match p {
-                isoscope::Error::Mesh(m) => mesh_code(m),
-                isoscope::Error::Geodesic(g) => geodesic_code(g),
-                isoscope::Error::Invalid(_)
-                | isoscope::Error::Analysis(isoscope::AnalysisError::Input(_)) => 2,
+            return pipeline_code(p);
+        }
+        if let Some(b) = cause.downcast_ref::<isoscope_benchmark::Error>() {
+            return match b.root() {
+                isoscope_benchmark::Error::Pipeline(p) => pipeline_code(p),
+                isoscope_benchmark::Error::Mesh(m) => mesh_code(m),
+                isoscope_benchmark::Error::Usage(_) => 2,
                 _ => 1,
             };
         }
@@ -49,6 +51,16 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         }
     }
     1
+}
+
+fn pipeline_code(p: &isoscope::Error) -> u8 {
+    match p {
+        isoscope::Error::Mesh(m) => mesh_code(m),
+        isoscope::Error::Geodesic(g) => geodesic_code(g),
+        isoscope::Error::Invalid(_)
+        | isoscope::Error::Analysis(isoscope::AnalysisError::Input(_)) => 2,
+        _ => 1,
+    }
 }
 
 fn mesh_code(m: &MeshError) -> u8 {

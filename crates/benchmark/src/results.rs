@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
-use anyhow::{Context as _, Result};
+use crate::error::{Error, Result};
 use serde::Serialize;
 
 /// Thresholds of the cumulative curves: 0, 0.01, …, 0.25.
@@ -150,7 +150,8 @@ fn header() -> String {
 }
 
 impl Row {
-    fn to_csv(&self) -> String {
+    /// The row as one CSV line (no newline), in the columns of `pairs.csv`.
+    pub fn to_csv(&self) -> String {
         let mut f = vec![
             self.a.clone(),
             self.b.clone(),
@@ -175,7 +176,8 @@ impl Row {
         f.join(",")
     }
 
-    fn from_csv(line: &str) -> Option<Row> {
+    /// A row from one CSV line of `pairs.csv`; None when the line is damaged.
+    pub fn from_csv(line: &str) -> Option<Row> {
         let f: Vec<&str> = line.split(',').collect();
         // Rows of earlier builds end with the curves or with ε; later ones add the stable
         // regions (empty fields: none).
@@ -243,6 +245,7 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
 /// Appends rows to a CSV, writing the header first when the file is new, flushing each row.
 pub struct Appender {
     file: std::fs::File,
+    path: std::path::PathBuf,
 }
 
 impl Appender {
@@ -251,24 +254,30 @@ impl Appender {
     pub fn open(path: &Path, existing: &[Row]) -> Result<Self> {
         let tmp = path.with_extension("csv.tmp");
         {
-            let mut f = std::fs::File::create(&tmp)
-                .with_context(|| format!("{}: cannot write", tmp.display()))?;
-            writeln!(f, "{}", header())?;
+            let write = |e| Error::file(&tmp, "cannot write", e);
+            let mut f = std::fs::File::create(&tmp).map_err(write)?;
+            writeln!(f, "{}", header()).map_err(write)?;
             for r in existing {
-                writeln!(f, "{}", r.to_csv())?;
+                writeln!(f, "{}", r.to_csv()).map_err(write)?;
             }
-            f.sync_all()?;
+            f.sync_all().map_err(write)?;
         }
-        std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))?;
-        let file = std::fs::OpenOptions::new().append(true).open(path)?;
-        Ok(Appender { file })
+        std::fs::rename(&tmp, path).map_err(|e| Error::file(path, "cannot write", e))?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| Error::file(path, "cannot append", e))?;
+        Ok(Appender {
+            file,
+            path: path.to_path_buf(),
+        })
     }
 
     /// Appends one row and flushes it.
     pub fn push(&mut self, row: &Row) -> Result<()> {
-        writeln!(self.file, "{}", row.to_csv())?;
-        self.file.flush()?;
-        Ok(())
+        let append = |e| Error::file(&self.path, "cannot append", e);
+        writeln!(self.file, "{}", row.to_csv()).map_err(append)?;
+        self.file.flush().map_err(append)
     }
 }
 
@@ -427,7 +436,7 @@ mod tests {
         Row {
             a: a.into(),
             b: "y".into(),
-            class: super::super::pairs::class_of(a),
+            class: crate::pairs::class_of(a),
             points: 10,
             mean_counted: m,
             within_counted: 0.9,

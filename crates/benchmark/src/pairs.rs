@@ -3,15 +3,14 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use crate::error::{Error, Result};
 
 /// Mesh extensions looked for, in order, for a shape name.
 const EXTENSIONS: [&str; 4] = ["off", "ply", "obj", "glb"];
 
 /// Reads the pairs: lines of two names separated by whitespace; `#` comments and blank lines skipped.
 pub fn read_pairs(path: &Path) -> Result<Vec<(String, String)>> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| anyhow::anyhow!("{}: cannot read ({e})", path.display()))?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, "cannot read", e))?;
     let mut pairs = Vec::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
@@ -21,15 +20,17 @@ pub fn read_pairs(path: &Path) -> Result<Vec<(String, String)>> {
         let mut it = line.split_whitespace();
         match (it.next(), it.next(), it.next()) {
             (Some(a), Some(b), None) => pairs.push((a.to_string(), b.to_string())),
-            _ => bail!(
-                "{}:{}: expected two shape names, found {line:?}",
-                path.display(),
-                i + 1
-            ),
+            _ => {
+                return Err(Error::Usage(format!(
+                    "{}:{}: expected two shape names, found {line:?}",
+                    path.display(),
+                    i + 1
+                )));
+            }
         }
     }
     if pairs.is_empty() {
-        bail!("{}: no pairs", path.display());
+        return Err(Error::Usage(format!("{}: no pairs", path.display())));
     }
     Ok(pairs)
 }
@@ -41,11 +42,11 @@ pub fn mesh_path(dir: &Path, name: &str) -> Result<PathBuf> {
         .map(|e| dir.join(format!("{name}.{e}")))
         .find(|p| p.is_file())
         .ok_or_else(|| {
-            anyhow::anyhow!(
+            Error::Usage(format!(
                 "{}: no mesh for shape {name:?} ({})",
                 dir.display(),
                 EXTENSIONS.map(|e| format!("{name}.{e}")).join(", ")
-            )
+            ))
         })
 }
 

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use anyhow::{Result, anyhow};
+use crate::error::{Error, Result};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -61,8 +61,8 @@ where
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
+    root.present().map_err(|e| Error::Plot(e.to_string()))?;
     Ok(())
 }
 
@@ -74,21 +74,21 @@ fn draw_curves<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    root.fill(&WHITE).map_err(|e| Error::Plot(e.to_string()))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(14)
         .x_label_area_size(42)
         .y_label_area_size(52)
         .build_cartesian_2d(0.0f64..0.25f64, 0.0f64..100.0f64)
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
     chart
         .configure_mesh()
         .x_desc("geodesic error (÷ √area)")
         .y_desc("% of points")
         .label_style(("sans-serif", 14))
         .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
     for (i, c) in curves.iter().enumerate() {
         let color = COLORS[(i / 2) % COLORS.len()];
         let points: Vec<(f64, f64)> = c
@@ -104,7 +104,7 @@ where
         } else {
             chart.draw_series(LineSeries::new(points, style))
         }
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
         series.label(&c.label).legend(move |(x, y)| {
             PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
         });
@@ -120,7 +120,7 @@ fn draw_bars<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    root.fill(&WHITE).map_err(|e| Error::Plot(e.to_string()))?;
     let top = bars
         .iter()
         .map(|b| b.1.max(b.2))
@@ -135,7 +135,7 @@ where
         .x_label_area_size(42)
         .y_label_area_size(60)
         .build_cartesian_2d(0.0f64..n as f64, -top * 0.14..top)
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
     chart
         .configure_mesh()
         .disable_x_mesh()
@@ -143,7 +143,7 @@ where
         .y_desc("mean geodesic error (÷ √area)")
         .label_style(("sans-serif", 14))
         .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
     // Class names under their bars, in the band below zero.
     let style = TextStyle::from(("sans-serif", 15).into_font()).pos(
         plotters::style::text_anchor::Pos::new(
@@ -158,13 +158,13 @@ where
                 .enumerate()
                 .map(|(i, l)| Text::new(l.clone(), (i as f64 + 0.5, -top * 0.07), style.clone())),
         )
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
     chart
         .draw_series(std::iter::once(PathElement::new(
             vec![(0.0, 0.0), (n as f64, 0.0)],
             BLACK,
         )))
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(|e| Error::Plot(e.to_string()))?;
     for (k, (label, color)) in [("flips counted", COLORS[3]), ("flips forgiven", COLORS[0])]
         .into_iter()
         .enumerate()
@@ -175,7 +175,7 @@ where
                 let x0 = i as f64 + 0.12 + k as f64 * 0.38;
                 Rectangle::new([(x0, 0.0), (x0 + 0.36, v)], color.filled())
             }))
-            .map_err(|e| anyhow!("{e}"))?
+            .map_err(|e| Error::Plot(e.to_string()))?
             .label(label)
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled()));
     }
