@@ -13,6 +13,9 @@ Progress = Callable[[str, int, int], object]
 
 Ids = Union[npt.ArrayLike, Sequence[int]]
 
+Path = Union[str, PathLike[str]]
+"""A file or folder path."""
+
 class Mesh:
     """A triangle mesh, validated and repaired as a file would be; distances and spectrum are
     computed on first need and kept with it."""
@@ -163,3 +166,73 @@ def evaluate(
 ) -> Evaluation:
     """The geodesic error of `map` (X → Y) at the points truth_x of X, whose true images are
     truth_y on Y (0-based ids); flip_y: their mirrored images, to forgive a left/right flip."""
+
+# The benchmark's units of work (what isoscope.cluster runs as tasks; see docs/CLUSTER.md).
+
+class BenchmarkRun:
+    """A benchmark run on the driver: `isoscope benchmark`'s plan (inputs checked, an earlier
+    run's rows kept when its run-key.json holds, the work left) and the record each finished
+    unit's row is appended to."""
+
+    def __init__(
+        self,
+        pairs: Path,
+        output: Path,
+        data: Optional[Path] = None,
+        cache: Optional[Path] = None,
+        gt: str = "vts",
+        half: str = "all",
+        symmetry: bool = False,
+        k: int = 20,
+        options: Optional[str] = None,
+    ) -> None: ...
+    @property
+    def job(self) -> str:
+        """What every unit shares, as JSON (the unit functions' first argument)."""
+    @property
+    def pairs(self) -> list[tuple[str, str]]:
+        """The pairs of the list (of the half asked for), in order."""
+    @property
+    def pairs_todo(self) -> list[tuple[str, str]]:
+        """The pairs still to compute."""
+    @property
+    def symmetry_todo(self) -> list[str]:
+        """The shapes whose symmetry map is still to compute."""
+    @property
+    def shapes(self) -> list[str]:
+        """The shapes the work left reads (a benchmark_shape unit each)."""
+    @property
+    def output(self) -> str:
+        """The output folder."""
+    def record_pair(self, line: str) -> None:
+        """Appends a pair's row (what benchmark_pair returned) to pairs.csv."""
+    def record_symmetry(self, line: str) -> None:
+        """Appends a symmetry map's row to symmetry.csv."""
+    def record_pair_failure(self, a: str, b: str, error: str) -> None:
+        """Records that the pair a → b failed (the run goes on)."""
+    def record_symmetry_failure(self, a: str, error: str) -> None:
+        """Records that the symmetry map of a failed."""
+    def finish(
+        self,
+        report: Optional[Path] = None,
+        jobs: int = 1,
+        distances: float = 0.0,
+        spectra: float = 0.0,
+        maps: float = 0.0,
+    ) -> str:
+        """Writes summary.json, the plots and the report; returns the summary as JSON text."""
+
+def benchmark_shape(job: str, name: str, threads: Optional[int] = None) -> dict:
+    """A shape's D_g and spectrum into the job's cache; {"distances": s, "spectrum": s} spent
+    computing each now (None: cached or not needed)."""
+
+def benchmark_pair(job: str, a: str, b: str, threads: Optional[int] = None) -> str:
+    """The correspondence a → b evaluated; its row as a CSV line of pairs.csv."""
+
+def benchmark_symmetry(job: str, a: str, threads: Optional[int] = None) -> str:
+    """The symmetry map of a evaluated; its row as a CSV line of symmetry.csv."""
+
+def cache_mesh(path: Path, cache: Path, k: int = 20, threads: Optional[int] = None) -> dict:
+    """A mesh's D_g (.npy) and top-k spectrum (.npz) into `cache` under keys of its content and
+    the code's version: {"distances", "spectrum", "vertices", "seconds_distances",
+    "seconds_spectrum"} (seconds None when cached)."""

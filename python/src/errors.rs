@@ -11,7 +11,11 @@ use pyo3::exceptions::{
 
 /// The exception for a pipeline error.
 pub fn to_py(e: Error) -> PyErr {
-    let message = e.to_string();
+    py_error(&e, e.to_string())
+}
+
+/// The exception of the kind `e` calls for, with `message` (`e`'s, or with more context).
+pub fn py_error(e: &Error, message: String) -> PyErr {
     match e {
         Error::Mesh(MeshError::Io { .. }) | Error::Geodesic(GeodesicError::Io { .. }) => {
             PyOSError::new_err(message)

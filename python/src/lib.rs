@@ -3,6 +3,7 @@
 //! ([`isoscope`]), with numpy arrays in and out.
 
 mod arrays;
+mod benchmark;
 mod control;
 mod errors;
 mod results;
@@ -424,6 +425,11 @@ fn _isoscope(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(correspond, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(default_options, m)?)?;
+    m.add_class::<benchmark::BenchmarkRun>()?;
+    m.add_function(wrap_pyfunction!(benchmark::benchmark_shape, m)?)?;
+    m.add_function(wrap_pyfunction!(benchmark::benchmark_pair, m)?)?;
+    m.add_function(wrap_pyfunction!(benchmark::benchmark_symmetry, m)?)?;
+    m.add_function(wrap_pyfunction!(benchmark::cache_mesh, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

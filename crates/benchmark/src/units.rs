@@ -235,3 +235,27 @@ impl Job {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_job_goes_through_json_unchanged_and_unknown_fields_are_refused() {
+        let mut job = Job {
+            data: "data".into(),
+            cache: "out/cache".into(),
+            k: 12,
+            gt: GroundTruth::Identity,
+            symmetry: true,
+            options: Options::default(),
+        };
+        job.options.correspond.multiresolution.above = 0;
+        let back = Job::from_json(&job.to_json()).unwrap();
+        assert_eq!(back, job);
+        assert!(!back.decimates(100_000), "above = 0: never decimated");
+        let e = Job::from_json(r#"{"data": "d", "cache": "c", "k": 1, "gt": "vts", "symmetry": false, "options": {}, "extra": 1}"#)
+            .unwrap_err();
+        assert!(e.to_string().contains("extra"), "{e}");
+    }
+}

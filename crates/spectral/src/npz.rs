@@ -287,6 +287,7 @@ mod tests {
         assert_eq!(a[0].data, vec![5.0, -2.0]);
         assert_eq!(a[1].shape, vec![3, 2]);
         assert_eq!(a[1].column(1).unwrap(), vec![4.0, 5.0, 6.0]);
+        assert_eq!(read_spectrum(&p).unwrap(), spectrum, "bit for bit");
         let e = read_arrays(&dir.path().join("missing.npz")).unwrap_err();
         assert!(e.to_string().contains("missing.npz"), "{e}");
         std::fs::write(&p, b"not a zip").unwrap();
