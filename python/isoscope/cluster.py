@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, List, Optional, Union
@@ -221,3 +222,86 @@ def distances(
             except Exception as e:
                 out[refs[ref]] = {"error": _cause(e)}
     return {p: out[p] for p in paths}
+
+
+def _table(summary: dict) -> str:
+    """The summary's main table, as `isoscope benchmark` prints it (Markdown)."""
+    lines = [
+        "| | maps | mean error (flips counted) | ≤ 0.25 | flips | mean error (flips forgiven) "
+        "| ≤ 0.25 | s / pair (median) | C_XY |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+
+    def line(name: str, a: dict) -> None:
+        lines.append(
+            f"| {name} | {a['maps']} | {a['mean_counted']:.4f} | {100 * a['within_counted']:.1f} % "
+            f"| {a['flips']} | {a['mean_forgiven']:.4f} | {100 * a['within_forgiven']:.1f} % "
+            f"| {a['seconds_median']:.2f} | {a['c_xy']:.3f} |"
+        )
+
+    line("all", summary["all"])
+    for h, a in summary["halves"].items():
+        line(f"{h} half", a)
+    for c, a in summary["classes"].items():
+        line(c, a)
+    return "\n".join(lines)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """``python -m isoscope.cluster benchmark PAIRS -o OUT …`` (what ``isoscope benchmark
+    --cluster`` runs) and ``python -m isoscope.cluster distances MESH… --cache DIR``."""
+    import argparse  # noqa: PLC0415
+
+    p = argparse.ArgumentParser(prog="python -m isoscope.cluster", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("benchmark", help="a pair list, as isoscope benchmark")
+    b.add_argument("pairs")
+    b.add_argument("-o", "--output", required=True)
+    b.add_argument("--data")
+    b.add_argument("--gt", default="vts", choices=["vts", "identity"])
+    b.add_argument("--symmetry", action="store_true")
+    b.add_argument("--half", default="all", choices=["all", "tuning", "report"])
+    b.add_argument("-k", type=int, default=20)
+    b.add_argument("--config", help="options as JSON (a file), as isoscope benchmark --config")
+    b.add_argument("--cache")
+    b.add_argument("--report")
+    d = sub.add_parser("distances", help="D_g and spectra of mesh files into a cache folder")
+    d.add_argument("meshes", nargs="+")
+    d.add_argument("--cache", required=True)
+    d.add_argument("-k", type=int, default=20)
+    for a in (b, d):
+        a.add_argument("--address", help="a Ray cluster (default: a local Ray)")
+        a.add_argument("--cpus-per-task", type=int, default=1)
+        a.add_argument("--json", action="store_true", help="print the result as JSON")
+    args = p.parse_args(argv)
+    try:
+        if args.command == "distances":
+            out = distances(args.meshes, cache=args.cache, k=args.k, address=args.address,
+                            cpus_per_task=args.cpus_per_task)
+            print(json.dumps(out, indent=2) if args.json else
+                  "\n".join(f"{m}: {r.get('error') or r['distances']}" for m, r in out.items()))
+            return 1 if any("error" in r for r in out.values()) else 0
+        options = None
+        if args.config:
+            with open(args.config) as f:
+                options = json.load(f)
+        s = benchmark(args.pairs, data=args.data, output=args.output, address=args.address,
+                      symmetry=args.symmetry, gt=args.gt, half=args.half, k=args.k,
+                      options=options, cache=args.cache, report=args.report,
+                      cpus_per_task=args.cpus_per_task)
+    except (ValueError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(s, indent=2))
+    else:
+        print(f"{args.pairs}: {s['computed_now']} computed now, {s['reused']} reused, "
+              f"{s['seconds']:.1f} s")
+        print(_table(s))
+    for f in s["failed"]:
+        print(f"failed: {f['what']}: {f['error']}", file=sys.stderr)
+    return 1 if s["failed"] else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

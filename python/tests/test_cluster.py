@@ -7,6 +7,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -176,3 +177,20 @@ def test_a_collections_matrices_and_spectra_are_cached_once(local_ray, data, tmp
     again = cluster.distances(meshes[:2], cache=tmp_path / "cache", k=8)
     assert all(r["seconds_distances"] is None and r["seconds_spectrum"] is None
                for r in again.values())
+
+
+def test_the_cli_runs_the_same_list_on_ray(cli, data, cli_run, tmp_path):
+    # `isoscope benchmark --cluster local` hands the run to this package's Ray driver.
+    _, cli_rows = cli_run
+    out = tmp_path / "out"
+    env = dict(os.environ, ISOSCOPE_PYTHON=sys.executable)
+    o = subprocess.run(
+        [cli, "benchmark", str(data / "pairs.txt"), "--gt", "identity", "--json",
+         "--cluster", "local", "-o", str(out)],
+        capture_output=True, text=True, env=env,
+    )
+    assert o.returncode == 1, o.stderr  # the broken pair, as without --cluster
+    assert "crit0 → broken" in o.stderr
+    s = json.loads(o.stdout)
+    assert s["computed_now"] == len(PAIRS)
+    assert rows(out / "pairs.csv") == cli_rows

@@ -14,7 +14,7 @@ use isoscope_benchmark::run::{pair_name, symmetry_name};
 use isoscope_benchmark::{GroundTruth, Job, Options, Plan, Recorder, Row, Settings, Timings};
 use rayon::prelude::*;
 
-use super::Context;
+use super::{Context, UsageError};
 
 /// Arguments of `isoscope benchmark`.
 #[derive(clap::Args, Debug)]
@@ -59,6 +59,64 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Run the units as Ray tasks instead (`python3 -m isoscope.cluster`, or $ISOSCOPE_PYTHON):
+    /// `local` for a Ray on this machine, or a cluster's address (`auto`, `ray://HOST:10001`).
+    #[arg(long, value_name = "ADDRESS")]
+    cluster: Option<String>,
+}
+
+/// `isoscope benchmark --cluster`: the same run through the Python package's Ray driver, which
+/// writes the same files; its exit status is this command's.
+fn run_on_cluster(args: &Args, address: &str) -> Result<()> {
+    let python = std::env::var_os("ISOSCOPE_PYTHON").unwrap_or_else(|| "python3".into());
+    let mut cmd = std::process::Command::new(&python);
+    cmd.args(["-m", "isoscope.cluster", "benchmark"])
+        .arg(&args.pairs)
+        .arg("-o")
+        .arg(&args.output)
+        .args([
+            "--gt",
+            &args.gt,
+            "--half",
+            &args.half,
+            "-k",
+            &args.k.to_string(),
+        ]);
+    let paths = [
+        ("--data", &args.data),
+        ("--config", &args.config),
+        ("--cache", &args.cache),
+        ("--report", &args.report),
+    ];
+    for (flag, path) in paths {
+        if let Some(p) = path {
+            cmd.arg(flag).arg(p);
+        }
+    }
+    if args.symmetry {
+        cmd.arg("--symmetry");
+    }
+    if args.json {
+        cmd.arg("--json");
+    }
+    if address != "local" {
+        cmd.args(["--address", address]);
+    }
+    let status = cmd.status().with_context(|| {
+        format!(
+            "--cluster: cannot start {} (the Python package with Ray: pip install \"./python[cluster]\"; $ISOSCOPE_PYTHON names the interpreter)",
+            python.to_string_lossy()
+        )
+    })?;
+    match status.code() {
+        Some(0) => Ok(()),
+        Some(2) => {
+            Err(UsageError("--cluster: the cluster run refused its input (above)".into()).into())
+        }
+        _ => Err(anyhow::anyhow!(
+            "--cluster: the cluster run failed ({status})"
+        )),
+    }
 }
 
 /// Each shape's D_g and spectrum (from the cache, or computed into it), one shape at a time
@@ -116,6 +174,9 @@ fn run_all<T: Sync>(
 
 /// Runs `isoscope benchmark`.
 pub fn run(args: Args, ctx: &Context) -> Result<()> {
+    if let Some(address) = &args.cluster {
+        return run_on_cluster(&args, address);
+    }
     let quiet = ctx.quiet || args.json;
     let options: Options = super::read_config(args.config.as_deref())?;
     let settings = Settings {
