@@ -122,6 +122,44 @@ pub fn cached_spectrum(
     Ok(Some(t.elapsed().as_secs_f64()))
 }
 
+/// Where the orientation repair's symmetry map of a mesh whose content hash is `content` lives
+/// in `dir`: `<stem>-<key>-mirror.json`, the key covering the content and the analyses' code.
+pub fn mirror_path(dir: &Path, stem: &str, content: u64) -> PathBuf {
+    let key = format!("{content:016x} mirror {}", code_version::ANALYSES);
+    dir.join(format!("{stem}-{:016x}-mirror.json", fnv1a(key.as_bytes())))
+}
+
+/// Gives `shape` the orientation repair's symmetry map from the cache folder `dir` when an
+/// earlier analysis left it there ([`store_mirror`]), so pairs in other processes share it as
+/// pairs of one process share the shape's. Returns whether it was there.
+pub fn load_mirror(shape: &Shape, dir: &Path, stem: &str, content: u64) -> Result<bool> {
+    let path = mirror_path(dir, stem, content);
+    if shape.mirror_symmetry().is_some() || !path.is_file() {
+        return Ok(false);
+    }
+    let bad =
+        |m: String| Error::Invalid(format!("{}: {m} (delete it to recompute)", path.display()));
+    let text = std::fs::read(&path).map_err(|e| bad(format!("cannot read ({e})")))?;
+    let s = serde_json::from_slice(&text).map_err(|e| bad(e.to_string()))?;
+    shape.set_mirror_symmetry(s)?;
+    Ok(true)
+}
+
+/// Writes `shape`'s orientation-repair symmetry map into the cache folder `dir` (atomically)
+/// when it has one and the cache does not. Returns whether it wrote it.
+pub fn store_mirror(shape: &Shape, dir: &Path, stem: &str, content: u64) -> Result<bool> {
+    let path = mirror_path(dir, stem, content);
+    let Some(s) = shape.mirror_symmetry() else {
+        return Ok(false);
+    };
+    if path.is_file() {
+        return Ok(false);
+    }
+    let json = serde_json::to_vec(s).expect("a symmetry map serialises");
+    isoscope_mesh::io::atomic_write(&path, |w| w.write_all(&json))?;
+    Ok(true)
+}
+
 /// A key for an analysis's results: the code version, the options as JSON and whatever else
 /// decides them (`parts`: mesh content hashes, k, …).
 pub fn results_key(options_json: &str, parts: &[u64]) -> u64 {
@@ -153,5 +191,32 @@ mod tests {
         );
         assert_ne!(results_key("{}", &[1]), results_key("{\"k0\":8}", &[1]));
         assert_ne!(results_key("{}", &[1]), results_key("{}", &[2]));
+    }
+
+    #[test]
+    fn a_mirror_symmetry_comes_back_from_the_cache_bit_for_bit() {
+        let dir = tempfile::tempdir().unwrap();
+        let load = || Shape::load(Path::new("builtin:creature:24"), &Default::default()).unwrap();
+        let (a, b) = (load(), load());
+        let n = a.vertex_count();
+        let s = isoscope_analysis::SymmetryMap {
+            map: (0..n as u32).rev().collect(),
+            signs: vec![1.0, -1.0],
+            asymmetry: vec![0.1 + 0.2, 1.0 / 3.0],
+            distortion: std::f64::consts::PI / 7.0,
+            measure: (0..n).map(|i| (i as f64).sqrt() * 1e-3).collect(),
+            epsilon: 1.0 / 7.0,
+        };
+        assert!(!store_mirror(&a, dir.path(), "c", 7).unwrap(), "nothing to store yet");
+        a.set_mirror_symmetry(s.clone()).unwrap();
+        assert!(store_mirror(&a, dir.path(), "c", 7).unwrap());
+        assert!(!load_mirror(&b, dir.path(), "c", 8).unwrap(), "another content's key");
+        assert!(load_mirror(&b, dir.path(), "c", 7).unwrap());
+        assert_eq!(b.mirror_symmetry(), Some(&s));
+        let short = isoscope_analysis::SymmetryMap {
+            map: vec![0; 3],
+            ..s
+        };
+        assert!(load().set_mirror_symmetry(short).is_err());
     }
 }

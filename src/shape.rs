@@ -214,6 +214,27 @@ impl Shape {
         Ok(c)
     }
 
+    /// Its symmetry map for the orientation repair, if a correspondence computed it (or it was
+    /// given).
+    pub fn mirror_symmetry(&self) -> Option<&SymmetryMap> {
+        self.symmetry.get()
+    }
+
+    /// Gives the shape its symmetry map for the orientation repair, computed elsewhere (checked:
+    /// one image per vertex, each a vertex); ignored when it already has one.
+    pub fn set_mirror_symmetry(&self, s: SymmetryMap) -> Result<()> {
+        let n = self.vertex_count();
+        if s.map.len() != n || s.map.iter().any(|&v| v as usize >= n) {
+            return Err(Error::Invalid(format!(
+                "{}: a symmetry map of {} images for a mesh of {n} vertices",
+                self.name,
+                s.map.len()
+            )));
+        }
+        let _ = self.symmetry.set(s);
+        Ok(())
+    }
+
     /// The distances if known, without computing them.
     pub fn distances_if_known(&self) -> Option<&Distances> {
         self.distances.get()

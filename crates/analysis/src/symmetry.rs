@@ -140,7 +140,7 @@ fn moves(map: &[u32]) -> impl ExactSizeIterator<Item = (usize, usize)> + '_ {
 }
 
 /// A found symmetry.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SymmetryMap {
     /// `map[p]`: the vertex symmetric to p.
     pub map: Vec<u32>,

@@ -115,12 +115,24 @@ impl Job {
         self.pair_with(a, b, &x, &y)
     }
 
-    /// The correspondence `a` → `b` of shapes already loaded, evaluated.
+    /// The correspondence `a` → `b` of shapes already loaded, evaluated. The orientation
+    /// repair's symmetry maps are shared through the cache folder: read from it when an earlier
+    /// pair left them, written there when this pair computed them.
     pub fn pair_with(&self, a: &str, b: &str, x: &Shape, y: &Shape) -> Result<Row> {
         let t = Instant::now();
         let k = self.k.min(x.vertex_count()).min(y.vertex_count());
+        let shapes = [(a, x), (b, y)];
+        let mut contents = Vec::new();
+        for (name, shape) in shapes {
+            let content = isoscope::cache::file_key(&self.mesh_path(name)?)?;
+            isoscope::cache::load_mirror(shape, &self.cache, name, content)?;
+            contents.push(content);
+        }
         let (c, multires) =
             isoscope::correspond_detailed(x, y, k, self.options.correspond, &Unattended)?;
+        for ((name, shape), content) in shapes.into_iter().zip(contents) {
+            isoscope::cache::store_mirror(shape, &self.cache, name, content)?;
+        }
         let truth = self.truth(a, b, x, y)?;
         // Stable regions validated against the truth on full matrices only (the validation
         // reads local distances at every truth point); on decimations the row leaves them empty.
