@@ -207,10 +207,16 @@ mod tests {
             measure: (0..n).map(|i| (i as f64).sqrt() * 1e-3).collect(),
             epsilon: 1.0 / 7.0,
         };
-        assert!(!store_mirror(&a, dir.path(), "c", 7).unwrap(), "nothing to store yet");
+        assert!(
+            !store_mirror(&a, dir.path(), "c", 7).unwrap(),
+            "nothing to store yet"
+        );
         a.set_mirror_symmetry(s.clone()).unwrap();
         assert!(store_mirror(&a, dir.path(), "c", 7).unwrap());
-        assert!(!load_mirror(&b, dir.path(), "c", 8).unwrap(), "another content's key");
+        assert!(
+            !load_mirror(&b, dir.path(), "c", 8).unwrap(),
+            "another content's key"
+        );
         assert!(load_mirror(&b, dir.path(), "c", 7).unwrap());
         assert_eq!(b.mirror_symmetry(), Some(&s));
         let short = isoscope_analysis::SymmetryMap {
