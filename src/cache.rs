@@ -56,7 +56,12 @@ pub fn file_key(path: &Path) -> Result<u64> {
 /// reuse) and the distance code's version.
 pub fn matrix_path(dir: &Path, stem: &str, content: u64) -> PathBuf {
     let key = format!("{content:016x} fmm-all-pairs {}", code_version::DISTANCES);
-    dir.join(format!("{stem}-{:016x}.npy", fnv1a(key.as_bytes())))
+    keyed_path(dir, stem, &key, ".npy")
+}
+
+/// `dir/<stem>-<hash of key><tail>`: the one naming of every cached file.
+fn keyed_path(dir: &Path, stem: &str, key: &str, tail: &str) -> PathBuf {
+    dir.join(format!("{stem}-{:016x}{tail}", fnv1a(key.as_bytes())))
 }
 
 /// Gives `shape` its all-pairs matrix from the cache folder `dir` (memory-mapped, read in
@@ -88,7 +93,7 @@ pub fn cached_distances(
 /// `<stem>-<key>-k<k>.npz`, the key covering the content, k and the spectral code's version.
 pub fn spectrum_path(dir: &Path, stem: &str, content: u64, k: usize) -> PathBuf {
     let key = format!("{content:016x} raw top-{k} {}", code_version::SPECTRA);
-    dir.join(format!("{stem}-{:016x}-k{k}.npz", fnv1a(key.as_bytes())))
+    keyed_path(dir, stem, &key, &format!("-k{k}.npz"))
 }
 
 /// Gives `shape` its top-`k` spectrum from the cache folder `dir`, computed (from its
@@ -126,7 +131,7 @@ pub fn cached_spectrum(
 /// in `dir`: `<stem>-<key>-mirror.json`, the key covering the content and the analyses' code.
 pub fn mirror_path(dir: &Path, stem: &str, content: u64) -> PathBuf {
     let key = format!("{content:016x} mirror {}", code_version::ANALYSES);
-    dir.join(format!("{stem}-{:016x}-mirror.json", fnv1a(key.as_bytes())))
+    keyed_path(dir, stem, &key, "-mirror.json")
 }
 
 /// Gives `shape` the orientation repair's symmetry map from the cache folder `dir` when an

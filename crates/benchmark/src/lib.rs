@@ -23,4 +23,4 @@ pub use error::{Error, Result};
 pub use results::Row;
 pub use run::{Failure, GroundTruth, Options, Plan, Recorder, RunKey, Settings};
 pub use summary::{Summary, Timings};
-pub use units::{Job, ShapeTimes};
+pub use units::{Job, Loaded, ShapeTimes};

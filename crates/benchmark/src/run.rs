@@ -86,23 +86,6 @@ pub struct Settings {
     pub options: Options,
 }
 
-impl Settings {
-    /// The defaults (`vts` truth, k = 20, every pair, default options) for `pairs` into `output`.
-    pub fn new(pairs: impl Into<PathBuf>, output: impl Into<PathBuf>) -> Self {
-        Settings {
-            pairs: pairs.into(),
-            data: None,
-            output: output.into(),
-            cache: None,
-            gt: GroundTruth::Vts,
-            symmetry: false,
-            k: isoscope::DEFAULT_K,
-            half: "all".into(),
-            options: Options::default(),
-        }
-    }
-}
-
 /// A unit of work that failed: what it was ("cat0 → cat1", "symmetry of cat0") and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Failure {
@@ -265,8 +248,11 @@ impl Plan {
                 Err(Error::Usage(format!("{}: {what} missing", f.display())))
             }
         };
+        // Each mesh file's content hash, read once: the run key's.
+        let mut contents = BTreeMap::new();
         for n in &names {
-            pairs::mesh_path(&data, n)?;
+            let path = pairs::mesh_path(&data, n)?;
+            contents.insert(n.clone(), isoscope::cache::file_key(&path)?);
             if s.gt == GroundTruth::Vts || s.symmetry {
                 missing(gt_file(&data, n, "vts"), "ground truth")?;
             }
@@ -282,14 +268,6 @@ impl Plan {
             Vec::new()
         };
         kept_symmetry.retain(|r| names.contains(&r.a));
-        // Each mesh file's content hash, read once: the run key's.
-        let contents: BTreeMap<String, u64> = names
-            .iter()
-            .map(|n| {
-                let path = pairs::mesh_path(&data, n)?;
-                Ok((n.clone(), isoscope::cache::file_key(&path)?))
-            })
-            .collect::<Result<_>>()?;
         RunKey::new(&s, &contents).keep_valid(&s.output, &mut kept, &mut kept_symmetry)?;
         let todo: Vec<(String, String)> = list
             .iter()

@@ -45,6 +45,16 @@ pub struct ShapeTimes {
     pub spectrum: Option<f64>,
 }
 
+/// A shape as [`Job::shape`] loaded it, with its mesh file's content hash (the key of everything
+/// cached for it), read once with the file.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The shape.
+    pub shape: Shape,
+    /// The mesh file's content hash.
+    pub content: u64,
+}
+
 /// `corres/NAME.EXT` in the data folder.
 pub(crate) fn gt_file(data: &Path, name: &str, ext: &str) -> PathBuf {
     data.join("corres").join(format!("{name}.{ext}"))
@@ -75,14 +85,14 @@ impl Job {
 
     /// Shape `name` with its D_g and spectrum from the cache (computed and written there first,
     /// atomically, when absent), or bare when the run takes it on decimations only.
-    pub fn shape(&self, name: &str) -> Result<(Shape, ShapeTimes)> {
+    pub fn shape(&self, name: &str) -> Result<(Loaded, ShapeTimes)> {
         let path = self.mesh_path(name)?;
         let shape = Shape::load(&path, &RepairOptions::default())?;
+        let content = isoscope::cache::file_key(&path)?;
         let n = shape.vertex_count();
         if self.decimates(n) {
-            return Ok((shape, ShapeTimes::default()));
+            return Ok((Loaded { shape, content }, ShapeTimes::default()));
         }
-        let content = isoscope::cache::file_key(&path)?;
         let distances =
             isoscope::cache::cached_distances(&shape, &self.cache, name, content, &Unattended)?;
         let spectrum = isoscope::cache::cached_spectrum(
@@ -94,7 +104,7 @@ impl Job {
             &Unattended,
         )?;
         Ok((
-            shape,
+            Loaded { shape, content },
             ShapeTimes {
                 distances,
                 spectrum,
@@ -118,20 +128,18 @@ impl Job {
     /// The correspondence `a` → `b` of shapes already loaded, evaluated. The orientation
     /// repair's symmetry maps are shared through the cache folder: read from it when an earlier
     /// pair left them, written there when this pair computed them.
-    pub fn pair_with(&self, a: &str, b: &str, x: &Shape, y: &Shape) -> Result<Row> {
+    pub fn pair_with(&self, a: &str, b: &str, lx: &Loaded, ly: &Loaded) -> Result<Row> {
         let t = Instant::now();
+        let (x, y) = (&lx.shape, &ly.shape);
         let k = self.k.min(x.vertex_count()).min(y.vertex_count());
-        let shapes = [(a, x), (b, y)];
-        let mut contents = Vec::new();
-        for (name, shape) in shapes {
-            let content = isoscope::cache::file_key(&self.mesh_path(name)?)?;
-            isoscope::cache::load_mirror(shape, &self.cache, name, content)?;
-            contents.push(content);
+        let shapes = [(a, lx), (b, ly)];
+        for (name, l) in shapes {
+            isoscope::cache::load_mirror(&l.shape, &self.cache, name, l.content)?;
         }
         let (c, multires) =
             isoscope::correspond_detailed(x, y, k, self.options.correspond, &Unattended)?;
-        for ((name, shape), content) in shapes.into_iter().zip(contents) {
-            isoscope::cache::store_mirror(shape, &self.cache, name, content)?;
+        for (name, l) in shapes {
+            isoscope::cache::store_mirror(&l.shape, &self.cache, name, l.content)?;
         }
         let truth = self.truth(a, b, x, y)?;
         // Stable regions validated against the truth on full matrices only (the validation
@@ -183,8 +191,9 @@ impl Job {
     }
 
     /// The symmetry map of shape `a` already loaded, evaluated.
-    pub fn symmetry_with(&self, a: &str, x: &Shape) -> Result<Row> {
+    pub fn symmetry_with(&self, a: &str, loaded: &Loaded) -> Result<Row> {
         let t = Instant::now();
+        let x = &loaded.shape;
         let n = x.vertex_count();
         let s = isoscope::symmetry(x, self.k.min(n), self.options.symmetry, &Unattended)?;
         let points = read_ids(&gt_file(&self.data, a, "vts"), n, None, true)?;

@@ -8,10 +8,11 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use isoscope::Shape;
 use isoscope_benchmark::results::{Aggregate, STABLE_HEADINGS};
 use isoscope_benchmark::run::{pair_name, symmetry_name};
-use isoscope_benchmark::{GroundTruth, Job, Options, Plan, Recorder, Row, Settings, Timings};
+use isoscope_benchmark::{
+    GroundTruth, Job, Loaded, Options, Plan, Recorder, Row, Settings, Timings,
+};
 use rayon::prelude::*;
 
 use super::{Context, UsageError};
@@ -125,7 +126,7 @@ fn prepare(
     plan: &Plan,
     job: &Job,
     quiet: bool,
-) -> (HashMap<String, Shape>, HashMap<String, String>, Timings) {
+) -> (HashMap<String, Loaded>, HashMap<String, String>, Timings) {
     let mut timings = Timings::default();
     let (mut shapes, mut failed) = (HashMap::new(), HashMap::new());
     let pb = crate::progress::bar(plan.shapes.len(), "shapes", quiet);
