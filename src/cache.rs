@@ -9,7 +9,7 @@ use isoscope_analysis::Control;
 use isoscope_mesh::TriMesh;
 
 use crate::error::{Error, Result};
-use crate::shape::Shape;
+use crate::shape::{SelfMap, Shape};
 
 /// Versions of the code behind each kind of result: hashes of its sources, made at build time.
 pub mod code_version {
@@ -127,34 +127,47 @@ pub fn cached_spectrum(
     Ok(Some(t.elapsed().as_secs_f64()))
 }
 
-/// Where the orientation repair's symmetry map of a mesh whose content hash is `content` lives
-/// in `dir`: `<stem>-<key>-mirror.json`, the key covering the content and the analyses' code.
-pub fn mirror_path(dir: &Path, stem: &str, content: u64) -> PathBuf {
-    let key = format!("{content:016x} mirror {}", code_version::ANALYSES);
-    keyed_path(dir, stem, &key, "-mirror.json")
+/// Where a self-map (the orientation repair's symmetry map, the turn) of a mesh whose content
+/// hash is `content` lives in `dir`: `<stem>-<key>-mirror.json` / `-turn.json`, the key covering
+/// the content and the analyses' code.
+pub fn self_map_path(dir: &Path, stem: &str, content: u64, kind: SelfMap) -> PathBuf {
+    let key = format!("{content:016x} {} {}", kind.name(), code_version::ANALYSES);
+    keyed_path(dir, stem, &key, &format!("-{}.json", kind.name()))
 }
 
-/// Gives `shape` the orientation repair's symmetry map from the cache folder `dir` when an
-/// earlier analysis left it there ([`store_mirror`]), so pairs in other processes share it as
-/// pairs of one process share the shape's. Returns whether it was there.
-pub fn load_mirror(shape: &Shape, dir: &Path, stem: &str, content: u64) -> Result<bool> {
-    let path = mirror_path(dir, stem, content);
-    if shape.mirror_symmetry().is_some() || !path.is_file() {
+/// Gives `shape` its self-map of that kind from the cache folder `dir` when an earlier analysis
+/// left it there ([`store_self_map`]), so pairs in other processes share it as pairs of one
+/// process share the shape's. Returns whether it was there.
+pub fn load_self_map(
+    shape: &Shape,
+    dir: &Path,
+    stem: &str,
+    content: u64,
+    kind: SelfMap,
+) -> Result<bool> {
+    let path = self_map_path(dir, stem, content, kind);
+    if shape.self_map(kind).is_some() || !path.is_file() {
         return Ok(false);
     }
     let bad =
         |m: String| Error::Invalid(format!("{}: {m} (delete it to recompute)", path.display()));
     let text = std::fs::read(&path).map_err(|e| bad(format!("cannot read ({e})")))?;
     let s = serde_json::from_slice(&text).map_err(|e| bad(e.to_string()))?;
-    shape.set_mirror_symmetry(s)?;
+    shape.set_self_map(kind, s)?;
     Ok(true)
 }
 
-/// Writes `shape`'s orientation-repair symmetry map into the cache folder `dir` (atomically)
-/// when it has one and the cache does not. Returns whether it wrote it.
-pub fn store_mirror(shape: &Shape, dir: &Path, stem: &str, content: u64) -> Result<bool> {
-    let path = mirror_path(dir, stem, content);
-    let Some(s) = shape.mirror_symmetry() else {
+/// Writes `shape`'s self-map of that kind into the cache folder `dir` (atomically) when it has
+/// one and the cache does not. Returns whether it wrote it.
+pub fn store_self_map(
+    shape: &Shape,
+    dir: &Path,
+    stem: &str,
+    content: u64,
+    kind: SelfMap,
+) -> Result<bool> {
+    let path = self_map_path(dir, stem, content, kind);
+    let Some(s) = shape.self_map(kind) else {
         return Ok(false);
     };
     if path.is_file() {
@@ -199,7 +212,7 @@ mod tests {
     }
 
     #[test]
-    fn a_mirror_symmetry_comes_back_from_the_cache_bit_for_bit() {
+    fn self_maps_come_back_from_the_cache_bit_for_bit_each_under_its_kind() {
         let dir = tempfile::tempdir().unwrap();
         let load = || Shape::load(Path::new("builtin:creature:24"), &Default::default()).unwrap();
         let (a, b) = (load(), load());
@@ -212,22 +225,32 @@ mod tests {
             measure: (0..n).map(|i| (i as f64).sqrt() * 1e-3).collect(),
             epsilon: 1.0 / 7.0,
         };
+        let (mirror, turn) = (SelfMap::Mirror, SelfMap::Turn);
         assert!(
-            !store_mirror(&a, dir.path(), "c", 7).unwrap(),
+            !store_self_map(&a, dir.path(), "c", 7, mirror).unwrap(),
             "nothing to store yet"
         );
-        a.set_mirror_symmetry(s.clone()).unwrap();
-        assert!(store_mirror(&a, dir.path(), "c", 7).unwrap());
+        a.set_self_map(mirror, s.clone()).unwrap();
+        assert!(store_self_map(&a, dir.path(), "c", 7, mirror).unwrap());
         assert!(
-            !load_mirror(&b, dir.path(), "c", 8).unwrap(),
+            !store_self_map(&a, dir.path(), "c", 7, turn).unwrap(),
+            "no turn to store"
+        );
+        assert!(
+            !load_self_map(&b, dir.path(), "c", 8, mirror).unwrap(),
             "another content's key"
         );
-        assert!(load_mirror(&b, dir.path(), "c", 7).unwrap());
-        assert_eq!(b.mirror_symmetry(), Some(&s));
+        assert!(
+            !load_self_map(&b, dir.path(), "c", 7, turn).unwrap(),
+            "another kind"
+        );
+        assert!(load_self_map(&b, dir.path(), "c", 7, mirror).unwrap());
+        assert_eq!(b.self_map(mirror), Some(&s));
+        assert_eq!(b.self_map(turn), None);
         let short = isoscope_analysis::SymmetryMap {
             map: vec![0; 3],
             ..s
         };
-        assert!(load().set_mirror_symmetry(short).is_err());
+        assert!(load().set_self_map(SelfMap::Turn, short).is_err());
     }
 }

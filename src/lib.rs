@@ -34,4 +34,4 @@ pub use isoscope_analysis::{
     SymmetryMap, SymmetryOptions, Unattended,
 };
 pub use multires::Multiresolution;
-pub use shape::{DEFAULT_K, Distances, MatrixStorage, Shape, spectrum_of};
+pub use shape::{DEFAULT_K, Distances, MatrixStorage, SelfMap, Shape, spectrum_of};

@@ -58,7 +58,30 @@ impl Distances {
     }
 }
 
-/// A mesh with its lazily computed distances, spectrum and symmetry map.
+/// The self-maps a correspondence computes for a shape on first need and shares between its
+/// pairs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SelfMap {
+    /// The symmetry map of the orientation repair (a reflection).
+    Mirror,
+    /// The turn of the correspondence's last step (a rotation that keeps the orientation).
+    Turn,
+}
+
+impl SelfMap {
+    /// Both kinds.
+    pub const ALL: [SelfMap; 2] = [SelfMap::Mirror, SelfMap::Turn];
+
+    /// Its name in file names and messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            SelfMap::Mirror => "mirror",
+            SelfMap::Turn => "turn",
+        }
+    }
+}
+
+/// A mesh with its lazily computed distances, spectrum and self-maps.
 #[derive(Debug)]
 pub struct Shape {
     /// A name for messages (the file path, or what the caller gave).
@@ -72,6 +95,7 @@ pub struct Shape {
     distances: OnceLock<Distances>,
     spectrum: Mutex<Option<Arc<Spectrum>>>,
     symmetry: OnceLock<SymmetryMap>,
+    turn: OnceLock<SymmetryMap>,
     coarse: Mutex<Option<Arc<crate::multires::Coarse>>>,
 }
 
@@ -93,6 +117,7 @@ impl Shape {
             distances: OnceLock::new(),
             spectrum: Mutex::new(None),
             symmetry: OnceLock::new(),
+            turn: OnceLock::new(),
             coarse: Mutex::new(None),
         }
     }
@@ -154,6 +179,7 @@ impl Shape {
             distances: OnceLock::new(),
             spectrum: Mutex::new(None),
             symmetry: OnceLock::new(),
+            turn: OnceLock::new(),
             coarse: Mutex::new(None),
         }
     }
@@ -214,25 +240,33 @@ impl Shape {
         Ok(c)
     }
 
-    /// Its symmetry map for the orientation repair, if a correspondence computed it (or it was
-    /// given).
-    pub fn mirror_symmetry(&self) -> Option<&SymmetryMap> {
-        self.symmetry.get()
+    /// Its self-map of that kind, if a correspondence computed it (or it was given).
+    pub fn self_map(&self, kind: SelfMap) -> Option<&SymmetryMap> {
+        self.cell(kind).get()
     }
 
-    /// Gives the shape its symmetry map for the orientation repair, computed elsewhere (checked:
-    /// one image per vertex, each a vertex); ignored when it already has one.
-    pub fn set_mirror_symmetry(&self, s: SymmetryMap) -> Result<()> {
+    /// Gives the shape its self-map of that kind, computed elsewhere (checked: one image per
+    /// vertex, each a vertex); ignored when it already has one.
+    pub fn set_self_map(&self, kind: SelfMap, s: SymmetryMap) -> Result<()> {
         let n = self.vertex_count();
         if s.map.len() != n || s.map.iter().any(|&v| v as usize >= n) {
             return Err(Error::Invalid(format!(
-                "{}: a symmetry map of {} images for a mesh of {n} vertices",
+                "{}: a {} map of {} images for a mesh of {n} vertices",
                 self.name,
+                kind.name(),
                 s.map.len()
             )));
         }
-        let _ = self.symmetry.set(s);
+        let _ = self.cell(kind).set(s);
         Ok(())
+    }
+
+    /// The cell holding its self-map of that kind.
+    fn cell(&self, kind: SelfMap) -> &OnceLock<SymmetryMap> {
+        match kind {
+            SelfMap::Mirror => &self.symmetry,
+            SelfMap::Turn => &self.turn,
+        }
     }
 
     /// The distances if known, without computing them.
@@ -302,6 +336,7 @@ impl Shape {
             area: self.area(),
             surface: Some(&self.mesh),
             symmetry: Some(&self.symmetry),
+            turn: Some(&self.turn),
         })
     }
 }

@@ -52,6 +52,13 @@
 //!    ([`crate::coverage`]), sharpened by a tethered local refinement, and the result is taken if
 //!    it covers at least [`crate::coverage::COVERAGE_GAIN`] more of Y, scores within
 //!    [`crate::coverage::COVERAGE_SLACK`] and keeps the orientation as the map did.
+//! 8. A map whose orientation is not consistent ([`crate::turn::SUSPECT_BELOW`]) may be a body
+//!    turned around — limbs on their twins and the front on the back, a rotation, which keeps
+//!    the orientation and distorts D_g about as little as the truth, and which the search finds
+//!    more easily. Y's own turn t_Y (its best self-map that keeps the orientation, computed once
+//!    per shape) gives the alternative t_Y∘π; sharpened, it replaces π where its score plus
+//!    [`ORIENTATION_WEIGHT`] times its indecision is lower (tuning half, FAUST tr_reg_018 →
+//!    019: 0.512 → 0.041 mean error, flips counted).
 //!
 //! [`Correspondence::stages`] has the wall time of each step.
 
@@ -77,7 +84,8 @@ use crate::refine::{
     Also, Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
 };
 use crate::stages::Stages;
-use crate::symmetry::{SymmetryMap, symmetry_checked};
+use crate::symmetry::{SymmetryMap, still_share, symmetry_checked, turn_checked};
+use crate::turn;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
 /// Weight of an orientation's indecision, 1 − |2f − 1| with f the fraction of X's area whose
@@ -115,6 +123,8 @@ pub struct Shape<'a> {
     /// ([`SearchOptions::for_mirror`]), filled on first need and reused by later pairs with this
     /// shape (None: computed each time it is needed).
     pub symmetry: Option<&'a OnceLock<SymmetryMap>>,
+    /// A cell for its turn ([`crate::turn`], step 8), as `symmetry` is for its symmetry map.
+    pub turn: Option<&'a OnceLock<SymmetryMap>>,
 }
 
 /// A map X → Y and its measures.
@@ -269,6 +279,7 @@ fn correspond_checked(
     let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
     let (surface_x, surface_y) = (x.surface, y.surface);
     let (cell_x, cell_y) = (x.symmetry, y.symmetry);
+    let turn_cell = y.turn;
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
     assert_eq!(
@@ -432,6 +443,51 @@ fn correspond_checked(
         );
         if taken { filled } else { map }
     })?;
+    // Step 8: a map not consistently oriented may be a body turned around; the map turned by
+    // Y's own turn (crate::turn), sharpened, is taken where it scores better with the
+    // orientation's indecision.
+    let suspect = orientation.as_ref().is_some_and(|o| {
+        let f = o.preserved(&map);
+        f.max(1.0 - f) < turn::SUSPECT_BELOW
+    });
+    if let (Some(mesh_y), true) = (surface_y, suspect) {
+        let turn_y = stages.step(control, "turn of Y", || {
+            let compute = || {
+                turn_checked(dy, y, Some(mesh_y), SearchOptions::for_turn(), &Unattended)
+                    .unwrap_or_else(|_| unreachable!("an unattended search is never cancelled"))
+            };
+            match turn_cell {
+                Some(c) => c.get_or_init(compute).clone(),
+                None => compute(),
+            }
+        })?;
+        let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&turn_y.map);
+        let still = still_share(dy, ny, &turn_y.map);
+        if turn::plausible(&turn_y, keeps, still) {
+            map = stages.step(control, "turned map", || {
+                let other = local.refine(turn::turned(&map, &turn_y.map), false);
+                let key = |m: &[u32]| {
+                    map_score((dx, nx, dy, ny), scored_balls, &pairs, m) + indecision(m)
+                };
+                let (was, now) = (key(&map), key(&other));
+                tracing::debug!(
+                    score = was,
+                    turned = now,
+                    preserved = orientation.as_ref().map(|o| o.preserved(&map)),
+                    turned_preserved = orientation.as_ref().map(|o| o.preserved(&other)),
+                    "turned map"
+                );
+                if now < was { other } else { map }
+            })?;
+        } else {
+            tracing::debug!(
+                distortion = turn_y.distortion,
+                keeps,
+                still,
+                "Y's turn implausible"
+            );
+        }
+    }
     let matched = match_eigenvectors(x, y, k0);
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;

@@ -28,6 +28,7 @@ mod refine;
 pub mod stable;
 mod stages;
 pub mod symmetry;
+mod turn;
 
 pub use ball_area::{BallAreas, BallWeights};
 pub use control::{Cancelled, Control, Unattended};

@@ -282,6 +282,15 @@ impl SearchOptions {
             ..Self::for_symmetry()
         }
     }
+
+    /// The turn of Y that the correspondence's step 8 tries its map with ([`crate::turn`]):
+    /// [`SearchOptions::for_mirror`]'s search preferring maps that keep the orientation.
+    pub fn for_turn() -> Self {
+        SearchOptions {
+            orientation: true,
+            ..Self::for_mirror()
+        }
+    }
 }
 
 /// Whole maps (the finalists) are scored on this many times `sample_pairs` vertex pairs: a sign
@@ -297,6 +306,11 @@ pub const MAP_SAMPLE_FACTOR: usize = 25;
 /// TOSCA, a quadruped turned head to tail 1.1–1.4 times on the cats.)
 pub const ORIENTATION_SLACK: f64 = 1.1;
 
+/// Scores this close count as equal in [`pick_oriented`] whatever the slack: an exactly symmetric
+/// shape (a procedural ellipsoid) has reflections and half-turns all at distortion ~1e-7, where a
+/// factor alone would leave no room.
+const TIE: f64 = 1e-6;
+
 /// Which maps have the orientation wanted (None: no preference).
 pub type Wanted<'a> = Option<&'a (dyn Fn(&[u32]) -> bool + Sync)>;
 
@@ -308,13 +322,14 @@ pub type Also<'a> = Option<&'a (dyn Fn(&[u32]) -> f64 + Sync)>;
 pub type Scored<T> = (f64, bool, T);
 
 /// Of `(score, wanted, item)` triples, the best-scoring one with the orientation wanted where
-/// its score is within [`ORIENTATION_SLACK`] of the best overall, else the best overall.
+/// its score is within [`ORIENTATION_SLACK`] of the best overall (or [`TIE`] of it), else the
+/// best overall.
 pub fn pick_oriented<T>(items: Vec<Scored<T>>) -> Option<(f64, T)> {
     let best = items.iter().map(|i| i.0).min_by(f64::total_cmp)?;
     let kept = items
         .iter()
         .enumerate()
-        .filter(|(_, i)| i.1 && i.0 <= ORIENTATION_SLACK * best)
+        .filter(|(_, i)| i.1 && i.0 <= ORIENTATION_SLACK * best + TIE)
         .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
         .map(|(k, _)| k);
     let index = kept.unwrap_or_else(|| {

@@ -69,7 +69,7 @@ use crate::nearest::{nearest_dense, nearest_under_patterns};
 use crate::options::SymmetryOptions;
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, SearchOptions, Wanted, pick_oriented, refine_candidates,
+    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, pick_oriented, refine_candidates,
     refine_sample,
 };
 use crate::stages::Stages;
@@ -134,6 +134,14 @@ fn still_fraction(
     still as f64 / count.max(1) as f64
 }
 
+/// The fraction of the vertices a self-map of the n × n distance matrix `d` leaves (nearly) in
+/// place (moved by less than [`STILL_DISTANCE`] × the mean distance, on a sample of pairs).
+pub(crate) fn still_share(d: &[f32], n: usize, map: &[u32]) -> f64 {
+    let pairs = sample_pairs(n, 400);
+    let mean = pairs.iter().map(|&(p, q)| d[p * n + q] as f64).sum::<f64>() / pairs.len() as f64;
+    still_fraction(d, n, moves(map), mean)
+}
+
 /// The moves (p, map[p]) of every vertex.
 fn moves(map: &[u32]) -> impl ExactSizeIterator<Item = (usize, usize)> + '_ {
     map.iter().enumerate().map(|(p, &s)| (p, s as usize))
@@ -195,11 +203,41 @@ pub(crate) fn symmetry_checked(
     options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
+    self_map_checked(d, spectrum, surface, options, true, control)
+}
+
+/// The shape's best self-map other than the identity that *keeps* its orientation — a rotation,
+/// such as a human body turned around (limbs on their twins, front to back) — by the symmetry
+/// search with the orientation preference reversed ([`SearchOptions::orientation`] must be on
+/// and the mesh given, else it is the plain symmetry search).
+pub(crate) fn turn_checked(
+    d: &[f32],
+    spectrum: &Spectrum,
+    surface: Option<&TriMesh>,
+    options: SearchOptions,
+    control: &dyn Control,
+) -> Result<SymmetryMap, Cancelled> {
+    self_map_checked(d, spectrum, surface, options, false, control)
+}
+
+/// The symmetry search, preferring maps that reverse the orientation (`reversal`) or keep it.
+fn self_map_checked(
+    d: &[f32],
+    spectrum: &Spectrum,
+    surface: Option<&TriMesh>,
+    options: SearchOptions,
+    reversal: bool,
+    control: &dyn Control,
+) -> Result<SymmetryMap, Cancelled> {
     let n = spectrum.n;
     let orientation = surface
         .filter(|_| options.orientation)
         .map(|s| Orientation::new(s, s));
-    let reverses = |map: &[u32]| orientation.as_ref().is_none_or(|o| o.reverses(map));
+    let reverses = |map: &[u32]| {
+        orientation
+            .as_ref()
+            .is_none_or(|o| o.reverses(map) == reversal)
+    };
     let wanted: Wanted<'_> = match orientation {
         Some(_) => Some(&reverses),
         None => None,
@@ -243,7 +281,14 @@ pub(crate) fn symmetry_checked(
     for search in searches {
         tracing::debug!(k0 = search.k, partial = search.partial, "symmetry search");
         results.push(stages.step(control, "symmetry search", || {
-            sign_search(d, spectrum, options, search, (wanted, extra, balls))
+            sign_search(
+                d,
+                spectrum,
+                options,
+                search,
+                (wanted, extra, balls),
+                !reversal,
+            )
         })?);
     }
     for r in &results {
@@ -257,11 +302,12 @@ pub(crate) fn symmetry_checked(
             r.0 + INJECTIVITY_WEIGHT * (1.0 - distinct_fraction(&r.2))
         }
     };
-    let (_, (_, signs, map)) = pick_oriented(
+    let (_, (_, signs, map)) = pick(
         results
             .into_iter()
             .map(|r| (choose(&r), reverses(&r.2), r))
             .collect(),
+        !reversal,
     )
     .expect("at least the main search");
     // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
@@ -296,6 +342,19 @@ pub(crate) fn symmetry_checked(
     })
 }
 
+/// [`pick_oriented`], or with `strict` the best of the items with the orientation wanted
+/// whatever their score (the best overall where none has it).
+fn pick<T>(items: Vec<Scored<T>>, strict: bool) -> Option<(f64, T)> {
+    if !strict || !items.iter().any(|i| i.1) {
+        return pick_oriented(items);
+    }
+    items
+        .into_iter()
+        .filter(|i| i.1)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(s, _, t)| (s, t))
+}
+
 /// One sign search's patterns and where their refinement starts.
 #[derive(Debug, Clone, Copy)]
 struct Search {
@@ -317,6 +376,7 @@ fn sign_search(
     options: SearchOptions,
     search: Search,
     (wanted, extra, balls): (Wanted<'_>, Extra<'_>, Option<(&BallAreas, f64)>),
+    strict: bool,
 ) -> (f64, Vec<f64>, Vec<u32>) {
     let (k0, free_count) = (search.k, search.free);
     let n = spectrum.n;
@@ -422,6 +482,6 @@ fn sign_search(
             "finalist"
         );
     }
-    let (score, (signs, map)) = pick_oriented(finished).expect("at least one sign pattern");
+    let (score, (signs, map)) = pick(finished, strict).expect("at least one sign pattern");
     (score, signs, map)
 }

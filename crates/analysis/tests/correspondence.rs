@@ -26,6 +26,7 @@ fn shape<'a>(d: &'a [f32], s: &'a Spectrum, mesh: &'a TriMesh) -> Shape<'a> {
         area: mesh.total_area(),
         surface: Some(mesh),
         symmetry: None,
+        turn: None,
     }
 }
 

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use isoscope::{Shape, Truth, Unattended};
+use isoscope::{SelfMap, Shape, Truth, Unattended};
 use isoscope_mesh::RepairOptions;
 use isoscope_mesh::io::read_ids;
 use serde::{Deserialize, Serialize};
@@ -125,8 +125,8 @@ impl Job {
         self.pair_with(a, b, &x, &y)
     }
 
-    /// The correspondence `a` → `b` of shapes already loaded, evaluated. The orientation
-    /// repair's symmetry maps are shared through the cache folder: read from it when an earlier
+    /// The correspondence `a` → `b` of shapes already loaded, evaluated. The self-maps (the
+    /// orientation repair's symmetry maps, the turns) are shared through the cache folder: read from it when an earlier
     /// pair left them, written there when this pair computed them.
     pub fn pair_with(&self, a: &str, b: &str, lx: &Loaded, ly: &Loaded) -> Result<Row> {
         let t = Instant::now();
@@ -134,12 +134,16 @@ impl Job {
         let k = self.k.min(x.vertex_count()).min(y.vertex_count());
         let shapes = [(a, lx), (b, ly)];
         for (name, l) in shapes {
-            isoscope::cache::load_mirror(&l.shape, &self.cache, name, l.content)?;
+            for kind in SelfMap::ALL {
+                isoscope::cache::load_self_map(&l.shape, &self.cache, name, l.content, kind)?;
+            }
         }
         let (c, multires) =
             isoscope::correspond_detailed(x, y, k, self.options.correspond, &Unattended)?;
         for (name, l) in shapes {
-            isoscope::cache::store_mirror(&l.shape, &self.cache, name, l.content)?;
+            for kind in SelfMap::ALL {
+                isoscope::cache::store_self_map(&l.shape, &self.cache, name, l.content, kind)?;
+            }
         }
         let truth = self.truth(a, b, x, y)?;
         // Stable regions validated against the truth on full matrices only (the validation
