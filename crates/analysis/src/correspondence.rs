@@ -30,10 +30,13 @@
 //!    local geometry too: FAUST tr_reg_002 → 003 0.097 → 0.018 mean error, TOSCA cat1 → cat5
 //!    0.117 → 0.064), then correct each by geodesic distances to anchors
 //!    ([`crate::distance_refine`]). With [`SearchOptions::coarse_search`], steps 2–4 run again
-//!    on fewer eigenvectors and its finalists join. The finalist with the best score plus
-//!    [`ORIENTATION_WEIGHT`] times its orientation's indecision wins: a body turned around
-//!    (limbs on their twins, torso back to front) distorts D_g as little as the truth, but its
-//!    triangles' images are not consistently oriented. Orientation otherwise plays no part in
+//!    on fewer eigenvectors and its finalists join. With the meshes, each finalist is sharpened
+//!    locally and joined by its twin turned by Y's own turn t_Y where one is found
+//!    ([`crate::turn`]: a body turned around — limbs on their twins, torso back to front — is
+//!    t_Y∘π for the right π, and the search finds it more easily than π; tuning half, FAUST 96
+//!    pairs: 10 flips → 7). The finalist with the best score plus [`ORIENTATION_WEIGHT`] times
+//!    its orientation's indecision wins: a body turned around distorts D_g as little as the
+//!    truth, but its triangles' images are less consistently oriented. Orientation otherwise plays no part in
 //!    the search: D_g decides the map up to its mirror image, step 5 decides the mirror.
 //! 5. A shape's intrinsic symmetry makes a map and its mirror image equally good to D_g, and
 //!    the refinements settle as readily on maps mirrored in part (arms on their twins, legs
@@ -52,13 +55,6 @@
 //!    ([`crate::coverage`]), sharpened by a tethered local refinement, and the result is taken if
 //!    it covers at least [`crate::coverage::COVERAGE_GAIN`] more of Y, scores within
 //!    [`crate::coverage::COVERAGE_SLACK`] and keeps the orientation as the map did.
-//! 8. A map whose orientation is not consistent ([`crate::turn::SUSPECT_BELOW`]) may be a body
-//!    turned around — limbs on their twins and the front on the back, a rotation, which keeps
-//!    the orientation and distorts D_g about as little as the truth, and which the search finds
-//!    more easily. Y's own turn t_Y (its best self-map that keeps the orientation, computed once
-//!    per shape) gives the alternative t_Y∘π; sharpened, it replaces π where its score plus
-//!    [`ORIENTATION_WEIGHT`] times its indecision is lower (tuning half, FAUST tr_reg_018 →
-//!    019: 0.512 → 0.041 mean error, flips counted).
 //!
 //! [`Correspondence::stages`] has the wall time of each step.
 
@@ -335,17 +331,56 @@ fn correspond_checked(
     let local = stages.step(control, "local neighbourhoods", || {
         LocalRefiner::new((dx, nx), (dy, ny), options.local)
     })?;
+    // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
+    // competes beside it.
+    let turn_y = match (surface_y, sharpen) {
+        (Some(mesh_y), true) => {
+            let t = stages.step(control, "turn of Y", || {
+                in_cell(turn_cell, || {
+                    turn_checked(dy, y, Some(mesh_y), SearchOptions::for_turn(), &Unattended)
+                })
+            })?;
+            let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&t.map);
+            let still = still_share(dy, ny, &t.map);
+            let plausible = turn::plausible(&t, keeps, still);
+            tracing::debug!(
+                distortion = t.distortion,
+                keeps,
+                still,
+                plausible,
+                "Y's turn"
+            );
+            plausible.then_some(t)
+        }
+        _ => None,
+    };
     let finished: Vec<(f64, Vec<u32>)> = stages.step(control, "finalists sharpened", || {
         finished
             .into_iter()
-            .map(|(score, _, map)| {
+            .flat_map(|(score, _, map)| {
                 if !sharpen {
-                    return (score + indecision(&map), map);
+                    return vec![(score + indecision(&map), map)];
                 }
                 let map = local.refine(map, false);
-                let sharpened = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map);
-                tracing::debug!(score, sharpened, indecision = indecision(&map), "finalist");
-                (sharpened + indecision(&map), map)
+                let turned = turn_y
+                    .as_ref()
+                    .map(|t| local.refine(turn::turned(&map, &t.map), false));
+                std::iter::once(map)
+                    .chain(turned)
+                    .enumerate()
+                    .map(|(i, map)| {
+                        let sharpened = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map);
+                        let turned = i > 0;
+                        tracing::debug!(
+                            score,
+                            sharpened,
+                            turned,
+                            indecision = indecision(&map),
+                            "finalist"
+                        );
+                        (sharpened + indecision(&map), map)
+                    })
+                    .collect()
             })
             .collect()
     })?;
@@ -369,15 +404,10 @@ fn correspond_checked(
                 let reverses = mesh.is_some_and(|m| Orientation::new(m, m).reverses(&s.map));
                 mirror::plausible(s.distortion, &s.map, reverses)
             };
-            let symmetry_of = |d: &[f32], s: &Spectrum, mesh, cell: Option<&OnceLock<_>>| {
-                let compute = || {
+            let symmetry_of = |d: &[f32], s: &Spectrum, mesh, cell| {
+                in_cell(cell, || {
                     symmetry_checked(d, s, mesh, SearchOptions::for_mirror(), &Unattended)
-                        .unwrap_or_else(|_| unreachable!("an unattended search is never cancelled"))
-                };
-                match cell {
-                    Some(c) => c.get_or_init(compute).clone(),
-                    None => compute(),
-                }
+                })
             };
             let sym_y = stages.step(control, "symmetry of Y", || {
                 symmetry_of(dy, y, surface_y, cell_y)
@@ -443,51 +473,6 @@ fn correspond_checked(
         );
         if taken { filled } else { map }
     })?;
-    // Step 8: a map not consistently oriented may be a body turned around; the map turned by
-    // Y's own turn (crate::turn), sharpened, is taken where it scores better with the
-    // orientation's indecision.
-    let suspect = orientation.as_ref().is_some_and(|o| {
-        let f = o.preserved(&map);
-        f.max(1.0 - f) < turn::SUSPECT_BELOW
-    });
-    if let (Some(mesh_y), true) = (surface_y, suspect) {
-        let turn_y = stages.step(control, "turn of Y", || {
-            let compute = || {
-                turn_checked(dy, y, Some(mesh_y), SearchOptions::for_turn(), &Unattended)
-                    .unwrap_or_else(|_| unreachable!("an unattended search is never cancelled"))
-            };
-            match turn_cell {
-                Some(c) => c.get_or_init(compute).clone(),
-                None => compute(),
-            }
-        })?;
-        let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&turn_y.map);
-        let still = still_share(dy, ny, &turn_y.map);
-        if turn::plausible(&turn_y, keeps, still) {
-            map = stages.step(control, "turned map", || {
-                let other = local.refine(turn::turned(&map, &turn_y.map), false);
-                let key = |m: &[u32]| {
-                    map_score((dx, nx, dy, ny), scored_balls, &pairs, m) + indecision(m)
-                };
-                let (was, now) = (key(&map), key(&other));
-                tracing::debug!(
-                    score = was,
-                    turned = now,
-                    preserved = orientation.as_ref().map(|o| o.preserved(&map)),
-                    turned_preserved = orientation.as_ref().map(|o| o.preserved(&other)),
-                    "turned map"
-                );
-                if now < was { other } else { map }
-            })?;
-        } else {
-            tracing::debug!(
-                distortion = turn_y.distortion,
-                keeps,
-                still,
-                "Y's turn implausible"
-            );
-        }
-    }
     let matched = match_eigenvectors(x, y, k0);
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;
@@ -525,6 +510,20 @@ fn correspond_checked(
         mirrored_patches,
         stages,
     })
+}
+
+/// A shape's self-map from its cell (None: no cell), computed there on first need by an
+/// unattended search.
+fn in_cell(
+    cell: Option<&OnceLock<SymmetryMap>>,
+    search: impl FnOnce() -> Result<SymmetryMap, Cancelled>,
+) -> SymmetryMap {
+    let compute =
+        || search().unwrap_or_else(|_| unreachable!("an unattended search is never cancelled"));
+    match cell {
+        Some(c) => c.get_or_init(compute).clone(),
+        None => compute(),
+    }
 }
 
 /// The two shapes' ball areas ([`crate::ball_area`]) and the weight of their mismatch in a score.

@@ -50,7 +50,9 @@
 //!    distorted one that keeps the orientation (a map collapsed towards the identity, or a
 //!    fold) while within `crate::refine::ORIENTATION_SLACK` of its score (also between the
 //!    two searches). Shapes whose symmetry is a rotation (orientation-preserving) should be
-//!    searched with `orientation: false`.
+//!    searched with `orientation: false`. The correspondence's turn of Y ([`crate::turn`]) is
+//!    this search with the preference reversed: the best map that *keeps* the orientation wins
+//!    whatever its score (`turn_checked`).
 //! 6. The winner is sharpened locally by distances to each vertex's nearest anchors, as the
 //!    correspondence is (`crate::local_refine`; a local search, so a part left in place stays
 //!    in place — unlike the global refinement by distances, which is not used here).
@@ -233,13 +235,14 @@ fn self_map_checked(
     let orientation = surface
         .filter(|_| options.orientation)
         .map(|s| Orientation::new(s, s));
-    let reverses = |map: &[u32]| {
+    // Whether a map has the orientation wanted (reversed for a reflection, kept for a turn).
+    let oriented = |map: &[u32]| {
         orientation
             .as_ref()
             .is_none_or(|o| o.reverses(map) == reversal)
     };
     let wanted: Wanted<'_> = match orientation {
-        Some(_) => Some(&reverses),
+        Some(_) => Some(&oriented),
         None => None,
     };
     assert_eq!(d.len(), n * n, "distance matrix and spectrum disagree");
@@ -305,7 +308,7 @@ fn self_map_checked(
     let (_, (_, signs, map)) = pick(
         results
             .into_iter()
-            .map(|r| (choose(&r), reverses(&r.2), r))
+            .map(|r| (choose(&r), oriented(&r.2), r))
             .collect(),
         !reversal,
     )

@@ -3,16 +3,11 @@
 //! it), and between two poses of different people it distorts D_g about as little as the truth.
 //! The search finds such maps more easily than the truth; given Y's own turn t_Y — its best
 //! self-map other than the identity that keeps the orientation ([`crate::symmetry`]'s search with
-//! the preference reversed) — the alternative t_Y∘π is as easy to score as π.
+//! the preference reversed) — each finalist π of the correspondence has its turned twin t_Y∘π,
+//! scored beside it.
 
 use crate::mirror::MIN_DISTINCT;
 use crate::symmetry::{MAX_STILL_FRACTION, SymmetryMap, distinct_fraction};
-
-/// Only a map whose orientation is this consistent or less — max(f, 1 − f) below it, f the
-/// fraction of X's area whose orientation it keeps — is tried turned around. Tuning half, FAUST:
-/// the turned-around maps kept 0.70–0.84 of it (BCICP tr_reg_018 → 019: 0.765), the right maps
-/// 0.88–0.99, 25 of 28 above 0.9; the turn's search (about 1.4 s a shape) is spared the others.
-pub const SUSPECT_BELOW: f64 = 0.9;
 
 /// A turn found for Y is used only if it distorts D_g at most this much (relative to the mean
 /// distance): a quadruped's head-to-tail turn distorts far more and is never a candidate.
