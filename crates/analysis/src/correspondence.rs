@@ -34,10 +34,11 @@
 //!    locally and joined by its twin turned by Y's own turn t_Y where one is found
 //!    ([`crate::turn`]: a body turned around — limbs on their twins, torso back to front — is
 //!    t_Y∘π for the right π, and the search finds it more easily than π; tuning half, FAUST 96
-//!    pairs: 10 flips → 7). The finalist with the best score plus [`ORIENTATION_WEIGHT`] times
+//!    pairs: 11 flips → 8). The finalist with the best score plus [`ORIENTATION_WEIGHT`] times
 //!    its orientation's indecision wins: a body turned around distorts D_g as little as the
-//!    truth, but its triangles' images are less consistently oriented. Orientation otherwise plays no part in
-//!    the search: D_g decides the map up to its mirror image, step 5 decides the mirror.
+//!    truth, but its triangles' images are less consistently oriented. Orientation otherwise
+//!    plays no part in the search: D_g decides the map up to its mirror image, step 5 decides
+//!    the mirror.
 //! 5. A shape's intrinsic symmetry makes a map and its mirror image equally good to D_g, and
 //!    the refinements settle as readily on maps mirrored in part (arms on their twins, legs
 //!    right). Given the two meshes ([`Shape::surface`]), the patches of the map whose images
@@ -119,7 +120,7 @@ pub struct Shape<'a> {
     /// ([`SearchOptions::for_mirror`]), filled on first need and reused by later pairs with this
     /// shape (None: computed each time it is needed).
     pub symmetry: Option<&'a OnceLock<SymmetryMap>>,
-    /// A cell for its turn ([`crate::turn`], step 8), as `symmetry` is for its symmetry map.
+    /// A cell for its turn ([`crate::turn`], step 4), as `symmetry` is for its symmetry map.
     pub turn: Option<&'a OnceLock<SymmetryMap>>,
 }
 

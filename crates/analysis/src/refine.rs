@@ -198,7 +198,7 @@ pub struct SearchOptions {
     /// ([`crate::distance_refine`]); symmetry maps do without it (see `symmetry.rs`).
     pub distances: DistanceRefineOptions,
     /// Correspondence only: the parts of Y it leaves uncovered filled where X's vertices fit
-    /// there better ([`crate::coverage`], step 8 of `crate::correspondence`).
+    /// there better ([`crate::coverage`], step 7 of `crate::correspondence`).
     pub coverage: CoverageOptions,
     /// The last step of both: local refinement by distances to each vertex's nearest anchors
     /// (`crate::local_refine`).
@@ -283,7 +283,7 @@ impl SearchOptions {
         }
     }
 
-    /// The turn of Y that the correspondence's step 8 tries its map with ([`crate::turn`]):
+    /// Y's turn, each correspondence finalist turned by it joining the finalists ([`crate::turn`]):
     /// [`SearchOptions::for_mirror`]'s search preferring maps that keep the orientation.
     pub fn for_turn() -> Self {
         SearchOptions {
