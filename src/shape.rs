@@ -64,7 +64,8 @@ impl Distances {
 pub enum SelfMap {
     /// The symmetry map of the orientation repair (a reflection).
     Mirror,
-    /// The turn of the correspondence's last step (a rotation that keeps the orientation).
+    /// The turn whose composition with each finalist of a correspondence joins the finalists (a
+    /// rotation that keeps the orientation).
     Turn,
 }
 

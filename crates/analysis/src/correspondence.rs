@@ -371,15 +371,9 @@ fn correspond_checked(
                     .enumerate()
                     .map(|(i, map)| {
                         let sharpened = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map);
-                        let turned = i > 0;
-                        tracing::debug!(
-                            score,
-                            sharpened,
-                            turned,
-                            indecision = indecision(&map),
-                            "finalist"
-                        );
-                        (sharpened + indecision(&map), map)
+                        let (turned, undecided) = (i > 0, indecision(&map));
+                        tracing::debug!(score, sharpened, turned, undecided, "finalist");
+                        (sharpened + undecided, map)
                     })
                     .collect()
             })

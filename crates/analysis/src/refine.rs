@@ -322,14 +322,16 @@ pub type Also<'a> = Option<&'a (dyn Fn(&[u32]) -> f64 + Sync)>;
 pub type Scored<T> = (f64, bool, T);
 
 /// Of `(score, wanted, item)` triples, the best-scoring one with the orientation wanted where
-/// its score is within [`ORIENTATION_SLACK`] of the best overall (or [`TIE`] of it), else the
-/// best overall.
-pub fn pick_oriented<T>(items: Vec<Scored<T>>) -> Option<(f64, T)> {
+/// its score is within `slack` times the best overall (or [`TIE`] of it; `None`: whatever its
+/// score), else the best overall. Symmetry maps take [`ORIENTATION_SLACK`]; a turn, which must
+/// keep the orientation, `None`.
+pub fn pick_oriented<T>(items: Vec<Scored<T>>, slack: Option<f64>) -> Option<(f64, T)> {
     let best = items.iter().map(|i| i.0).min_by(f64::total_cmp)?;
+    let within = |score: f64| slack.is_none_or(|s| score <= s * best + TIE);
     let kept = items
         .iter()
         .enumerate()
-        .filter(|(_, i)| i.1 && i.0 <= ORIENTATION_SLACK * best + TIE)
+        .filter(|(_, i)| i.1 && within(i.0))
         .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
         .map(|(k, _)| k);
     let index = kept.unwrap_or_else(|| {

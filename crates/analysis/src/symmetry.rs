@@ -71,8 +71,8 @@ use crate::nearest::{nearest_dense, nearest_under_patterns};
 use crate::options::SymmetryOptions;
 use crate::orientation::Orientation;
 use crate::refine::{
-    Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, Wanted, pick_oriented, refine_candidates,
-    refine_sample,
+    Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, SearchOptions, Wanted, pick_oriented,
+    refine_candidates, refine_sample,
 };
 use crate::stages::Stages;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
@@ -245,6 +245,8 @@ fn self_map_checked(
         Some(_) => Some(&oriented),
         None => None,
     };
+    // A reflection wins within the slack; a turn must keep the orientation whatever its score.
+    let slack = reversal.then_some(ORIENTATION_SLACK);
     assert_eq!(d.len(), n * n, "distance matrix and spectrum disagree");
     // Local geometry (crate::ball_area) where the mesh gives the vertex areas and the scale.
     let balls = surface
@@ -284,14 +286,7 @@ fn self_map_checked(
     for search in searches {
         tracing::debug!(k0 = search.k, partial = search.partial, "symmetry search");
         results.push(stages.step(control, "symmetry search", || {
-            sign_search(
-                d,
-                spectrum,
-                options,
-                search,
-                (wanted, extra, balls),
-                !reversal,
-            )
+            sign_search(d, spectrum, options, search, (wanted, extra, balls), slack)
         })?);
     }
     for r in &results {
@@ -305,12 +300,12 @@ fn self_map_checked(
             r.0 + INJECTIVITY_WEIGHT * (1.0 - distinct_fraction(&r.2))
         }
     };
-    let (_, (_, signs, map)) = pick(
+    let (_, (_, signs, map)) = pick_oriented(
         results
             .into_iter()
             .map(|r| (choose(&r), oriented(&r.2), r))
             .collect(),
-        !reversal,
+        slack,
     )
     .expect("at least the main search");
     // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
@@ -345,19 +340,6 @@ fn self_map_checked(
     })
 }
 
-/// [`pick_oriented`], or with `strict` the best of the items with the orientation wanted
-/// whatever their score (the best overall where none has it).
-fn pick<T>(items: Vec<Scored<T>>, strict: bool) -> Option<(f64, T)> {
-    if !strict || !items.iter().any(|i| i.1) {
-        return pick_oriented(items);
-    }
-    items
-        .into_iter()
-        .filter(|i| i.1)
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(s, _, t)| (s, t))
-}
-
 /// One sign search's patterns and where their refinement starts.
 #[derive(Debug, Clone, Copy)]
 struct Search {
@@ -379,7 +361,7 @@ fn sign_search(
     options: SearchOptions,
     search: Search,
     (wanted, extra, balls): (Wanted<'_>, Extra<'_>, Option<(&BallAreas, f64)>),
-    strict: bool,
+    slack: Option<f64>,
 ) -> (f64, Vec<f64>, Vec<u32>) {
     let (k0, free_count) = (search.k, search.free);
     let n = spectrum.n;
@@ -485,6 +467,6 @@ fn sign_search(
             "finalist"
         );
     }
-    let (score, (signs, map)) = pick(finished, strict).expect("at least one sign pattern");
+    let (score, (signs, map)) = pick_oriented(finished, slack).expect("at least one sign pattern");
     (score, signs, map)
 }

@@ -126,8 +126,8 @@ impl Job {
     }
 
     /// The correspondence `a` → `b` of shapes already loaded, evaluated. The self-maps (the
-    /// orientation repair's symmetry maps, the turns) are shared through the cache folder: read from it when an earlier
-    /// pair left them, written there when this pair computed them.
+    /// orientation repair's symmetry maps, the turns) are shared through the cache folder: read
+    /// from it when an earlier pair left them, written there when this pair computed them.
     pub fn pair_with(&self, a: &str, b: &str, lx: &Loaded, ly: &Loaded) -> Result<Row> {
         let t = Instant::now();
         let (x, y) = (&lx.shape, &ly.shape);
