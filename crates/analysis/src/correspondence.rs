@@ -43,8 +43,8 @@
 //!    the refinements settle as readily on maps mirrored in part (arms on their twins, legs
 //!    right). Given the two meshes ([`Shape::surface`]), the patches of the map whose images
 //!    reverse the orientation are carried over by Y's own symmetry map ([`crate::mirror`],
-//!    Y's symmetry from [`symmetry_map`] with [`SearchOptions::for_mirror`], computed only when a
-//!    patch is reversed). The decision is the orientation's alone: no distortion test follows,
+//!    Y's symmetry from [`symmetry_map`] with [`SearchOptions::for_mirror`], found in step 4's
+//!    search for Y's turn: the two searches score the same sign patterns). The decision is the orientation's alone: no distortion test follows,
 //!    since where two poses are not isometric the mirror image can distort less than the truth.
 //!    Without meshes, which of the two comes out is not defined (evaluation forgives the flip
 //!    and counts it).
@@ -81,7 +81,9 @@ use crate::refine::{
     Also, Extra, MAP_SAMPLE_FACTOR, Scored, SearchOptions, refine_candidates, refine_map,
 };
 use crate::stages::Stages;
-use crate::symmetry::{SymmetryMap, still_share, symmetry_checked, turn_checked};
+use crate::symmetry::{
+    SymmetryMap, mirror_and_turn_checked, still_share, symmetry_checked, turn_checked,
+};
 use crate::turn;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
@@ -275,7 +277,9 @@ fn correspond_checked(
     let extras = (balls.0.weighted(beta), balls.1.weighted(beta));
     let extra: Extra<'_> = (beta > 0.0).then_some((&extras.0, &extras.1));
     let (surface_x, surface_y) = (x.surface, y.surface);
-    let (cell_x, cell_y) = (x.symmetry, y.symmetry);
+    // Y's symmetry, where no cell is given, kept here once found (with its turn, step 4).
+    let own_y = OnceLock::new();
+    let (cell_x, cell_y) = (x.symmetry, Some(y.symmetry.unwrap_or(&own_y)));
     let turn_cell = y.turn;
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
@@ -336,9 +340,18 @@ fn correspond_checked(
     // competes beside it.
     let turn_y = match (surface_y, sharpen) {
         (Some(mesh_y), true) => {
-            let t = stages.step(control, "turn of Y", || {
-                in_cell(turn_cell, || {
-                    turn_checked(dy, y, Some(mesh_y), SearchOptions::for_turn(), &Unattended)
+            // Found with Y's symmetry (step 5) in one search where that is not known yet.
+            let t = stages.step(control, "self-maps of Y", || {
+                in_cell(turn_cell, || match cell_y.filter(|c| c.get().is_none()) {
+                    Some(c) => mirror_and_turn_checked(dy, y, Some(mesh_y), &Unattended).map(
+                        |(mirror, turn)| {
+                            let _ = c.set(mirror);
+                            turn
+                        },
+                    ),
+                    None => {
+                        turn_checked(dy, y, Some(mesh_y), SearchOptions::for_turn(), &Unattended)
+                    }
                 })
             })?;
             let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&t.map);

@@ -321,6 +321,13 @@ pub type Also<'a> = Option<&'a (dyn Fn(&[u32]) -> f64 + Sync)>;
 /// A scored item: (score, whether it has the orientation wanted, the item).
 pub type Scored<T> = (f64, bool, T);
 
+/// A refined sign pattern: scored (signs, map).
+pub type Finalist = Scored<(Vec<f64>, Vec<u32>)>;
+
+/// A candidate looked at in [`refine_candidates_each`]: (score, whether it has each
+/// preference's orientation, signs, map).
+type Looked = (f64, Vec<bool>, Vec<f64>, Vec<u32>);
+
 /// Of `(score, wanted, item)` triples, the best-scoring one with the orientation wanted where
 /// its score is within `slack` times the best overall (or [`TIE`] of it; `None`: whatever its
 /// score), else the best overall. Symmetry maps take [`ORIENTATION_SLACK`]; a turn, which must
@@ -362,33 +369,115 @@ pub fn refine_candidates(
     finish: impl Fn(Vec<u32>) -> Vec<u32>,
     score: impl Fn(&[u32]) -> f64,
     (wanted, extra, involution, also): (Wanted<'_>, Extra<'_>, bool, Also<'_>),
-) -> Vec<Scored<(Vec<f64>, Vec<u32>)>> {
-    let has = |map: &[u32]| wanted.is_none_or(|w| w(map));
-    let mut looked: Vec<(f64, bool, Vec<f64>, Vec<u32>)> = patterns
+) -> Vec<Finalist> {
+    let mut each = refine_candidates_each(
+        x,
+        y,
+        patterns,
+        first,
+        (k0, rounds, finalists),
+        finish,
+        score,
+        (&[wanted], extra, involution, also),
+    );
+    each.pop().expect("one preference")
+}
+
+/// [`refine_candidates`] for several orientation preferences at once (the mirror and the turn of
+/// one shape): the candidates are looked at once, each preference picks its finalists among
+/// them, and a finalist two preferences share is refined once. One list per preference, each as
+/// [`refine_candidates`] would return it.
+#[allow(clippy::too_many_arguments)]
+pub fn refine_candidates_each(
+    x: &Spectrum,
+    y: &Spectrum,
+    patterns: impl IntoIterator<Item = Vec<f64>>,
+    first: impl Fn(&[f64]) -> Vec<u32>,
+    (k0, rounds, finalists): (usize, usize, usize),
+    finish: impl Fn(Vec<u32>) -> Vec<u32>,
+    score: impl Fn(&[u32]) -> f64,
+    (wanted, extra, involution, also): (&[Wanted<'_>], Extra<'_>, bool, Also<'_>),
+) -> Vec<Vec<Finalist>> {
+    let has = |w: Wanted<'_>, map: &[u32]| w.is_none_or(|w| w(map));
+    let mut looked: Vec<Looked> = patterns
         .into_iter()
         .map(|signs| {
             let map = refine_map_to(x, y, first(&signs), (k0, k0), 1, extra, involution);
-            (score(&map), has(&map), signs, map)
+            let flags = wanted.iter().map(|&w| has(w, &map)).collect();
+            (score(&map), flags, signs, map)
         })
         .collect();
     looked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let also_best = also.and_then(|also| {
+        let key = |l: &Looked| l.0 + also(&l.3);
+        (0..looked.len()).min_by(|&a, &b| key(&looked[a]).total_cmp(&key(&looked[b])))
+    });
+    let takes: Vec<Vec<bool>> = (0..wanted.len())
+        .map(|w| {
+            let flags: Vec<bool> = looked.iter().map(|l| l.1[w]).collect();
+            let mut take = finalists_taken(&flags, finalists);
+            if let Some(best) = also_best {
+                take[best] = true;
+            }
+            take
+        })
+        .collect();
+    // Each finalist any preference took, refined to the end once: (score, map).
+    let done: Vec<Option<(f64, Vec<u32>)>> = looked
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            takes.iter().any(|t| t[i]).then(|| {
+                let map = refine_map_to(
+                    x,
+                    y,
+                    l.3.clone(),
+                    (k0, usize::MAX),
+                    rounds,
+                    extra,
+                    involution,
+                );
+                let map = finish(map);
+                (score(&map), map)
+            })
+        })
+        .collect();
+    takes
+        .iter()
+        .zip(wanted)
+        .map(|(take, &w)| {
+            looked
+                .iter()
+                .zip(&done)
+                .zip(take)
+                .filter(|(_, t)| **t)
+                .map(|((l, d), _)| {
+                    let (score, map) = d.clone().expect("refined");
+                    (score, has(w, &map), (l.2.clone(), map))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Which of the looked-at candidates (sorted by score; `has`: whether each has the orientation
+/// wanted) become finalists: the best `finalists` by score, then as many of the best with the
+/// wanted orientation as make up half.
+fn finalists_taken(has: &[bool], finalists: usize) -> Vec<bool> {
     let finalists = finalists.max(1);
-    // The best by score, then as many of the best with the wanted orientation as make up half.
     let quota = finalists.div_ceil(2);
-    let mut take = vec![false; looked.len()];
+    let mut take = vec![false; has.len()];
     let mut with = 0;
-    for (i, l) in looked.iter().enumerate().take(finalists) {
+    for (i, &h) in has.iter().enumerate().take(finalists) {
         take[i] = true;
-        with += usize::from(l.1);
+        with += usize::from(h);
     }
-    let mut dropped = (0..looked.len().min(finalists))
-        .rev()
-        .filter(|&i| !looked[i].1);
-    for i in finalists..looked.len() {
+    let mut dropped = (0..has.len().min(finalists)).rev().filter(|&i| !has[i]);
+    for i in finalists..has.len() {
         if with >= quota {
             break;
         }
-        if looked[i].1 {
+        if has[i] {
             match dropped.next() {
                 Some(d) => take[d] = false,
                 None => break,
@@ -397,23 +486,7 @@ pub fn refine_candidates(
             with += 1;
         }
     }
-    if let Some(also) = also {
-        let key = |l: &(f64, bool, Vec<f64>, Vec<u32>)| l.0 + also(&l.3);
-        let best = (0..looked.len()).min_by(|&a, &b| key(&looked[a]).total_cmp(&key(&looked[b])));
-        if let Some(best) = best {
-            take[best] = true;
-        }
-    }
-    looked
-        .into_iter()
-        .zip(take)
-        .filter(|(_, t)| *t)
-        .map(|((_, _, signs, map), _)| {
-            let map = refine_map_to(x, y, map, (k0, usize::MAX), rounds, extra, involution);
-            let map = finish(map);
-            (score(&map), has(&map), (signs, map))
-        })
-        .collect()
+    take
 }
 
 #[cfg(test)]

@@ -52,7 +52,9 @@
 //!    two searches). Shapes whose symmetry is a rotation (orientation-preserving) should be
 //!    searched with `orientation: false`. The correspondence's turn of Y ([`crate::turn`]) is
 //!    this search with the preference reversed: the best map that *keeps* the orientation wins
-//!    whatever its score (`turn_checked`).
+//!    whatever its score (`turn_checked`). Several preferences share one search
+//!    (`mirror_and_turn_checked`: the patterns scored and the candidates looked at once, each
+//!    preference keeping its own finalists).
 //! 6. The winner is sharpened locally by distances to each vertex's nearest anchors, as the
 //!    correspondence is (`crate::local_refine`; a local search, so a part left in place stays
 //!    in place — unlike the global refinement by distances, which is not used here).
@@ -72,7 +74,7 @@ use crate::options::SymmetryOptions;
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, SearchOptions, Wanted, pick_oriented,
-    refine_candidates, refine_sample,
+    refine_candidates_each, refine_sample,
 };
 use crate::stages::Stages;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
@@ -205,7 +207,9 @@ pub(crate) fn symmetry_checked(
     options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
-    self_map_checked(d, spectrum, surface, options, true, control)
+    let preference = options.orientation.then_some(Preference::Reverse);
+    let mut maps = self_maps_checked(d, spectrum, surface, options, &[preference], control)?;
+    Ok(maps.pop().expect("one preference"))
 }
 
 /// The shape's best self-map other than the identity that *keeps* its orientation — a rotation,
@@ -219,34 +223,85 @@ pub(crate) fn turn_checked(
     options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
-    self_map_checked(d, spectrum, surface, options, false, control)
+    let preference = options.orientation.then_some(Preference::Keep);
+    let mut maps = self_maps_checked(d, spectrum, surface, options, &[preference], control)?;
+    Ok(maps.pop().expect("one preference"))
 }
 
-/// The symmetry search, preferring maps that reverse the orientation (`reversal`) or keep it.
-fn self_map_checked(
+/// The shape's symmetry as the orientation repair composes with it
+/// ([`SearchOptions::for_mirror`], no orientation preference) and its turn
+/// ([`SearchOptions::for_turn`]) from one search: the two score the same sign patterns and look
+/// at the same candidates, and differ only in the finalists they keep and the map they pick.
+/// The same maps as [`symmetry_checked`] and [`turn_checked`] with those options.
+pub(crate) fn mirror_and_turn_checked(
+    d: &[f32],
+    spectrum: &Spectrum,
+    surface: Option<&TriMesh>,
+    control: &dyn Control,
+) -> Result<(SymmetryMap, SymmetryMap), Cancelled> {
+    let preferences = [None, Some(Preference::Keep)];
+    let options = SearchOptions::for_mirror();
+    let mut maps = self_maps_checked(d, spectrum, surface, options, &preferences, control)?;
+    let turn = maps.pop().expect("two preferences");
+    let mirror = maps.pop().expect("two preferences");
+    Ok((mirror, turn))
+}
+
+/// Which orientation a self-map search prefers, given the mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Preference {
+    /// Maps that reverse it, as a reflection does; one that does not wins only beyond
+    /// [`ORIENTATION_SLACK`].
+    Reverse,
+    /// Maps that keep it (a turn), whatever their score.
+    Keep,
+}
+
+/// A self-map search's orientation test and tie-break for one preference (None: no preference).
+struct Oriented<'a> {
+    /// The preference.
+    preference: Option<Preference>,
+    /// The shape's orientation (None: no mesh, or no preference in the search).
+    orientation: Option<&'a Orientation<'a>>,
+}
+
+impl Oriented<'_> {
+    /// Whether `map` has the orientation wanted (every map where there is no preference).
+    fn has(&self, map: &[u32]) -> bool {
+        match (self.preference, self.orientation) {
+            (Some(p), Some(o)) => o.reverses(map) == (p == Preference::Reverse),
+            _ => true,
+        }
+    }
+
+    /// The slack of [`pick_oriented`]: a reflection wins within it, a turn whatever its score.
+    fn slack(&self) -> Option<f64> {
+        (self.preference != Some(Preference::Keep)).then_some(ORIENTATION_SLACK)
+    }
+}
+
+/// The symmetry search, once for each orientation preference given: the sign patterns are
+/// scored and the candidates looked at once, each preference keeps its own finalists and picks
+/// its map. One map per preference, in their order.
+fn self_maps_checked(
     d: &[f32],
     spectrum: &Spectrum,
     surface: Option<&TriMesh>,
     options: SearchOptions,
-    reversal: bool,
+    preferences: &[Option<Preference>],
     control: &dyn Control,
-) -> Result<SymmetryMap, Cancelled> {
+) -> Result<Vec<SymmetryMap>, Cancelled> {
     let n = spectrum.n;
     let orientation = surface
-        .filter(|_| options.orientation)
+        .filter(|_| preferences.iter().any(Option::is_some))
         .map(|s| Orientation::new(s, s));
-    // Whether a map has the orientation wanted (reversed for a reflection, kept for a turn).
-    let oriented = |map: &[u32]| {
-        orientation
-            .as_ref()
-            .is_none_or(|o| o.reverses(map) == reversal)
-    };
-    let wanted: Wanted<'_> = match orientation {
-        Some(_) => Some(&oriented),
-        None => None,
-    };
-    // A reflection wins within the slack; a turn must keep the orientation whatever its score.
-    let slack = reversal.then_some(ORIENTATION_SLACK);
+    let oriented: Vec<Oriented<'_>> = preferences
+        .iter()
+        .map(|&preference| Oriented {
+            preference,
+            orientation: orientation.as_ref().filter(|_| preference.is_some()),
+        })
+        .collect();
     assert_eq!(d.len(), n * n, "distance matrix and spectrum disagree");
     // Local geometry (crate::ball_area) where the mesh gives the vertex areas and the scale.
     let balls = surface
@@ -282,36 +337,67 @@ fn self_map_checked(
     }
     // Each search and the refinement timed (logged at debug level) and open to cancelling.
     let mut stages = Stages::default();
-    let mut results: Vec<(f64, Vec<f64>, Vec<u32>)> = Vec::new();
+    // results[search][preference]: (score, signs, map).
+    let mut results: Vec<Vec<SearchResult>> = Vec::new();
     for search in searches {
         tracing::debug!(k0 = search.k, partial = search.partial, "symmetry search");
         results.push(stages.step(control, "symmetry search", || {
-            sign_search(d, spectrum, options, search, (wanted, extra, balls), slack)
+            sign_search(d, spectrum, options, search, (&oriented, extra, balls))
         })?);
     }
-    for r in &results {
-        tracing::debug!(score = r.0, distinct = distinct_fraction(&r.2), signs = ?r.1, "search");
-    }
     let single = results.len() == 1;
-    let choose = |r: &(f64, Vec<f64>, Vec<u32>)| {
+    let choose = |r: &SearchResult| {
         if single {
             r.0
         } else {
             r.0 + INJECTIVITY_WEIGHT * (1.0 - distinct_fraction(&r.2))
         }
     };
-    let (_, (_, signs, map)) = pick_oriented(
-        results
-            .into_iter()
-            .map(|r| (choose(&r), oriented(&r.2), r))
-            .collect(),
-        slack,
-    )
-    .expect("at least the main search");
-    // Sharpened locally, as the correspondence is (crate::local_refine; unchanged with 0 anchors).
-    let map = stages.step(control, "local refinement", || {
-        refine_locally(d, n, d, n, map, options.local)
-    })?;
+    // Each preference's pick among the searches, sharpened locally as the correspondence is
+    // (crate::local_refine; unchanged with 0 anchors) — once for a map two preferences share.
+    let mut sharpened: Vec<(Vec<u32>, Vec<u32>)> = Vec::new();
+    let mut maps = Vec::with_capacity(preferences.len());
+    for (w, oriented) in oriented.iter().enumerate() {
+        for r in &results {
+            let r = &r[w];
+            tracing::debug!(score = r.0, distinct = distinct_fraction(&r.2), signs = ?r.1, "search");
+        }
+        let (_, (_, signs, map)) = pick_oriented(
+            results
+                .iter()
+                .map(|r| (choose(&r[w]), oriented.has(&r[w].2), r[w].clone()))
+                .collect(),
+            oriented.slack(),
+        )
+        .expect("at least the main search");
+        let map = match sharpened.iter().find(|(raw, _)| *raw == map) {
+            Some((_, done)) => done.clone(),
+            None => {
+                let done = stages.step(control, "local refinement", || {
+                    refine_locally(d, n, d, n, map.clone(), options.local)
+                })?;
+                sharpened.push((map, done.clone()));
+                done
+            }
+        };
+        maps.push(finished(d, spectrum, options, (k0, &asym), signs, map));
+    }
+    Ok(maps)
+}
+
+/// One search's result for one preference: (score, signs, map).
+type SearchResult = (f64, Vec<f64>, Vec<u32>);
+
+/// A self-map's measures around its map: distortion, the paper's per-vertex measure and ε.
+fn finished(
+    d: &[f32],
+    spectrum: &Spectrum,
+    options: SearchOptions,
+    (k0, asym): (usize, &[f64]),
+    signs: Vec<f64>,
+    map: Vec<u32>,
+) -> SymmetryMap {
+    let n = spectrum.n;
     // The final map's distortion alone (the searches' scores add penalties and ball mismatch).
     let map_pairs = sample_pairs(n, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let final_distortion = distortion(d, n, d, n, &map_pairs, |p| map[p] as usize);
@@ -330,14 +416,14 @@ fn self_map_checked(
         epsilon,
         "symmetry map"
     );
-    Ok(SymmetryMap {
+    SymmetryMap {
         map,
         signs,
-        asymmetry: asym,
+        asymmetry: asym.to_vec(),
         distortion: final_distortion,
         measure,
         epsilon,
-    })
+    }
 }
 
 /// One sign search's patterns and where their refinement starts.
@@ -360,9 +446,8 @@ fn sign_search(
     spectrum: &Spectrum,
     options: SearchOptions,
     search: Search,
-    (wanted, extra, balls): (Wanted<'_>, Extra<'_>, Option<(&BallAreas, f64)>),
-    slack: Option<f64>,
-) -> (f64, Vec<f64>, Vec<u32>) {
+    (oriented, extra, balls): (&[Oriented<'_>], Extra<'_>, Option<(&BallAreas, f64)>),
+) -> Vec<SearchResult> {
     let (k0, free_count) = (search.k, search.free);
     let n = spectrum.n;
     let local = |map: &dyn Fn(usize) -> usize, vertices: &mut dyn Iterator<Item = usize>| {
@@ -422,7 +507,17 @@ fn sign_search(
     for (sc, signs) in scored.iter().take(options.candidates.max(1)) {
         tracing::trace!(score = sc, ?signs, "candidate");
     }
-    let finished = refine_candidates(
+    // Each preference's test, where it has one.
+    let has: Vec<_> = oriented
+        .iter()
+        .map(|o| move |map: &[u32]| o.has(map))
+        .collect();
+    let wanted: Vec<Wanted<'_>> = oriented
+        .iter()
+        .zip(&has)
+        .map(|(o, h)| o.orientation.map(|_| h as &(dyn Fn(&[u32]) -> bool + Sync)))
+        .collect();
+    let each = refine_candidates_each(
         spectrum,
         spectrum,
         scored
@@ -457,16 +552,22 @@ fn sign_search(
                 + penalty
                 + local(&|p| map[p] as usize, &mut (0..n))
         },
-        (wanted, extra, options.involution, None),
+        (&wanted, extra, options.involution, None),
     );
-    for (sc, _, (signs, map)) in &finished {
-        tracing::trace!(
-            score = sc,
-            still = still_fraction(d, n, moves(map), mean_distance),
-            ?signs,
-            "finalist"
-        );
-    }
-    let (score, (signs, map)) = pick_oriented(finished, slack).expect("at least one sign pattern");
-    (score, signs, map)
+    each.into_iter()
+        .zip(oriented)
+        .map(|(finished, o)| {
+            for (sc, _, (signs, map)) in &finished {
+                tracing::trace!(
+                    score = sc,
+                    still = still_fraction(d, n, moves(map), mean_distance),
+                    ?signs,
+                    "finalist"
+                );
+            }
+            let (score, (signs, map)) =
+                pick_oriented(finished, o.slack()).expect("at least one sign pattern");
+            (score, signs, map)
+        })
+        .collect()
 }

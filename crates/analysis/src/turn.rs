@@ -37,7 +37,7 @@ mod tests {
     use crate::control::Unattended;
     use crate::orientation::Orientation;
     use crate::refine::SearchOptions;
-    use crate::symmetry::{still_share, symmetry_checked, turn_checked};
+    use crate::symmetry::{mirror_and_turn_checked, still_share, symmetry_checked, turn_checked};
     use isoscope_geodesic::{FimOptions, FimSolver};
     use isoscope_mesh::{Topology, TriMesh, shapes};
     use isoscope_spectral::{DistanceOperator, Kernel, top_k};
@@ -139,5 +139,20 @@ mod tests {
         let identity: Vec<u32> = (0..n as u32).collect();
         let twice = turned(&turned(&identity, &half_turns[0]), &half_turns[0]);
         assert!(error(&twice, &identity) < 0.01);
+        // The two searches run as one give the maps each gives alone.
+        let (both_mirror, both_turn) =
+            mirror_and_turn_checked(d, &spectrum, Some(&mesh), &Unattended).unwrap();
+        let alone_mirror = symmetry_checked(
+            d,
+            &spectrum,
+            Some(&mesh),
+            SearchOptions::for_mirror(),
+            &Unattended,
+        )
+        .unwrap();
+        assert_eq!(both_mirror.map, alone_mirror.map);
+        assert_eq!(both_mirror.signs, alone_mirror.signs);
+        assert_eq!(both_turn.map, turn.map);
+        assert_eq!(both_turn.distortion, turn.distortion);
     }
 }
