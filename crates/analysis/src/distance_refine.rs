@@ -170,8 +170,14 @@ pub(crate) fn scaled_distances_to(dy: &[f32], ny: usize, images: &[usize], scale
 }
 
 /// One matching pass: each vertex of X to the vertex of Y whose distances to the anchors'
-/// images best match its own distances to the anchors (L1, step 2 of the module doc).
-fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Vec<u32> {
+/// images best match its own distances to the anchors (L1, step 2 of the module doc); the
+/// search for p starts from its current image `map[p]`.
+fn match_by_distances(
+    pair: Pair<'_>,
+    anchors: &[usize],
+    images: &[usize],
+    map: &[u32],
+) -> Vec<u32> {
     let Pair {
         dx,
         nx,
@@ -188,7 +194,7 @@ fn match_by_distances(pair: Pair<'_>, anchors: &[usize], images: &[usize]) -> Ve
         .into_par_iter()
         .map(|p| {
             let desc: Vec<f32> = anchors.iter().map(|&a| dx[a * nx + p]).collect();
-            tree.nearest(&desc)
+            tree.nearest_from(&desc, map[p])
         })
         .collect()
 }
@@ -223,7 +229,7 @@ pub fn refine_by_distances(
     for round in 0..options.rounds {
         let anchors = consistent_anchors(pair, &map, &candidates, m);
         let images: Vec<usize> = anchors.iter().map(|&a| map[a] as usize).collect();
-        let next = match_by_distances(pair, &anchors, &images);
+        let next = match_by_distances(pair, &anchors, &images, &map);
         let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
         tracing::debug!(round, changed, pair.scale, "distance refinement");
         map = next;

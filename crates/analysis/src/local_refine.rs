@@ -185,10 +185,17 @@ impl<'a> LocalRefiner<'a> {
                     let centre = if tethered { start[p] } else { map[p] } as usize;
                     for &q in &around[centre * c..(centre + 1) * c] {
                         let theirs = &to_images[q as usize * m..(q as usize + 1) * m];
-                        let cost: f32 = mine
-                            .iter()
-                            .map(|&i| (own[i as usize] - theirs[i as usize]).abs())
-                            .sum();
+                        // Summed in order, left once the partial sum reaches the best cost
+                        // (the terms are ≥ 0, so the whole sum could not beat it).
+                        let mut cost = 0.0f32;
+                        for few in mine.chunks(8) {
+                            for &i in few {
+                                cost += (own[i as usize] - theirs[i as usize]).abs();
+                            }
+                            if cost >= best.0 {
+                                break;
+                            }
+                        }
                         if cost < best.0 {
                             best = (cost, q);
                         }

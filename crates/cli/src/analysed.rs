@@ -29,12 +29,12 @@ pub fn load(arg: &Path, repair: &RepairOptions) -> Result<Shape> {
     Ok(Shape::load(arg, repair)?)
 }
 
-/// Gives `shape` its distances: read from `cached` (checked square and of its size) or computed,
-/// with a progress line unless `quiet`.
+/// Gives `shape` its distances: mapped from `cached` (checked square and of its size; read in
+/// place, as a benchmark's cache is) or computed, with a progress line unless `quiet`.
 pub fn ensure_distances(shape: &Shape, cached: Option<&Path>, quiet: bool) -> Result<()> {
     if let Some(path) = cached {
         shape
-            .read_distances(path, false)
+            .read_distances(path, true)
             .map_err(|e| UsageError(e.to_string()))?;
         return Ok(());
     }

@@ -163,13 +163,16 @@ pub fn read_matrix(path: &Path) -> Result<(usize, usize, Vec<f32>)> {
     }
     file.seek(SeekFrom::Start(offset))
         .map_err(io(path, "cannot seek"))?;
-    let mut bytes = vec![0u8; rows * cols * 4];
-    file.read_exact(&mut bytes)
-        .map_err(io(path, "cannot read"))?;
-    let data = bytes
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-        .collect();
+    // Read through a small buffer: no second n² copy of the bytes.
+    let mut data = vec![0.0f32; rows * cols];
+    let mut bytes = vec![0u8; 1 << 20];
+    for values in data.chunks_mut(bytes.len() / 4) {
+        let bytes = &mut bytes[..values.len() * 4];
+        file.read_exact(bytes).map_err(io(path, "cannot read"))?;
+        for (v, b) in values.iter_mut().zip(bytes.chunks_exact(4)) {
+            *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        }
+    }
     Ok((rows, cols, data))
 }
 
