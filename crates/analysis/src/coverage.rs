@@ -27,10 +27,10 @@
 
 use rayon::prelude::*;
 
+use crate::ball_tree::BallTree;
 use crate::distance_refine::{
     Pair, check_inputs, consistent_anchors, farthest_points, mean, scaled_distances_to,
 };
-use crate::kd_tree::{KdTree, L1};
 
 /// A filled map is kept only if it leaves at least this fraction of Y fewer vertices uncovered
 /// (after sharpening: where the distances pull the moved part back, nothing is gained).
@@ -133,7 +133,7 @@ pub fn fill_uncovered(
             .iter()
             .flat_map(|&q| all[q * m..(q + 1) * m].iter().copied())
             .collect();
-        let tree = KdTree::new(&in_holes, m, L1);
+        let tree = BallTree::new(&in_holes, m);
         let cost = |desc: &[f32], q: usize| -> f32 {
             desc.iter()
                 .zip(&all[q * m..(q + 1) * m])
@@ -145,7 +145,7 @@ pub fn fill_uncovered(
             .into_par_iter()
             .map(|p| {
                 let desc: Vec<f32> = anchors.iter().map(|&a| dx[a * nx + p]).collect();
-                let hole = holes[tree.nearest(&desc) as usize];
+                let hole = holes[tree.nearest_from(&desc, 0) as usize];
                 (hole as u32, cost(&desc, hole), cost(&desc, map[p] as usize))
             })
             .collect();

@@ -25,7 +25,7 @@
 
 use rayon::prelude::*;
 
-use crate::kd_tree::{KdTree, L1};
+use crate::ball_tree::BallTree;
 
 /// Settings of [`refine_by_distances`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -189,7 +189,7 @@ fn match_by_distances(
     let m = anchors.len();
     // Y's descriptors, row-major ny × m, so the inner loop runs over contiguous memory.
     let ey = scaled_distances_to(dy, ny, images, scale);
-    let tree = KdTree::new(&ey, m.max(1), L1);
+    let tree = BallTree::new(&ey, m.max(1));
     (0..nx)
         .into_par_iter()
         .map(|p| {

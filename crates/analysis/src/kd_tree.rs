@@ -113,7 +113,8 @@ pub fn l1(x: &[f32], y: &[f32], limit: f32) -> f32 {
     sum_terms(x, y, limit, |a, b| (a - b).abs())
 }
 
-/// The L1 cost.
+/// The L1 cost (the ball tree's, [`crate::ball_tree`]; here to test the tree's generality).
+#[cfg(test)]
 pub const L1: Cost<f32> = Cost {
     cost: l1,
     bound: |g| g.abs(),
@@ -218,23 +219,6 @@ impl<'a, C: Coordinate> KdTree<'a, C> {
         if best.1 == u32::MAX { 0 } else { best.1 }
     }
 
-    /// [`KdTree::nearest`] started from a guess (the target `hint`, e.g. the current image):
-    /// the same result, found sooner where the guess is near it, since its cost prunes from the
-    /// first cell on.
-    pub fn nearest_from(&self, x: &[C], hint: u32) -> u32 {
-        let d = (self.cost.cost)(x, self.point(hint as usize), C::INFINITY);
-        // A NaN cost prunes nothing and is beaten by nothing: start from scratch instead.
-        #[allow(clippy::eq_op)]
-        let mut best = if d == d {
-            (d, hint)
-        } else {
-            (C::INFINITY, u32::MAX)
-        };
-        let mut gaps = vec![C::ZERO; self.k];
-        self.search(0, x, &mut best, C::ZERO, &mut gaps);
-        if best.1 == u32::MAX { 0 } else { best.1 }
-    }
-
     /// Searches the subtree `node`, whose cell is at least `below` = Σ `gaps` (each axis' bound
     /// term of x's gap to the cell) from `x` (incremental distance, Arya & Mount).
     fn search(&self, node: usize, x: &[C], best: &mut (C, u32), below: C, gaps: &mut [C]) {
@@ -324,17 +308,8 @@ mod tests {
                 queries.iter().map(|&v| v as f32).collect(),
             );
             let tree = KdTree::new(&targets, k, L1);
-            for (i, x) in queries
-                .chunks_exact(k)
-                .chain(targets.chunks_exact(k))
-                .enumerate()
-            {
-                let truth = brute_force(&targets, k, L1, x);
-                assert_eq!(tree.nearest(x), truth);
-                // Any guess, the target itself or a tie's copy included.
-                let hint = (i * 7 % m) as u32;
-                assert_eq!(tree.nearest_from(x, hint), truth);
-                assert_eq!(tree.nearest_from(x, truth), truth);
+            for x in queries.chunks_exact(k).chain(targets.chunks_exact(k)) {
+                assert_eq!(tree.nearest(x), brute_force(&targets, k, L1, x));
             }
         }
     }

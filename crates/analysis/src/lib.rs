@@ -8,6 +8,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod ball_area;
+mod ball_tree;
 mod control;
 mod correspondence;
 pub mod coverage;
