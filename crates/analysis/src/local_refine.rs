@@ -61,22 +61,44 @@ impl Default for LocalRefineOptions {
 /// `count` smallest entries, ascending by entry (ties by index): row-major rows × count.
 fn smallest_in_rows(d: &[f32], width: usize, count: usize) -> Vec<u32> {
     let count = count.min(width);
+    if count == 0 {
+        return Vec::new();
+    }
     d.par_chunks_exact(width)
-        .flat_map_iter(|row| {
-            let mut order: Vec<(f32, u32)> = row
-                .iter()
-                .enumerate()
-                .map(|(c, &v)| (v, c as u32))
-                .collect();
-            let cmp = |a: &(f32, u32), b: &(f32, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-            if count < order.len() {
-                order.select_nth_unstable_by(count, cmp);
-                order.truncate(count);
-            }
-            order.sort_by(cmp);
-            order.into_iter().map(|(_, c)| c)
-        })
+        .map_init(
+            || Vec::with_capacity(width),
+            |scratch: &mut Vec<f32>, row| smallest_in_row(row, count, scratch),
+        )
+        .flatten_iter()
         .collect()
+}
+
+/// The column indices of the `count` (≥ 1, ≤ row length) smallest entries of `row`, ascending
+/// by entry under `total_cmp`, ties by index: the `count`-th smallest value found by selection
+/// on a copy of the values alone, then the entries below it and as many equal to it as fill
+/// the count, in index order, sorted.
+fn smallest_in_row(row: &[f32], count: usize, scratch: &mut Vec<f32>) -> Vec<u32> {
+    scratch.clear();
+    scratch.extend_from_slice(row);
+    let (_, &mut threshold, _) = scratch.select_nth_unstable_by(count - 1, f32::total_cmp);
+    let below = row
+        .iter()
+        .filter(|v| v.total_cmp(&threshold).is_lt())
+        .count();
+    let mut equal_left = count - below;
+    let mut order: Vec<(f32, u32)> = Vec::with_capacity(count);
+    for (c, &v) in row.iter().enumerate() {
+        match v.total_cmp(&threshold) {
+            std::cmp::Ordering::Less => order.push((v, c as u32)),
+            std::cmp::Ordering::Equal if equal_left > 0 => {
+                equal_left -= 1;
+                order.push((v, c as u32));
+            }
+            _ => {}
+        }
+    }
+    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    order.into_iter().map(|(_, c)| c).collect()
 }
 
 /// The map X → Y refined locally (module doc); `dx`, `dy` are the two distance matrices
@@ -230,5 +252,40 @@ impl<'a> LocalRefiner<'a> {
                 .collect();
         }
         map
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smallest_in_rows_is_a_full_sort_cut_short() {
+        // Rows with repeated values (ties by index) and signed zeros (ordered by total_cmp).
+        let width = 37;
+        let d: Vec<f32> = (0..width * 9)
+            .map(|i| match i % 11 {
+                0 => 0.0,
+                1 => -0.0,
+                r => ((i * 7919) % 13) as f32 * 0.5 + r as f32 * 0.0,
+            })
+            .collect();
+        for count in [1, 2, 5, 13, 36, 37, 50] {
+            let got = smallest_in_rows(&d, width, count);
+            let want: Vec<u32> = d
+                .chunks_exact(width)
+                .flat_map(|row| {
+                    let mut order: Vec<(f32, u32)> = row
+                        .iter()
+                        .enumerate()
+                        .map(|(c, &v)| (v, c as u32))
+                        .collect();
+                    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    order.truncate(count.min(width));
+                    order.into_iter().map(|(_, c)| c)
+                })
+                .collect();
+            assert_eq!(got, want, "count {count}");
+        }
     }
 }

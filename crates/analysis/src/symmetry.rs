@@ -68,7 +68,7 @@ use crate::distortion::{
 };
 use crate::embedding::Embedding;
 use crate::error::{AnalysisError, check_inputs};
-use crate::local_refine::refine_locally;
+use crate::local_refine::LocalRefiner;
 use crate::nearest::{nearest_dense, nearest_under_patterns};
 use crate::options::SymmetryOptions;
 use crate::orientation::Orientation;
@@ -356,6 +356,7 @@ fn self_maps_checked(
     // Each preference's pick among the searches, sharpened locally as the correspondence is
     // (crate::local_refine; unchanged with 0 anchors) — once for a map two preferences share.
     let mut sharpened: Vec<(Vec<u32>, Vec<u32>)> = Vec::new();
+    let mut refiner: Option<LocalRefiner<'_>> = None;
     let mut maps = Vec::with_capacity(preferences.len());
     for (w, oriented) in oriented.iter().enumerate() {
         for r in &results {
@@ -374,7 +375,9 @@ fn self_maps_checked(
             Some((_, done)) => done.clone(),
             None => {
                 let done = stages.step(control, "local refinement", || {
-                    refine_locally(d, n, d, n, map.clone(), options.local)
+                    refiner
+                        .get_or_insert_with(|| LocalRefiner::new((d, n), (d, n), options.local))
+                        .refine(map.clone(), options.local.tethered)
                 })?;
                 sharpened.push((map, done.clone()));
                 done
