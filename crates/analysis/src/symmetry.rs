@@ -59,6 +59,8 @@
 //!    correspondence is (`crate::local_refine`; a local search, so a part left in place stays
 //!    in place — unlike the global refinement by distances, which is not used here).
 
+use rayon::prelude::*;
+
 use crate::ball_area::{BallAreas, BallWeights};
 use crate::control::{Cancelled, Control, Unattended};
 use crate::correspondence::PATTERN_TARGETS;
@@ -479,29 +481,36 @@ fn sign_search(
     for (keep, patterns) in pattern_groups(k0, &free, search.partial) {
         let spots = emb.flipped(&keep).subset(&spot_ids);
         let found = nearest_under_patterns(&sub, &spots, &patterns);
-        for (signs, found) in patterns.into_iter().zip(found) {
-            let image: Vec<u32> = found
-                .into_iter()
-                .map(|i| spot_ids[i as usize] as u32)
-                .collect();
-            // A symmetry worth the name moves points: the identity and maps near it (each point
-            // to a neighbour) have tiny distortion too, so require a mean displacement of at
-            // least a tenth of the mean distance; nor may it leave much of the shape in place.
-            let sampled_moves = || sampled.iter().zip(&image).map(|(&p, &s)| (p, s as usize));
-            let moved = sampled_moves()
-                .map(|(p, s)| d[p * n + s] as f64)
-                .sum::<f64>()
-                / sampled.len() as f64;
-            if moved < 0.1 * mean_distance
-                || still_fraction(d, n, sampled_moves(), mean_distance) > MAX_STILL_START
-            {
-                continue;
-            }
-            let at = |p: usize| image[index_of(p)] as usize;
-            let score =
-                distortion(d, n, d, n, &pairs, at) + local(&at, &mut sampled.iter().copied());
-            scored.push((score, signs));
-        }
+        // Each pattern scored on its own (in parallel, kept in pattern order).
+        let group: Vec<Option<(f64, Vec<f64>)>> = patterns
+            .into_par_iter()
+            .zip(found)
+            .map(|(signs, found)| {
+                let image: Vec<u32> = found
+                    .into_iter()
+                    .map(|i| spot_ids[i as usize] as u32)
+                    .collect();
+                // A symmetry worth the name moves points: the identity and maps near it (each
+                // point to a neighbour) have tiny distortion too, so require a mean displacement
+                // of at least a tenth of the mean distance; nor may it leave much of the shape in
+                // place.
+                let sampled_moves = || sampled.iter().zip(&image).map(|(&p, &s)| (p, s as usize));
+                let moved = sampled_moves()
+                    .map(|(p, s)| d[p * n + s] as f64)
+                    .sum::<f64>()
+                    / sampled.len() as f64;
+                if moved < 0.1 * mean_distance
+                    || still_fraction(d, n, sampled_moves(), mean_distance) > MAX_STILL_START
+                {
+                    return None;
+                }
+                let at = |p: usize| image[index_of(p)] as usize;
+                let score =
+                    distortion(d, n, d, n, &pairs, at) + local(&at, &mut sampled.iter().copied());
+                Some((score, signs))
+            })
+            .collect();
+        scored.extend(group.into_iter().flatten());
     }
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
     if scored.is_empty() {
