@@ -127,8 +127,8 @@ pub struct LocalRefiner<'a> {
     options: LocalRefineOptions,
     /// X's anchors (farthest points).
     anchors: Vec<usize>,
-    /// nx × anchors: X's distances to them.
-    by_anchor: Vec<f32>,
+    /// nx × k: each vertex's distances to its nearest anchors, in the order of `near`.
+    own_near: Vec<f32>,
     /// nx × k: each vertex's nearest anchors, as indices into `anchors`.
     near: Vec<u32>,
     /// ny × candidates: each vertex of Y's nearest vertices.
@@ -152,14 +152,25 @@ impl<'a> LocalRefiner<'a> {
         let c = options.candidates.min(ny);
         let idle = k == 0 || c == 0 || options.rounds == 0;
         let m = anchors.len();
-        let (by_anchor, near, around) = if idle {
+        let (own_near, near, around) = if idle {
             (Vec::new(), Vec::new(), Vec::new())
         } else {
-            let by_anchor: Vec<f32> = (0..nx)
-                .flat_map(|p| anchors.iter().map(move |&a| dx[p * nx + a]))
-                .collect();
+            let mut by_anchor = vec![0.0f32; nx * m];
+            by_anchor
+                .par_chunks_mut(m.max(1))
+                .enumerate()
+                .for_each(|(p, row)| {
+                    for (r, &a) in row.iter_mut().zip(&anchors) {
+                        *r = dx[p * nx + a];
+                    }
+                });
             let near = smallest_in_rows(&by_anchor, m, k);
-            (by_anchor, near, smallest_in_rows(dy, ny, c))
+            let own_near = near
+                .chunks_exact(k)
+                .zip(by_anchor.chunks_exact(m))
+                .flat_map(|(mine, own)| mine.iter().map(|&i| own[i as usize]))
+                .collect();
+            (own_near, near, smallest_in_rows(dy, ny, c))
         };
         LocalRefiner {
             dx,
@@ -168,7 +179,7 @@ impl<'a> LocalRefiner<'a> {
             ny,
             options,
             anchors,
-            by_anchor,
+            own_near,
             near,
             around,
             scale: (mean(dx) / mean(dy)) as f32,
@@ -185,7 +196,7 @@ impl<'a> LocalRefiner<'a> {
         let m = self.anchors.len();
         let k = self.options.nearest.min(m);
         let c = self.options.candidates.min(ny);
-        let (near, by_anchor, around) = (&self.near, &self.by_anchor, &self.around);
+        let (near, own_near, around) = (&self.near, &self.own_near, &self.around);
         let start = map.clone();
         // Y's distances to the anchors' images, ny × anchors, scaled to X's.
         let images: Vec<usize> = self.anchors.iter().map(|&a| map[a] as usize).collect();
@@ -202,7 +213,7 @@ impl<'a> LocalRefiner<'a> {
                         return map[p];
                     }
                     let mine = &near[p * k..(p + 1) * k];
-                    let own = &by_anchor[p * m..(p + 1) * m];
+                    let own = &own_near[p * k..(p + 1) * k];
                     let mut best = (f32::INFINITY, map[p]);
                     let centre = if tethered { start[p] } else { map[p] } as usize;
                     for &q in &around[centre * c..(centre + 1) * c] {
@@ -210,9 +221,9 @@ impl<'a> LocalRefiner<'a> {
                         // Summed in order, left once the partial sum reaches the best cost
                         // (the terms are ≥ 0, so the whole sum could not beat it).
                         let mut cost = 0.0f32;
-                        for few in mine.chunks(8) {
-                            for &i in few {
-                                cost += (own[i as usize] - theirs[i as usize]).abs();
+                        for (few, own) in mine.chunks(8).zip(own.chunks(8)) {
+                            for (&i, &o) in few.iter().zip(own) {
+                                cost += (o - theirs[i as usize]).abs();
                             }
                             if cost >= best.0 {
                                 break;
