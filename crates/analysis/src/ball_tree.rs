@@ -7,7 +7,7 @@
 //! is [`crate::kd_tree::l1`], summed the same way, ties go to the lower index, and a ball is left
 //! out only when its bound clears the best cost by more than the rounding of the sums.
 
-use crate::kd_tree::l1;
+use crate::kd_tree::{consider, l1};
 
 /// Targets per leaf.
 const LEAF: usize = 8;
@@ -85,16 +85,13 @@ impl<'a> BallTree<'a> {
             column.select_nth_unstable_by(mid, f32::total_cmp);
             *c = column[mid];
         }
-        let radius = self.order[start..end]
+        let point = |q: u32| &points[q as usize * k..(q as usize + 1) * k];
+        // Each point's cost from the centre gives the radius and the first far point.
+        let from_centre: Vec<f32> = self.order[start..end]
             .iter()
-            .map(|&q| {
-                l1(
-                    &centre,
-                    &points[q as usize * k..(q as usize + 1) * k],
-                    f32::INFINITY,
-                )
-            })
-            .fold(0.0f32, f32::max);
+            .map(|&q| l1(&centre, point(q), f32::INFINITY))
+            .collect();
+        let radius = from_centre.iter().copied().fold(0.0f32, f32::max);
         self.centres.extend_from_slice(&centre);
         self.balls.push(Ball {
             start,
@@ -105,23 +102,29 @@ impl<'a> BallTree<'a> {
         if end - start <= LEAF {
             return at;
         }
-        let point = |q: u32| &points[q as usize * k..(q as usize + 1) * k];
-        let farthest = |from: &[f32], ids: &[u32]| {
-            ids.iter()
-                .copied()
-                .max_by(|&a, &b| {
-                    l1(from, point(a), f32::INFINITY).total_cmp(&l1(from, point(b), f32::INFINITY))
-                })
+        let ids = &mut self.order[start..end];
+        let farthest = |costs: &[f32]| {
+            (0..costs.len())
+                .max_by(|&i, &j| costs[i].total_cmp(&costs[j]))
                 .expect("a non-empty ball")
         };
-        let ids = &mut self.order[start..end];
-        let a = farthest(&centre, ids);
-        let b = farthest(point(a), ids);
+        let a = ids[farthest(&from_centre)];
+        let from_a: Vec<f32> = ids
+            .iter()
+            .map(|&q| l1(point(a), point(q), f32::INFINITY))
+            .collect();
+        let b = ids[farthest(&from_a)];
         // Halves by d(·, a) − d(·, b): the half nearer a, the half nearer b.
-        let side =
-            |q: u32| l1(point(q), point(a), f32::INFINITY) - l1(point(q), point(b), f32::INFINITY);
+        let mut sides: Vec<(f32, u32)> = ids
+            .iter()
+            .zip(&from_a)
+            .map(|(&q, &to_a)| (to_a - l1(point(b), point(q), f32::INFINITY), q))
+            .collect();
         let mid = ids.len() / 2;
-        ids.select_nth_unstable_by(mid, |&p, &q| side(p).total_cmp(&side(q)).then(p.cmp(&q)));
+        sides.select_nth_unstable_by(mid, |x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        for (id, (_, q)) in ids.iter_mut().zip(sides) {
+            *id = q;
+        }
         let left = self.build(start, start + mid);
         let right = self.build(start + mid, end);
         self.balls[at].children = Some((left, right));
@@ -154,10 +157,7 @@ impl<'a> BallTree<'a> {
         match b.children {
             None => {
                 for &q in &self.order[b.start..b.end] {
-                    let d = l1(x, self.point(q as usize), best.0);
-                    if d < best.0 || (d == best.0 && q < best.1) {
-                        *best = (d, q);
-                    }
+                    consider(best, l1(x, self.point(q as usize), best.0), q);
                 }
             }
             Some((left, right)) => {
@@ -184,18 +184,7 @@ impl<'a> BallTree<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Every target, ties by lower index.
-    fn brute_force(points: &[f32], k: usize, x: &[f32]) -> u32 {
-        let mut best = (f32::INFINITY, 0u32);
-        for (q, y) in points.chunks_exact(k).enumerate() {
-            let d = l1(x, y, f32::INFINITY);
-            if d < best.0 {
-                best = (d, q as u32);
-            }
-        }
-        best.1
-    }
+    use crate::kd_tree::{L1, brute_force};
 
     /// Points near a curved 2-manifold in k dimensions (distances to k fixed points of a
     /// plane patch, as the distance refinement's descriptors are), every third point a copy of
@@ -235,7 +224,7 @@ mod tests {
                 .chain(targets.chunks_exact(k))
                 .enumerate()
             {
-                let truth = brute_force(&targets, k, x);
+                let truth = brute_force(&targets, k, L1, x);
                 for hint in [0, (i * 7 % m) as u32, truth, (m - 1) as u32] {
                     assert_eq!(tree.nearest_from(x, hint), truth, "query {i}, guess {hint}");
                 }

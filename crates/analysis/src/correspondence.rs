@@ -279,7 +279,7 @@ fn correspond_checked(
     let (surface_x, surface_y) = (x.surface, y.surface);
     // Y's symmetry, where no cell is given, kept here once found (with its turn, step 4).
     let own_y = OnceLock::new();
-    let (cell_x, cell_y) = (x.symmetry, Some(y.symmetry.unwrap_or(&own_y)));
+    let (cell_x, cell_y) = (x.symmetry, y.symmetry.unwrap_or(&own_y));
     let turn_cell = y.turn;
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
@@ -342,16 +342,19 @@ fn correspond_checked(
         (Some(mesh_y), true) => {
             // Found with Y's symmetry (step 5) in one search where that is not known yet.
             let t = stages.step(control, "self-maps of Y", || {
-                in_cell(turn_cell, || match cell_y.filter(|c| c.get().is_none()) {
-                    Some(c) => mirror_and_turn_checked(dy, y, Some(mesh_y), &Unattended).map(
-                        |(mirror, turn)| {
-                            let _ = c.set(mirror);
-                            turn
-                        },
-                    ),
-                    None => {
-                        turn_checked(dy, y, Some(mesh_y), SearchOptions::for_turn(), &Unattended)
+                in_cell(turn_cell, || {
+                    if cell_y.get().is_some() {
+                        return turn_checked(
+                            dy,
+                            y,
+                            Some(mesh_y),
+                            SearchOptions::for_turn(),
+                            &Unattended,
+                        );
                     }
+                    let (mirror, turn) = mirror_and_turn_checked(dy, y, Some(mesh_y), &Unattended)?;
+                    let _ = cell_y.set(mirror);
+                    Ok(turn)
                 })
             })?;
             let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&t.map);
@@ -418,7 +421,7 @@ fn correspond_checked(
                 })
             };
             let sym_y = stages.step(control, "symmetry of Y", || {
-                symmetry_of(dy, y, surface_y, cell_y)
+                symmetry_of(dy, y, surface_y, Some(cell_y))
             })?;
             let repaired = if plausible(&sym_y, surface_y) {
                 Some(mirror::repair(&votes, &patch, &map, &sym_y.map))
@@ -611,7 +614,7 @@ fn sign_search(
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let finished = refine_candidates(
+    let mut finished = refine_candidates(
         x,
         y,
         scored
@@ -625,9 +628,11 @@ fn sign_search(
             refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),
-        (None, extra, false, indecision),
+        (&[None], extra, false, indecision),
     );
     finished
+        .pop()
+        .expect("one preference")
         .into_iter()
         .map(|(score, kept, (_, map))| (score, kept, map))
         .collect()

@@ -113,12 +113,34 @@ pub fn l1(x: &[f32], y: &[f32], limit: f32) -> f32 {
     sum_terms(x, y, limit, |a, b| (a - b).abs())
 }
 
-/// The L1 cost (the ball tree's, [`crate::ball_tree`]; here to test the tree's generality).
+/// The L1 cost, for the tests of both trees (the ball tree calls [`l1`] itself).
 #[cfg(test)]
 pub const L1: Cost<f32> = Cost {
     cost: l1,
     bound: |g| g.abs(),
 };
+
+/// Makes target `q`, at cost `d`, the `best` (cost, index) where it beats it: a lower cost, or
+/// the same cost at a lower index (the brute-force search's tie rule).
+#[inline(always)]
+pub(crate) fn consider<C: Coordinate>(best: &mut (C, u32), d: C, q: u32) {
+    if d < best.0 || (d == best.0 && q < best.1) {
+        *best = (d, q);
+    }
+}
+
+/// The search the trees must agree with: every target, ties by lower index.
+#[cfg(test)]
+pub(crate) fn brute_force<C: Coordinate>(points: &[C], k: usize, cost: Cost<C>, x: &[C]) -> u32 {
+    let mut best = (C::INFINITY, 0u32);
+    for (q, y) in points.chunks_exact(k).enumerate() {
+        let d = (cost.cost)(x, y, C::INFINITY);
+        if d < best.0 {
+            best = (d, q as u32);
+        }
+    }
+    best.1
+}
 
 /// A node: a leaf holds the targets `order[start..end]`; a split has those with coordinate
 /// `dim` ≤ `value` under `left`, those ≥ `value` under `right` (node indices).
@@ -225,10 +247,7 @@ impl<'a, C: Coordinate> KdTree<'a, C> {
         match self.nodes[node] {
             Node::Leaf { start, end } => {
                 for &q in &self.order[start..end] {
-                    let d = (self.cost.cost)(x, self.point(q as usize), best.0);
-                    if d < best.0 || (d == best.0 && q < best.1) {
-                        *best = (d, q);
-                    }
+                    consider(best, (self.cost.cost)(x, self.point(q as usize), best.0), q);
                 }
             }
             Node::Split {
@@ -260,18 +279,6 @@ impl<'a, C: Coordinate> KdTree<'a, C> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The search the tree must agree with: every target, ties by lower index.
-    fn brute_force<C: Coordinate>(points: &[C], k: usize, cost: Cost<C>, x: &[C]) -> u32 {
-        let mut best = (C::INFINITY, 0u32);
-        for (q, y) in points.chunks_exact(k).enumerate() {
-            let d = (cost.cost)(x, y, C::INFINITY);
-            if d < best.0 {
-                best = (d, q as u32);
-            }
-        }
-        best.1
-    }
 
     /// A reproducible cloud of `n` points in `k` dimensions, coordinate j scaled by 1/(1 + j)
     /// like a spectral embedding, every third point a copy of the one before (exact ties).

@@ -324,7 +324,7 @@ pub type Scored<T> = (f64, bool, T);
 /// A refined sign pattern: scored (signs, map).
 pub type Finalist = Scored<(Vec<f64>, Vec<u32>)>;
 
-/// A candidate looked at in [`refine_candidates_each`]: (score, whether it has each
+/// A candidate looked at in [`refine_candidates`]: (score, whether it has each
 /// preference's orientation, signs, map).
 type Looked = (f64, Vec<bool>, Vec<f64>, Vec<u32>);
 
@@ -359,36 +359,12 @@ pub fn pick_oriented<T>(items: Vec<Scored<T>>, slack: Option<f64>) -> Option<(f6
 /// as (score, wanted, (signs, map)), to be picked from by [`pick_oriented`]. With `also`, one
 /// more finalist where it is not among them already: the candidate with the least score plus
 /// `also(map)`. `patterns` must not be empty.
+///
+/// One list per entry of `wanted` (several orientation preferences at once: the mirror and the
+/// turn of one shape): the candidates are looked at once, each preference picks its finalists
+/// among them, and a finalist two preferences share is refined once.
 #[allow(clippy::too_many_arguments)]
 pub fn refine_candidates(
-    x: &Spectrum,
-    y: &Spectrum,
-    patterns: impl IntoIterator<Item = Vec<f64>>,
-    first: impl Fn(&[f64]) -> Vec<u32>,
-    (k0, rounds, finalists): (usize, usize, usize),
-    finish: impl Fn(Vec<u32>) -> Vec<u32>,
-    score: impl Fn(&[u32]) -> f64,
-    (wanted, extra, involution, also): (Wanted<'_>, Extra<'_>, bool, Also<'_>),
-) -> Vec<Finalist> {
-    let mut each = refine_candidates_each(
-        x,
-        y,
-        patterns,
-        first,
-        (k0, rounds, finalists),
-        finish,
-        score,
-        (&[wanted], extra, involution, also),
-    );
-    each.pop().expect("one preference")
-}
-
-/// [`refine_candidates`] for several orientation preferences at once (the mirror and the turn of
-/// one shape): the candidates are looked at once, each preference picks its finalists among
-/// them, and a finalist two preferences share is refined once. One list per preference, each as
-/// [`refine_candidates`] would return it.
-#[allow(clippy::too_many_arguments)]
-pub fn refine_candidates_each(
     x: &Spectrum,
     y: &Spectrum,
     patterns: impl IntoIterator<Item = Vec<f64>>,

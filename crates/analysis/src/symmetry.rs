@@ -76,7 +76,7 @@ use crate::options::SymmetryOptions;
 use crate::orientation::Orientation;
 use crate::refine::{
     Extra, MAP_SAMPLE_FACTOR, ORIENTATION_SLACK, SearchOptions, Wanted, pick_oriented,
-    refine_candidates_each, refine_sample,
+    refine_candidates, refine_sample,
 };
 use crate::stages::Stages;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
@@ -209,9 +209,7 @@ pub(crate) fn symmetry_checked(
     options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
-    let preference = options.orientation.then_some(Preference::Reverse);
-    let mut maps = self_maps_checked(d, spectrum, surface, options, &[preference], control)?;
-    Ok(maps.pop().expect("one preference"))
+    self_map_checked(d, spectrum, surface, options, Preference::Reverse, control)
 }
 
 /// The shape's best self-map other than the identity that *keeps* its orientation — a rotation,
@@ -225,7 +223,19 @@ pub(crate) fn turn_checked(
     options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
-    let preference = options.orientation.then_some(Preference::Keep);
+    self_map_checked(d, spectrum, surface, options, Preference::Keep, control)
+}
+
+/// The symmetry search for one preference, applied where [`SearchOptions::orientation`] is on.
+fn self_map_checked(
+    d: &[f32],
+    spectrum: &Spectrum,
+    surface: Option<&TriMesh>,
+    options: SearchOptions,
+    preference: Preference,
+    control: &dyn Control,
+) -> Result<SymmetryMap, Cancelled> {
+    let preference = options.orientation.then_some(preference);
     let mut maps = self_maps_checked(d, spectrum, surface, options, &[preference], control)?;
     Ok(maps.pop().expect("one preference"))
 }
@@ -529,7 +539,7 @@ fn sign_search(
         .zip(&has)
         .map(|(o, h)| o.orientation.map(|_| h as &(dyn Fn(&[u32]) -> bool + Sync)))
         .collect();
-    let each = refine_candidates_each(
+    let each = refine_candidates(
         spectrum,
         spectrum,
         scored
