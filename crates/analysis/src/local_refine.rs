@@ -25,7 +25,7 @@
 
 use rayon::prelude::*;
 
-use crate::distance_refine::{check_inputs, farthest_points, mean, scaled_distances_to};
+use crate::distance_refine::{check_inputs, farthest_points, mean};
 
 /// Settings of [`refine_locally`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -133,6 +133,10 @@ pub struct LocalRefiner<'a> {
     near: Vec<u32>,
     /// ny × candidates: each vertex of Y's nearest vertices.
     around: Vec<u32>,
+    /// Each vertex of Y's place in [`locality_order`].
+    rank: Vec<u32>,
+    /// `around` with each vertex given by its place in [`locality_order`].
+    around_ranked: Vec<u32>,
     /// mean D_X / mean D_Y.
     scale: f32,
 }
@@ -172,6 +176,12 @@ impl<'a> LocalRefiner<'a> {
                 .collect();
             (own_near, near, smallest_in_rows(dy, ny, c))
         };
+        let rank = if idle {
+            Vec::new()
+        } else {
+            locality_order(dy, ny)
+        };
+        let around_ranked = around.iter().map(|&q| rank[q as usize]).collect();
         LocalRefiner {
             dx,
             nx,
@@ -182,6 +192,8 @@ impl<'a> LocalRefiner<'a> {
             own_near,
             near,
             around,
+            rank,
+            around_ranked,
             scale: (mean(dx) / mean(dy)) as f32,
         }
     }
@@ -197,61 +209,82 @@ impl<'a> LocalRefiner<'a> {
         let k = self.options.nearest.min(m);
         let c = self.options.candidates.min(ny);
         let (near, own_near, around) = (&self.near, &self.own_near, &self.around);
+        let (rank, around_ranked) = (&self.rank, &self.around_ranked);
         let start = map.clone();
-        // Y's distances to the anchors' images, ny × anchors, scaled to X's.
-        let images: Vec<usize> = self.anchors.iter().map(|&a| map[a] as usize).collect();
-        let mut to_images = scaled_distances_to(self.dy, ny, &images, self.scale);
+        // Y's distances to the anchors' images, anchors × ny (each anchor's row in the locality
+        // order of Y, so that a neighbourhood's entries lie close together), scaled to X's.
+        let mut to_images = vec![0.0f32; m * ny];
+        let fill = |row: &mut [f32], image: usize| {
+            for (&r, &v) in rank.iter().zip(&self.dy[image * ny..(image + 1) * ny]) {
+                row[r as usize] = self.scale * v;
+            }
+        };
+        to_images
+            .par_chunks_mut(ny)
+            .zip(&self.anchors)
+            .for_each(|(row, &a)| fill(row, map[a] as usize));
         // A vertex's best image depends only on its own image (the centre of its candidates)
         // and on its nearest anchors' images: where none of them moved in the last round, it
         // stays where that round put it. Every vertex is due in the first round.
         let mut due = vec![true; nx];
         for round in 0..self.options.rounds {
-            let next: Vec<u32> = (0..nx)
-                .into_par_iter()
-                .map(|p| {
-                    if !due[p] {
-                        return map[p];
-                    }
-                    let mine = &near[p * k..(p + 1) * k];
-                    let own = &own_near[p * k..(p + 1) * k];
-                    let mut best = (f32::INFINITY, map[p]);
-                    let centre = if tethered { start[p] } else { map[p] } as usize;
-                    for &q in &around[centre * c..(centre + 1) * c] {
-                        let theirs = &to_images[q as usize * m..(q as usize + 1) * m];
-                        // Summed in order, left once the partial sum reaches the best cost
-                        // (the terms are ≥ 0, so the whole sum could not beat it).
-                        let mut cost = 0.0f32;
-                        for (few, own) in mine.chunks(8).zip(own.chunks(8)) {
-                            for (&i, &o) in few.iter().zip(own) {
-                                cost += (o - theirs[i as usize]).abs();
+            let centre = |p: usize| if tethered { start[p] } else { map[p] } as usize;
+            // The vertices due, in the order of their centres on Y: neighbours in this order
+            // read the same entries of `to_images`.
+            let mut order: Vec<u32> = (0..nx as u32).filter(|&p| due[p as usize]).collect();
+            order.sort_unstable_by_key(|&p| (rank[centre(p as usize)], p));
+            let best: Vec<u32> = order
+                .par_iter()
+                .map_init(
+                    || Vec::with_capacity(k),
+                    |rows: &mut Vec<usize>, &p| {
+                        let p = p as usize;
+                        rows.clear();
+                        rows.extend(near[p * k..(p + 1) * k].iter().map(|&i| i as usize * ny));
+                        let own = &own_near[p * k..(p + 1) * k];
+                        let mut best = (f32::INFINITY, map[p]);
+                        let centre = centre(p);
+                        let ranked = &around_ranked[centre * c..(centre + 1) * c];
+                        for (&q, &r) in around[centre * c..(centre + 1) * c].iter().zip(ranked) {
+                            let r = r as usize;
+                            // Summed in order, left once the partial sum reaches the best cost
+                            // (the terms are ≥ 0, so the whole sum could not beat it).
+                            let mut cost = 0.0f32;
+                            for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
+                                for (&row, &o) in few.iter().zip(own) {
+                                    cost += (o - to_images[row + r]).abs();
+                                }
+                                if cost >= best.0 {
+                                    break;
+                                }
                             }
-                            if cost >= best.0 {
-                                break;
+                            if cost < best.0 {
+                                best = (cost, q);
                             }
                         }
-                        if cost < best.0 {
-                            best = (cost, q);
-                        }
-                    }
-                    best.1
-                })
+                        best.1
+                    },
+                )
                 .collect();
+            let mut next = map.clone();
+            for (&p, &q) in order.iter().zip(&best) {
+                next[p as usize] = q;
+            }
             let moved: Vec<bool> = next.iter().zip(&map).map(|(a, b)| a != b).collect();
             let changed = moved.iter().filter(|&&m| m).count();
-            let checked = due.iter().filter(|&&d| d).count();
-            tracing::debug!(round, changed, checked, "local refinement");
+            tracing::debug!(round, changed, checked = order.len(), "local refinement");
             map = next;
             if changed == 0 {
                 break;
             }
-            // The anchors whose images moved: their columns of Y's distances, and the vertices
+            // The anchors whose images moved: their rows of Y's distances, and the vertices
             // they are near to (or that moved themselves), are due again.
             let anchor_moved: Vec<bool> = self.anchors.iter().map(|&a| moved[a]).collect();
             for (i, _) in anchor_moved.iter().enumerate().filter(|(_, m)| **m) {
-                let b = map[self.anchors[i]] as usize;
-                for (q, &v) in self.dy[b * ny..(b + 1) * ny].iter().enumerate() {
-                    to_images[q * m + i] = self.scale * v;
-                }
+                fill(
+                    &mut to_images[i * ny..(i + 1) * ny],
+                    map[self.anchors[i]] as usize,
+                );
             }
             due = (0..nx)
                 .map(|p| {
@@ -264,6 +297,43 @@ impl<'a> LocalRefiner<'a> {
         }
         map
     }
+}
+
+/// An order of Y's vertices that keeps neighbours close (as each vertex's place in it): the
+/// vertices grouped by their nearest of n/32 farthest-point centres, the groups chained from
+/// each centre to the nearest one not yet taken, each group by distance to its centre.
+fn locality_order(dy: &[f32], ny: usize) -> Vec<u32> {
+    let centres = farthest_points(dy, ny, (ny / 32).max(1));
+    let mut group = vec![(f32::INFINITY, 0usize); ny];
+    for (g, &c) in centres.iter().enumerate() {
+        for (slot, &d) in group.iter_mut().zip(&dy[c * ny..(c + 1) * ny]) {
+            if d < slot.0 {
+                *slot = (d, g);
+            }
+        }
+    }
+    let mut chain = vec![usize::MAX; centres.len()];
+    let mut at = 0;
+    for place in 0..centres.len() {
+        chain[at] = place;
+        let row = &dy[centres[at] * ny..(centres[at] + 1) * ny];
+        at = (0..centres.len())
+            .filter(|&g| chain[g] == usize::MAX)
+            .min_by(|&a, &b| row[centres[a]].total_cmp(&row[centres[b]]))
+            .unwrap_or(0);
+    }
+    let mut order: Vec<usize> = (0..ny).collect();
+    order.sort_unstable_by(|&a, &b| {
+        let (ga, gb) = (group[a], group[b]);
+        (chain[ga.1].cmp(&chain[gb.1]))
+            .then(ga.0.total_cmp(&gb.0))
+            .then(a.cmp(&b))
+    });
+    let mut rank = vec![0u32; ny];
+    for (place, &q) in order.iter().enumerate() {
+        rank[q] = place as u32;
+    }
+    rank
 }
 
 #[cfg(test)]
