@@ -242,27 +242,10 @@ impl<'a> LocalRefiner<'a> {
                         rows.clear();
                         rows.extend(near[p * k..(p + 1) * k].iter().map(|&i| i as usize * ny));
                         let own = &own_near[p * k..(p + 1) * k];
-                        let mut best = (f32::INFINITY, map[p]);
                         let centre = centre(p);
-                        let ranked = &around_ranked[centre * c..(centre + 1) * c];
-                        for (&q, &r) in around[centre * c..(centre + 1) * c].iter().zip(ranked) {
-                            let r = r as usize;
-                            // Summed in order, left once the partial sum reaches the best cost
-                            // (the terms are ≥ 0, so the whole sum could not beat it).
-                            let mut cost = 0.0f32;
-                            for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
-                                for (&row, &o) in few.iter().zip(own) {
-                                    cost += (o - to_images[row + r]).abs();
-                                }
-                                if cost >= best.0 {
-                                    break;
-                                }
-                            }
-                            if cost < best.0 {
-                                best = (cost, q);
-                            }
-                        }
-                        best.1
+                        let span = centre * c..(centre + 1) * c;
+                        let candidates = (&around[span.clone()], &around_ranked[span]);
+                        best_candidate(&to_images, rows, own, candidates, map[p])
                     },
                 )
                 .collect();
@@ -297,6 +280,65 @@ impl<'a> LocalRefiner<'a> {
         }
         map
     }
+}
+
+/// How many candidates [`best_candidate`] scores side by side.
+const LANES: usize = 4;
+
+/// The candidate (`ids`, with their places `ranked` in the rows of `to_images`) whose entries
+/// in the rows starting at `rows` differ least, in L1, from `own`; `fallback` where none has a
+/// finite cost below infinity. The first of equal costs wins; each cost is summed in the
+/// order of `rows`, so the result is that of scoring the candidates one after another.
+/// `LANES` candidates are summed side by side (independent additions); a block is left after
+/// a group of 8 terms once every partial sum has reached the best cost before the block (the
+/// terms are ≥ 0, so no whole sum of the block could beat it).
+fn best_candidate(
+    to_images: &[f32],
+    rows: &[usize],
+    own: &[f32],
+    (ids, ranked): (&[u32], &[u32]),
+    fallback: u32,
+) -> u32 {
+    let mut best = (f32::INFINITY, fallback);
+    let whole = ids.len() / LANES * LANES;
+    for (qs, rs) in ids[..whole]
+        .chunks_exact(LANES)
+        .zip(ranked[..whole].chunks_exact(LANES))
+    {
+        let rs: [usize; LANES] = std::array::from_fn(|l| rs[l] as usize);
+        let mut cost = [0.0f32; LANES];
+        for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
+            for (&row, &o) in few.iter().zip(own) {
+                for l in 0..LANES {
+                    cost[l] += (o - to_images[row + rs[l]]).abs();
+                }
+            }
+            if cost.iter().all(|&v| v >= best.0) {
+                break;
+            }
+        }
+        for l in 0..LANES {
+            if cost[l] < best.0 {
+                best = (cost[l], qs[l]);
+            }
+        }
+    }
+    for (&q, &r) in ids[whole..].iter().zip(&ranked[whole..]) {
+        let r = r as usize;
+        let mut cost = 0.0f32;
+        for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
+            for (&row, &o) in few.iter().zip(own) {
+                cost += (o - to_images[row + r]).abs();
+            }
+            if cost >= best.0 {
+                break;
+            }
+        }
+        if cost < best.0 {
+            best = (cost, q);
+        }
+    }
+    best.1
 }
 
 /// An order of Y's vertices that keeps neighbours close (as each vertex's place in it): the
@@ -367,6 +409,42 @@ mod tests {
                 })
                 .collect();
             assert_eq!(got, want, "count {count}");
+        }
+    }
+    #[test]
+    fn best_candidate_is_the_first_least_cost() {
+        // A 3 × 11 table with repeated values, so that costs tie; 7 candidates (a block of
+        // LANES and a tail) in every rotation, and rows in a few orders.
+        let width = 11;
+        let table: Vec<f32> = (0..3 * width)
+            .map(|i| ((i * 37) % 5) as f32 * 0.25)
+            .collect();
+        let own = [0.25f32, 0.5, 0.0, 0.75, 0.25, 0.5, 0.0, 0.25, 1.0];
+        for rows in [
+            vec![0, 11, 22],
+            vec![22, 0, 11, 11, 0, 22, 11, 0, 22],
+            vec![11],
+        ] {
+            let own = &own[..rows.len()];
+            for shift in 0..width {
+                let ids: Vec<u32> = (0..7).map(|j| ((j + shift) % width) as u32 + 100).collect();
+                let ranked: Vec<u32> = ids.iter().map(|&q| q - 100).collect();
+                let cost = |r: u32| -> f32 {
+                    let mut s = 0.0f32;
+                    for (&row, &o) in rows.iter().zip(own) {
+                        s += (o - table[row + r as usize]).abs();
+                    }
+                    s
+                };
+                let mut want = (f32::INFINITY, 7u32);
+                for (&q, &r) in ids.iter().zip(&ranked) {
+                    if cost(r) < want.0 {
+                        want = (cost(r), q);
+                    }
+                }
+                let got = best_candidate(&table, &rows, own, (&ids, &ranked), 7);
+                assert_eq!(got, want.1, "rows {rows:?}, shift {shift}");
+            }
         }
     }
 }
