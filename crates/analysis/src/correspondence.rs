@@ -65,8 +65,10 @@ use isoscope_spectral::Spectrum;
 
 use crate::ball_area::BallAreas;
 use crate::control::{Cancelled, Control, Unattended};
-use crate::coverage::{COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered, uncovered_fraction};
-use crate::distance_refine::{farthest_points, refine_by_distances};
+use crate::coverage::{
+    COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered_in, uncovered_fraction_within,
+};
+use crate::distance_refine::{Pair, farthest_points, refine_by_distances_in};
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, sample_pairs, sampled_vertices, sign_pattern,
 };
@@ -294,6 +296,8 @@ fn correspond_checked(
         "Y's distance matrix and spectrum disagree"
     );
     let k0 = options.k0.min(x.k()).min(y.k()).max(1);
+    // The two matrices with their scale, measured once for every refinement below.
+    let pair = Pair::new(dx, nx, dy, ny);
     let pairs = sample_pairs(nx, MAP_SAMPLE_FACTOR * options.sample_pairs.max(1));
     let scored_balls = (&balls.0, &balls.1, options.balls.score);
     // Steps 2–4: the sign searches decide the map up to its mirror image; orientation plays no
@@ -312,6 +316,7 @@ fn correspond_checked(
             .into_iter()
             .flat_map(|(k, free)| {
                 let finished = sign_search(
+                    pair,
                     (dx, x, area_x),
                     (dy, y, area_y),
                     scored_balls,
@@ -334,7 +339,7 @@ fn correspond_checked(
     let sharpen = orientation.is_some();
     // Step 6's neighbourhoods, shared by every local refinement below.
     let local = stages.step(control, "local neighbourhoods", || {
-        LocalRefiner::new((dx, nx), (dy, ny), options.local)
+        LocalRefiner::new(pair, options.local)
     })?;
     // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
     // competes beside it.
@@ -464,11 +469,12 @@ fn correspond_checked(
     // result, sharpened without drifting back, is kept if it covers more of Y, scores within the
     // slack and keeps the orientation as the map did.
     map = stages.step(control, "coverage", || {
-        let Some(filled) = fill_uncovered(dx, nx, dy, ny, &map, options.coverage) else {
+        let Some(filled) = fill_uncovered_in(pair, &map, options.coverage) else {
             return map;
         };
         let filled = local.refine(filled, true);
-        let bare = |map: &[u32]| uncovered_fraction(dy, ny, map, options.coverage.radius);
+        let radius = options.coverage.radius * pair.mean_y;
+        let bare = |map: &[u32]| uncovered_fraction_within(dy, ny, map, radius);
         let (was, now) = (bare(&map), bare(&filled));
         let (before, after) = (final_score(&map), final_score(&filled));
         let taken = now <= was - COVERAGE_GAIN
@@ -561,6 +567,7 @@ type Side<'a> = (&'a [f32], &'a Spectrum, f64);
 /// One sign search on the first `k0` matched eigenvectors with `free_count` of them free: its
 /// finalists, refined and finished, as (score, keeps the orientation, map).
 fn sign_search(
+    pair: Pair<'_>,
     (dx, x, area_x): Side<'_>,
     (dy, y, area_y): Side<'_>,
     balls: Balls<'_>,
@@ -624,7 +631,7 @@ fn sign_search(
         |signs| nearest_dense(&ex.flipped(signs), &ey),
         (k0, options.rounds, options.finalists),
         |map| {
-            let map = refine_by_distances(dx, nx, dy, ny, map, options.distances);
+            let map = refine_by_distances_in(pair, map, options.distances);
             refine_map(x, y, map, x.k().min(y.k()), options.rounds, extra)
         },
         |map| map_score((dx, nx, dy, ny), balls, &map_pairs, map),

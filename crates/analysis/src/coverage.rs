@@ -85,8 +85,12 @@ pub fn uncovered(dy: &[f32], ny: usize, map: &[u32], radius: f32) -> Vec<usize> 
 /// The fraction of Y's vertices farther than `radius` × Y's mean geodesic distance from every
 /// image of `map`.
 pub fn uncovered_fraction(dy: &[f32], ny: usize, map: &[u32], radius: f64) -> f64 {
-    let radius = (radius * mean(dy)) as f32;
-    uncovered(dy, ny, map, radius).len() as f64 / ny.max(1) as f64
+    uncovered_fraction_within(dy, ny, map, radius * mean(dy))
+}
+
+/// [`uncovered_fraction`] with the radius given as a distance.
+pub(crate) fn uncovered_fraction_within(dy: &[f32], ny: usize, map: &[u32], radius: f64) -> f64 {
+    uncovered(dy, ny, map, radius as f32).len() as f64 / ny.max(1) as f64
 }
 
 /// `map` with X's vertices moved into the uncovered parts of Y where their distances to
@@ -101,11 +105,20 @@ pub fn fill_uncovered(
     options: CoverageOptions,
 ) -> Option<Vec<u32>> {
     check_inputs(dx, nx, dy, ny, map);
+    fill_uncovered_in(Pair::new(dx, nx, dy, ny), map, options)
+}
+
+/// [`fill_uncovered`] for a pair whose scale is known (checked inputs).
+pub(crate) fn fill_uncovered_in(
+    pair: Pair<'_>,
+    map: &[u32],
+    options: CoverageOptions,
+) -> Option<Vec<u32>> {
+    let Pair { dx, nx, dy, ny, .. } = pair;
     let m = options.anchors.min(nx);
     if m == 0 || options.rounds == 0 {
         return None;
     }
-    let pair = Pair::new(dx, nx, dy, ny);
     let radius = (options.radius * pair.mean_y) as f32;
     let candidates = farthest_points(dx, nx, 4 * m);
     // Patches: the Voronoi cells of the candidates on X.

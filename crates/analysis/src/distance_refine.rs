@@ -108,6 +108,24 @@ impl<'a> Pair<'a> {
             mean_y,
         }
     }
+
+    /// The pair of a shape with itself (a self-map): c = 1, the mean taken once.
+    pub(crate) fn of_self(d: &'a [f32], n: usize) -> Self {
+        let mean = mean(d);
+        Pair {
+            dx: d,
+            nx: n,
+            dy: d,
+            ny: n,
+            // mean / mean: 1, or NaN for a mean of 0 or ∞, as Pair::new gives.
+            scale: if mean.is_finite() && mean != 0.0 {
+                1.0
+            } else {
+                f32::NAN
+            },
+            mean_y: mean,
+        }
+    }
 }
 
 /// The refinements' shared preconditions: both matrices square, the map covering X.
@@ -215,16 +233,25 @@ pub fn refine_by_distances(
     nx: usize,
     dy: &[f32],
     ny: usize,
-    mut map: Vec<u32>,
+    map: Vec<u32>,
     options: DistanceRefineOptions,
 ) -> Vec<u32> {
     check_inputs(dx, nx, dy, ny, &map);
+    refine_by_distances_in(Pair::new(dx, nx, dy, ny), map, options)
+}
+
+/// [`refine_by_distances`] for a pair whose scale is known (checked inputs).
+pub(crate) fn refine_by_distances_in(
+    pair: Pair<'_>,
+    mut map: Vec<u32>,
+    options: DistanceRefineOptions,
+) -> Vec<u32> {
+    let Pair { dx, nx, dy, ny, .. } = pair;
     let m = options.anchors.min(nx);
     if m == 0 {
         return map;
     }
     let candidates = farthest_points(dx, nx, 4 * m);
-    let pair = Pair::new(dx, nx, dy, ny);
     let first = map.clone();
     for round in 0..options.rounds {
         let anchors = consistent_anchors(pair, &map, &candidates, m);

@@ -25,7 +25,7 @@
 
 use rayon::prelude::*;
 
-use crate::distance_refine::{check_inputs, farthest_points, mean};
+use crate::distance_refine::{Pair, check_inputs, farthest_points};
 
 /// Settings of [`refine_locally`].
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -112,7 +112,7 @@ pub fn refine_locally(
     options: LocalRefineOptions,
 ) -> Vec<u32> {
     // LocalRefiner::refine checks the inputs.
-    LocalRefiner::new((dx, nx), (dy, ny), options).refine(map, options.tethered)
+    LocalRefiner::new(Pair::new(dx, nx, dy, ny), options).refine(map, options.tethered)
 }
 
 /// What [`refine_locally`] precomputes for a pair of shapes (X's anchors and each vertex's
@@ -142,13 +142,10 @@ pub struct LocalRefiner<'a> {
 }
 
 impl<'a> LocalRefiner<'a> {
-    /// The precomputation for maps from X (`dx`, n_X × n_X) to Y with these settings
+    /// The precomputation for maps from X to Y (the pair's distance matrices and scale) with these settings
     /// (`options.tethered` is chosen per [`LocalRefiner::refine`]).
-    pub fn new(
-        (dx, nx): (&'a [f32], usize),
-        (dy, ny): (&'a [f32], usize),
-        options: LocalRefineOptions,
-    ) -> Self {
+    pub(crate) fn new(pair: Pair<'a>, options: LocalRefineOptions) -> Self {
+        let Pair { dx, nx, dy, ny, .. } = pair;
         assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n_X × n_X");
         assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n_Y × n_Y");
         let anchors = farthest_points(dx, nx, options.anchors.min(nx));
@@ -194,7 +191,7 @@ impl<'a> LocalRefiner<'a> {
             around,
             rank,
             around_ranked,
-            scale: (mean(dx) / mean(dy)) as f32,
+            scale: pair.scale,
         }
     }
 

@@ -64,7 +64,7 @@ use rayon::prelude::*;
 use crate::ball_area::{BallAreas, BallWeights};
 use crate::control::{Cancelled, Control, Unattended};
 use crate::correspondence::PATTERN_TARGETS;
-use crate::distance_refine::farthest_points;
+use crate::distance_refine::{Pair, farthest_points};
 use crate::distortion::{
     asymmetry, distortion, free_eigenvectors, pattern_groups, sample_pairs, sampled_vertices,
 };
@@ -388,7 +388,9 @@ fn self_maps_checked(
             None => {
                 let done = stages.step(control, "local refinement", || {
                     refiner
-                        .get_or_insert_with(|| LocalRefiner::new((d, n), (d, n), options.local))
+                        .get_or_insert_with(|| {
+                            LocalRefiner::new(Pair::of_self(d, n), options.local)
+                        })
                         .refine(map.clone(), options.local.tethered)
                 })?;
                 sharpened.push((map, done.clone()));
