@@ -63,6 +63,8 @@ use std::sync::OnceLock;
 
 use isoscope_spectral::Spectrum;
 
+use rayon::prelude::*;
+
 use crate::ball_area::BallAreas;
 use crate::control::{Cancelled, Control, Unattended};
 use crate::coverage::{
@@ -605,8 +607,9 @@ fn sign_search(
         .map(|pattern| sign_pattern(k0, &free, pattern))
         .collect();
     let found = nearest_under_patterns(&sub, &spots, &patterns);
+    // Each pattern scored on its own (in parallel, kept in pattern order).
     let mut scored: Vec<(f64, Vec<f64>)> = patterns
-        .into_iter()
+        .into_par_iter()
         .zip(found)
         .map(|(signs, found)| {
             let image: Vec<u32> = found

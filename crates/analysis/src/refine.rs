@@ -9,6 +9,7 @@ use crate::embedding::Embedding;
 use crate::local_refine::LocalRefineOptions;
 use crate::nearest::nearest_dense;
 use faer::linalg::solvers::Solve;
+use rayon::prelude::*;
 
 /// The first `k` eigenvectors of `spectrum`, unscaled, as an n × k embedding.
 fn basis(spectrum: &Spectrum, k: usize) -> Embedding {
@@ -368,15 +369,18 @@ pub fn refine_candidates(
     x: &Spectrum,
     y: &Spectrum,
     patterns: impl IntoIterator<Item = Vec<f64>>,
-    first: impl Fn(&[f64]) -> Vec<u32>,
+    first: impl Fn(&[f64]) -> Vec<u32> + Sync,
     (k0, rounds, finalists): (usize, usize, usize),
-    finish: impl Fn(Vec<u32>) -> Vec<u32>,
-    score: impl Fn(&[u32]) -> f64,
+    finish: impl Fn(Vec<u32>) -> Vec<u32> + Sync,
+    score: impl Fn(&[u32]) -> f64 + Sync,
     (wanted, extra, involution, also): (&[Wanted<'_>], Extra<'_>, bool, Also<'_>),
 ) -> Vec<Vec<Finalist>> {
     let has = |w: Wanted<'_>, map: &[u32]| w.is_none_or(|w| w(map));
+    // The candidates side by side (each search is parallel inside, with sequential parts
+    // between its nearest-neighbour steps).
+    let patterns: Vec<Vec<f64>> = patterns.into_iter().collect();
     let mut looked: Vec<Looked> = patterns
-        .into_iter()
+        .into_par_iter()
         .map(|signs| {
             let map = refine_map_to(x, y, first(&signs), (k0, k0), 1, extra, involution);
             let flags = wanted.iter().map(|&w| has(w, &map)).collect();
@@ -400,7 +404,7 @@ pub fn refine_candidates(
         .collect();
     // Each finalist any preference took, refined to the end once: (score, map).
     let done: Vec<Option<(f64, Vec<u32>)>> = looked
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, l)| {
             takes.iter().any(|t| t[i]).then(|| {
