@@ -379,9 +379,10 @@ fn correspond_checked(
         _ => None,
     };
     let finished: Vec<(f64, Vec<u32>)> = stages.step(control, "finalists sharpened", || {
+        // The finalists side by side (a refinement has sequential parts between its rounds).
         finished
-            .into_iter()
-            .flat_map(|(score, _, map)| {
+            .into_par_iter()
+            .flat_map_iter(|(score, _, map)| {
                 if !sharpen {
                     return vec![(score + indecision(&map), map)];
                 }

@@ -124,6 +124,7 @@ pub(crate) fn fill_uncovered_in(
     // Patches: the Voronoi cells of the candidates on X.
     let patches = &candidates;
     let patch: Vec<usize> = (0..nx)
+        .into_par_iter()
         .map(|p| {
             (0..patches.len())
                 .min_by(|&i, &j| dx[patches[i] * nx + p].total_cmp(&dx[patches[j] * nx + p]))
