@@ -86,6 +86,23 @@ pub fn analyse_loaded(
     ))
 }
 
+/// One loaded shape (`loaded`: the seconds its loading took) given its distances (read from
+/// `cached` or computed) and spectrum, for `job`.
+pub fn analyse_one(
+    job: &str,
+    (shape, loaded, arg, cached): (Shape, f64, &Path, Option<&Path>),
+    k: usize,
+    quiet: bool,
+) -> Result<Analysed> {
+    let t = Instant::now();
+    if cached.is_some() {
+        ensure_distances(&shape, cached, quiet)?;
+    }
+    let read = t.elapsed().as_secs_f64();
+    isoscope::check_analysis(job, &[&shape])?;
+    finish(shape, arg, k, [loaded, read], quiet)
+}
+
 /// Loads `arg` and checks `k` against its vertex count; returns the seconds it took.
 pub fn load_checked(arg: &Path, k: usize, repair: &RepairOptions) -> Result<(Shape, f64)> {
     let t = Instant::now();

@@ -1,5 +1,8 @@
 //! Progress bars for loops over files: hidden under `--quiet` or when stderr is not a terminal.
 
+use std::sync::Mutex;
+use std::time::Instant;
+
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// A bar over `len` items, or a hidden one.
@@ -77,5 +80,62 @@ impl isoscope::Control for BarControl {
 impl Drop for BarControl {
     fn drop(&mut self) {
         self.pb.finish_and_clear();
+    }
+}
+
+/// A [`isoscope::Control`] passing everything on to another while it clocks each stage, from
+/// its start to the next one's (the last one's to [`StageClock::stages`]): the stage timings of
+/// an analysis that keeps none of its own.
+pub struct StageClock<'a> {
+    inner: &'a dyn isoscope::Control,
+    starts: Mutex<Vec<(String, Instant)>>,
+}
+
+impl<'a> StageClock<'a> {
+    /// A clock in front of `inner`.
+    pub fn new(inner: &'a dyn isoscope::Control) -> Self {
+        StageClock {
+            inner,
+            starts: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The stages so far with their seconds, merged by name in the order they first began,
+    /// the last one ending now.
+    pub fn stages(&self) -> Vec<(String, f64)> {
+        let starts = self.starts.lock().unwrap_or_else(|e| e.into_inner());
+        let now = Instant::now();
+        let mut out: Vec<(String, f64)> = Vec::new();
+        for (i, (name, start)) in starts.iter().enumerate() {
+            let end = starts.get(i + 1).map_or(now, |(_, t)| *t);
+            let seconds = end.duration_since(*start).as_secs_f64();
+            match out.iter_mut().find(|(n, _)| n == name) {
+                Some(entry) => entry.1 += seconds,
+                None => out.push((name.clone(), seconds)),
+            }
+        }
+        out
+    }
+}
+
+impl isoscope::Control for StageClock<'_> {
+    fn stage(&self, name: &str) {
+        self.starts
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push((name.to_string(), Instant::now()));
+        self.inner.stage(name);
+    }
+
+    fn steps(&self, total: u64) {
+        self.inner.steps(total);
+    }
+
+    fn advance(&self, done: u64) {
+        self.inner.advance(done);
+    }
+
+    fn cancelled(&self) -> bool {
+        self.inner.cancelled()
     }
 }

@@ -805,6 +805,20 @@ fn symmetry_of_the_creature_matches_its_mirror() {
     let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let err = json["mean_error"].as_f64().unwrap();
     assert!(err <= 0.02, "mean error {err}");
+    // Every stage timed, in order: the shape's, then the map's own (its search first).
+    let stages: Vec<(String, f64)> = serde_json::from_value(json["stages"].clone()).unwrap();
+    let names: Vec<&str> = stages.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names[..4],
+        ["load", "distances", "spectrum", "symmetry search"],
+        "{names:?}"
+    );
+    let total: f64 = stages.iter().map(|(_, s)| s).sum();
+    let seconds = json["seconds"].as_f64().unwrap();
+    assert!(
+        stages.iter().all(|(_, s)| *s >= 0.0) && total <= seconds,
+        "{stages:?} in {seconds} s"
+    );
     let map = std::fs::read_to_string(p("map.txt")).unwrap();
     let truth = std::fs::read_to_string(p("truth.txt")).unwrap();
     assert_eq!(map.lines().count(), truth.lines().count());

@@ -67,6 +67,8 @@ struct Report {
     /// Vertices of the decimation the map was found on (None: found on the mesh itself).
     #[serde(skip_serializing_if = "Option::is_none")]
     analysed_vertices: Option<usize>,
+    /// Wall seconds of each stage, in the order they ran.
+    stages: Vec<(String, f64)>,
     seconds: f64,
 }
 
@@ -93,7 +95,11 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         return Ok(());
     }
     let start = Instant::now();
-    let m = crate::analysed::load(&args.mesh, &args.repair.options())?;
+    let (m, loaded) = {
+        let t = Instant::now();
+        let m = crate::analysed::load(&args.mesh, &args.repair.options())?;
+        (m, t.elapsed().as_secs_f64())
+    };
     let n = m.vertex_count();
     let truth = args
         .gt
@@ -125,15 +131,29 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         ))
         .into());
     }
-    if !multires {
-        if args.distances.is_some() {
-            crate::analysed::ensure_distances(&m, args.distances.as_deref(), quiet)?;
-        }
-        isoscope::check_analysis("the symmetry map", &[&m])?;
-        crate::analysed::ensure_distances(&m, None, quiet)?;
-    }
+    // Each stage timed: loading, the distances and the spectrum (on the mesh itself), then the
+    // symmetry map's own stages.
+    let (m, mut stages) = if multires {
+        (m, vec![("load".to_string(), loaded)])
+    } else {
+        let cached = args.distances.as_deref();
+        let a = crate::analysed::analyse_one(
+            "the symmetry map",
+            (m, loaded, &args.mesh, cached),
+            args.k,
+            quiet,
+        )?;
+        let stages = ["load", "distances", "spectrum"]
+            .into_iter()
+            .zip(a.seconds)
+            .map(|(stage, s)| (stage.to_string(), s))
+            .collect();
+        (a.shape, stages)
+    };
     let control = crate::progress::BarControl::new(quiet);
-    let sym = isoscope::symmetry(&m, args.k, options, &control)?;
+    let clock = crate::progress::StageClock::new(&control);
+    let sym = isoscope::symmetry(&m, args.k, options, &clock)?;
+    stages.extend(clock.stages());
     // Geodesic distance to the partner: from the matrix, or above the size from the
     // decimation's matrix between the vertices standing for the two (within its vertex spacing).
     let (evaluation, displacement): (Option<isoscope_analysis::MapError>, Vec<f32>) = if multires {
@@ -210,8 +230,12 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         mean_error: evaluation.as_ref().map(|e| e.mean),
         within_quarter: evaluation.as_ref().map(|e| e.within_quarter),
         analysed_vertices: multires.then(|| mr.vertices.min(n)),
+        stages,
         seconds: start.elapsed().as_secs_f64(),
     };
+    for (stage, s) in &report.stages {
+        tracing::info!("{stage:<22} {s:>7.3} s");
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
