@@ -86,7 +86,7 @@ use crate::refine::{
 };
 use crate::stages::Stages;
 use crate::symmetry::{
-    SymmetryMap, mirror_and_turn_checked, still_share, symmetry_checked, turn_checked,
+    Known, SymmetryMap, mirror_and_turn_checked, still_share, symmetry_checked, turn_checked,
 };
 use crate::turn;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
@@ -359,7 +359,13 @@ fn correspond_checked(
                             &Unattended,
                         );
                     }
-                    let (mirror, turn) = mirror_and_turn_checked(dy, y, Some(mesh_y), &Unattended)?;
+                    // Y's ball areas and nearest-vertex lists, as computed above.
+                    let known = Known {
+                        balls: Some(&balls.1),
+                        around: Some(local.around()),
+                    };
+                    let (mirror, turn) =
+                        mirror_and_turn_checked(dy, y, Some(mesh_y), known, &Unattended)?;
                     let _ = cell_y.set(mirror);
                     Ok(turn)
                 })

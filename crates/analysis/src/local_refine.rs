@@ -23,6 +23,8 @@
 //! a few tens of milliseconds) for the vertices due — after the first round only those whose
 //! image or nearest anchors' images moved in the last one — plus one n_Y column per moved anchor.
 
+use std::borrow::Cow;
+
 use rayon::prelude::*;
 
 use crate::distance_refine::{Pair, check_inputs, farthest_points};
@@ -131,8 +133,9 @@ pub struct LocalRefiner<'a> {
     own_near: Vec<f32>,
     /// nx × k: each vertex's nearest anchors, as indices into `anchors`.
     near: Vec<u32>,
-    /// ny × candidates: each vertex of Y's nearest vertices.
-    around: Vec<u32>,
+    /// ny × candidates: each vertex of Y's nearest vertices (computed, or given by a caller
+    /// that has them: [`LocalRefiner::sharing`]).
+    around: Cow<'a, [u32]>,
     /// Each vertex of Y's place in [`locality_order`].
     rank: Vec<u32>,
     /// `around` with each vertex given by its place in [`locality_order`].
@@ -145,6 +148,16 @@ impl<'a> LocalRefiner<'a> {
     /// The precomputation for maps from X to Y (the pair's distance matrices and scale) with these settings
     /// (`options.tethered` is chosen per [`LocalRefiner::refine`]).
     pub(crate) fn new(pair: Pair<'a>, options: LocalRefineOptions) -> Self {
+        Self::sharing(pair, options, None)
+    }
+
+    /// [`LocalRefiner::new`] taking Y's nearest-vertex lists from `around` where they are those
+    /// it would compute (another refiner's into Y with as many candidates: [`LocalRefiner::around`]).
+    pub(crate) fn sharing(
+        pair: Pair<'a>,
+        options: LocalRefineOptions,
+        around: Option<&'a [u32]>,
+    ) -> Self {
         let Pair { dx, nx, dy, ny, .. } = pair;
         assert_eq!(dx.len(), nx * nx, "X's distance matrix is not n_X × n_X");
         assert_eq!(dy.len(), ny * ny, "Y's distance matrix is not n_Y × n_Y");
@@ -153,8 +166,9 @@ impl<'a> LocalRefiner<'a> {
         let c = options.candidates.min(ny);
         let idle = k == 0 || c == 0 || options.rounds == 0;
         let m = anchors.len();
+        let given = around.filter(|a| !idle && a.len() == ny * c);
         let (own_near, near, around) = if idle {
-            (Vec::new(), Vec::new(), Vec::new())
+            (Vec::new(), Vec::new(), Cow::Borrowed(&[][..]))
         } else {
             let mut by_anchor = vec![0.0f32; nx * m];
             by_anchor
@@ -171,7 +185,11 @@ impl<'a> LocalRefiner<'a> {
                 .zip(by_anchor.chunks_exact(m))
                 .flat_map(|(mine, own)| mine.iter().map(|&i| own[i as usize]))
                 .collect();
-            (own_near, near, smallest_in_rows(dy, ny, c))
+            let around = match given {
+                Some(a) => Cow::Borrowed(a),
+                None => Cow::Owned(smallest_in_rows(dy, ny, c)),
+            };
+            (own_near, near, around)
         };
         let rank = if idle {
             Vec::new()
@@ -193,6 +211,11 @@ impl<'a> LocalRefiner<'a> {
             around_ranked,
             scale: pair.scale,
         }
+    }
+
+    /// Each vertex of Y's nearest vertices (ny × candidates, row-major; empty when idle).
+    pub(crate) fn around(&self) -> &[u32] {
+        &self.around
     }
 
     /// `map` refined locally (module doc); `tethered` as [`LocalRefineOptions::tethered`].

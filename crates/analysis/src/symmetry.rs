@@ -236,7 +236,8 @@ fn self_map_checked(
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
     let preference = options.orientation.then_some(preference);
-    let mut maps = self_maps_checked(d, spectrum, surface, options, &[preference], control)?;
+    let known = Known::default();
+    let mut maps = self_maps_checked(d, spectrum, surface, options, &[preference], known, control)?;
     Ok(maps.pop().expect("one preference"))
 }
 
@@ -249,14 +250,26 @@ pub(crate) fn mirror_and_turn_checked(
     d: &[f32],
     spectrum: &Spectrum,
     surface: Option<&TriMesh>,
+    known: Known<'_>,
     control: &dyn Control,
 ) -> Result<(SymmetryMap, SymmetryMap), Cancelled> {
     let preferences = [None, Some(Preference::Keep)];
     let options = SearchOptions::for_mirror();
-    let mut maps = self_maps_checked(d, spectrum, surface, options, &preferences, control)?;
+    let mut maps = self_maps_checked(d, spectrum, surface, options, &preferences, known, control)?;
     let turn = maps.pop().expect("two preferences");
     let mirror = maps.pop().expect("two preferences");
     Ok((mirror, turn))
+}
+
+/// What a caller has computed for the shape already, that a self-map search would compute the
+/// same again: its geodesic ball areas (from the mesh's barycentric vertex areas) and each
+/// vertex's nearest vertices for the local refinement ([`LocalRefiner::around`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Known<'a> {
+    /// The shape's ball areas.
+    pub(crate) balls: Option<&'a BallAreas>,
+    /// The nearest-vertex lists of a local refiner into the shape.
+    pub(crate) around: Option<&'a [u32]>,
 }
 
 /// Which orientation a self-map search prefers, given the mesh.
@@ -301,6 +314,7 @@ fn self_maps_checked(
     surface: Option<&TriMesh>,
     options: SearchOptions,
     preferences: &[Option<Preference>],
+    known: Known<'_>,
     control: &dyn Control,
 ) -> Result<Vec<SymmetryMap>, Cancelled> {
     let n = spectrum.n;
@@ -316,13 +330,19 @@ fn self_maps_checked(
         .collect();
     assert_eq!(d.len(), n * n, "distance matrix and spectrum disagree");
     // Local geometry (crate::ball_area) where the mesh gives the vertex areas and the scale.
-    let balls = surface
-        .filter(|_| options.balls != BallWeights::OFF)
-        .map(|s| BallAreas::new(d, n, &s.vertex_areas(VertexAreaKind::Barycentric)));
+    let own_balls;
+    let balls: Option<&BallAreas> = match surface.filter(|_| options.balls != BallWeights::OFF) {
+        None => None,
+        Some(_) if known.balls.is_some() => known.balls,
+        Some(s) => {
+            own_balls = BallAreas::new(d, n, &s.vertex_areas(VertexAreaKind::Barycentric));
+            Some(&own_balls)
+        }
+    };
     let beta = options.balls.coordinates / (n as f64).sqrt();
-    let extra_emb = balls.as_ref().map(|b| b.weighted(beta));
+    let extra_emb = balls.map(|b| b.weighted(beta));
     let extra: Extra<'_> = extra_emb.as_ref().filter(|_| beta > 0.0).map(|e| (e, e));
-    let balls = balls.as_ref().map(|b| (b, options.balls.score));
+    let balls = balls.map(|b| (b, options.balls.score));
     let k0 = options.k0.min(spectrum.k()).max(1);
     let asym: Vec<f64> = (0..k0).map(|j| asymmetry(spectrum.vector(j))).collect();
     // The main search, and the coarse and partial ones where asked: the best result wins (ties:
@@ -389,7 +409,7 @@ fn self_maps_checked(
                 let done = stages.step(control, "local refinement", || {
                     refiner
                         .get_or_insert_with(|| {
-                            LocalRefiner::new(Pair::of_self(d, n), options.local)
+                            LocalRefiner::sharing(Pair::of_self(d, n), options.local, known.around)
                         })
                         .refine(map.clone(), options.local.tethered)
                 })?;

@@ -141,7 +141,8 @@ mod tests {
         assert!(error(&twice, &identity) < 0.01);
         // The two searches run as one give the maps each gives alone.
         let (both_mirror, both_turn) =
-            mirror_and_turn_checked(d, &spectrum, Some(&mesh), &Unattended).unwrap();
+            mirror_and_turn_checked(d, &spectrum, Some(&mesh), Default::default(), &Unattended)
+                .unwrap();
         let alone_mirror = symmetry_checked(
             d,
             &spectrum,
