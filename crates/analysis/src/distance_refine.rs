@@ -99,31 +99,27 @@ impl<'a> Pair<'a> {
     /// The pair with c = mean D_X / mean D_Y.
     pub(crate) fn new(dx: &'a [f32], nx: usize, dy: &'a [f32], ny: usize) -> Self {
         let mean_y = mean(dy);
+        Self::with_means((dx, nx, mean(dx)), (dy, ny, mean_y))
+    }
+
+    /// The pair of a shape with itself (a self-map), its mean taken once.
+    pub(crate) fn of_self(d: &'a [f32], n: usize) -> Self {
+        let mean = mean(d);
+        Self::with_means((d, n, mean), (d, n, mean))
+    }
+
+    /// The pair from each matrix's mean.
+    fn with_means(
+        (dx, nx, mean_x): (&'a [f32], usize, f64),
+        (dy, ny, mean_y): (&'a [f32], usize, f64),
+    ) -> Self {
         Pair {
             dx,
             nx,
             dy,
             ny,
-            scale: (mean(dx) / mean_y) as f32,
+            scale: (mean_x / mean_y) as f32,
             mean_y,
-        }
-    }
-
-    /// The pair of a shape with itself (a self-map): c = 1, the mean taken once.
-    pub(crate) fn of_self(d: &'a [f32], n: usize) -> Self {
-        let mean = mean(d);
-        Pair {
-            dx: d,
-            nx: n,
-            dy: d,
-            ny: n,
-            // mean / mean: 1, or NaN for a mean of 0 or ∞, as Pair::new gives.
-            scale: if mean.is_finite() && mean != 0.0 {
-                1.0
-            } else {
-                f32::NAN
-            },
-            mean_y: mean,
         }
     }
 }

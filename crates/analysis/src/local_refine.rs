@@ -166,9 +166,8 @@ impl<'a> LocalRefiner<'a> {
         let c = options.candidates.min(ny);
         let idle = k == 0 || c == 0 || options.rounds == 0;
         let m = anchors.len();
-        let given = around.filter(|a| !idle && a.len() == ny * c);
-        let (own_near, near, around) = if idle {
-            (Vec::new(), Vec::new(), Cow::Borrowed(&[][..]))
+        let (own_near, near, around, rank) = if idle {
+            (Vec::new(), Vec::new(), Cow::Borrowed(&[][..]), Vec::new())
         } else {
             let mut by_anchor = vec![0.0f32; nx * m];
             by_anchor
@@ -185,16 +184,11 @@ impl<'a> LocalRefiner<'a> {
                 .zip(by_anchor.chunks_exact(m))
                 .flat_map(|(mine, own)| mine.iter().map(|&i| own[i as usize]))
                 .collect();
-            let around = match given {
+            let around = match around.filter(|a| a.len() == ny * c) {
                 Some(a) => Cow::Borrowed(a),
                 None => Cow::Owned(smallest_in_rows(dy, ny, c)),
             };
-            (own_near, near, around)
-        };
-        let rank = if idle {
-            Vec::new()
-        } else {
-            locality_order(dy, ny)
+            (own_near, near, around, locality_order(dy, ny))
         };
         let around_ranked = around.iter().map(|&q| rank[q as usize]).collect();
         LocalRefiner {
@@ -309,9 +303,10 @@ const LANES: usize = 4;
 /// in the rows starting at `rows` differ least, in L1, from `own`; `fallback` where none has a
 /// finite cost below infinity. The first of equal costs wins; each cost is summed in the
 /// order of `rows`, so the result is that of scoring the candidates one after another.
-/// `LANES` candidates are summed side by side (independent additions); a block is left after
-/// a group of 8 terms once every partial sum has reached the best cost before the block (the
-/// terms are ≥ 0, so no whole sum of the block could beat it).
+/// `LANES` candidates are summed side by side (independent additions; a last, short block
+/// repeats its last candidate in the lanes left over, which are not compared); a block is left
+/// after a group of 8 terms once every partial sum has reached the best cost before the block
+/// (the terms are ≥ 0, so no whole sum of the block could beat it).
 fn best_candidate(
     to_images: &[f32],
     rows: &[usize],
@@ -320,12 +315,8 @@ fn best_candidate(
     fallback: u32,
 ) -> u32 {
     let mut best = (f32::INFINITY, fallback);
-    let whole = ids.len() / LANES * LANES;
-    for (qs, rs) in ids[..whole]
-        .chunks_exact(LANES)
-        .zip(ranked[..whole].chunks_exact(LANES))
-    {
-        let rs: [usize; LANES] = std::array::from_fn(|l| rs[l] as usize);
+    for (qs, rs) in ids.chunks(LANES).zip(ranked.chunks(LANES)) {
+        let rs: [usize; LANES] = std::array::from_fn(|l| rs[l.min(rs.len() - 1)] as usize);
         let mut cost = [0.0f32; LANES];
         for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
             for (&row, &o) in few.iter().zip(own) {
@@ -337,25 +328,10 @@ fn best_candidate(
                 break;
             }
         }
-        for l in 0..LANES {
-            if cost[l] < best.0 {
-                best = (cost[l], qs[l]);
+        for (&cost, &q) in cost.iter().zip(qs) {
+            if cost < best.0 {
+                best = (cost, q);
             }
-        }
-    }
-    for (&q, &r) in ids[whole..].iter().zip(&ranked[whole..]) {
-        let r = r as usize;
-        let mut cost = 0.0f32;
-        for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
-            for (&row, &o) in few.iter().zip(own) {
-                cost += (o - to_images[row + r]).abs();
-            }
-            if cost >= best.0 {
-                break;
-            }
-        }
-        if cost < best.0 {
-            best = (cost, q);
         }
     }
     best.1

@@ -331,10 +331,11 @@ fn self_maps_checked(
     assert_eq!(d.len(), n * n, "distance matrix and spectrum disagree");
     // Local geometry (crate::ball_area) where the mesh gives the vertex areas and the scale.
     let own_balls;
-    let balls: Option<&BallAreas> = match surface.filter(|_| options.balls != BallWeights::OFF) {
-        None => None,
-        Some(_) if known.balls.is_some() => known.balls,
-        Some(s) => {
+    let wanted = surface.filter(|_| options.balls != BallWeights::OFF);
+    let balls: Option<&BallAreas> = match (wanted, known.balls) {
+        (None, _) => None,
+        (Some(_), Some(b)) => Some(b),
+        (Some(s), None) => {
             own_balls = BallAreas::new(d, n, &s.vertex_areas(VertexAreaKind::Barycentric));
             Some(&own_balls)
         }

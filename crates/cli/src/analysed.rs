@@ -69,16 +69,8 @@ pub fn analyse_loaded(
     k: usize,
     quiet: bool,
 ) -> Result<(Analysed, Analysed)> {
-    // Cached matrices first (timed as the shape's distances): a matrix held already is not
-    // counted again.
-    let read = |s: &Shape, cached: Option<&Path>| -> Result<f64> {
-        let t = Instant::now();
-        if cached.is_some() {
-            ensure_distances(s, cached, quiet)?;
-        }
-        Ok(t.elapsed().as_secs_f64())
-    };
-    let (rx, ry) = (read(&sx, x_cached)?, read(&sy, y_cached)?);
+    // Cached matrices first: a matrix held already is not counted again.
+    let (rx, ry) = (read(&sx, x_cached, quiet)?, read(&sy, y_cached, quiet)?);
     isoscope::check_analysis(job, &[&sx, &sy])?;
     Ok((
         finish(sx, x, k, [lx, rx], quiet)?,
@@ -94,13 +86,19 @@ pub fn analyse_one(
     k: usize,
     quiet: bool,
 ) -> Result<Analysed> {
-    let t = Instant::now();
-    if cached.is_some() {
-        ensure_distances(&shape, cached, quiet)?;
-    }
-    let read = t.elapsed().as_secs_f64();
+    let read = read(&shape, cached, quiet)?;
     isoscope::check_analysis(job, &[&shape])?;
     finish(shape, arg, k, [loaded, read], quiet)
+}
+
+/// Reads a cached matrix where one is given; the seconds it took (timed as the shape's
+/// distances).
+fn read(shape: &Shape, cached: Option<&Path>, quiet: bool) -> Result<f64> {
+    let t = Instant::now();
+    if cached.is_some() {
+        ensure_distances(shape, cached, quiet)?;
+    }
+    Ok(t.elapsed().as_secs_f64())
 }
 
 /// Loads `arg` and checks `k` against its vertex count; returns the seconds it took.

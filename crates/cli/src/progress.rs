@@ -105,16 +105,15 @@ impl<'a> StageClock<'a> {
     pub fn stages(&self) -> Vec<(String, f64)> {
         let starts = self.starts.lock().unwrap_or_else(|e| e.into_inner());
         let now = Instant::now();
-        let mut out: Vec<(String, f64)> = Vec::new();
-        for (i, (name, start)) in starts.iter().enumerate() {
-            let end = starts.get(i + 1).map_or(now, |(_, t)| *t);
-            let seconds = end.duration_since(*start).as_secs_f64();
-            match out.iter_mut().find(|(n, _)| n == name) {
-                Some(entry) => entry.1 += seconds,
-                None => out.push((name.clone(), seconds)),
-            }
-        }
-        out
+        let entries = starts
+            .iter()
+            .enumerate()
+            .map(|(i, (name, start))| {
+                let end = starts.get(i + 1).map_or(now, |(_, t)| *t);
+                (name.clone(), end.duration_since(*start).as_secs_f64())
+            })
+            .collect();
+        isoscope_analysis::Stages { entries }.merged()
     }
 }
 
