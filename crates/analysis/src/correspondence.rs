@@ -66,6 +66,7 @@ use isoscope_spectral::Spectrum;
 use rayon::prelude::*;
 
 use crate::ball_area::BallAreas;
+use crate::bulge::Bulges;
 use crate::control::{Cancelled, Control, Unattended};
 use crate::coverage::{
     COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered_in, uncovered_fraction_within,
@@ -104,6 +105,12 @@ use isoscope_mesh::{TriMesh, VertexAreaKind};
 /// a coarse map's orientation is noisy, and the right candidate of tr_reg_000 → 020 lost its
 /// place (0.017 → 0.373).
 pub const ORIENTATION_WEIGHT: f64 = 0.1;
+
+/// Weight of the bulges' mismatch ([`Bulges::mismatch`]: the local extrinsic shape, summed over
+/// three scales) in the choice between finalists, beside the score and the orientation's
+/// indecision. A body turned around keeps the orientation and distorts D_g about as little as
+/// the truth, but carries the nose onto the back of the head and toes onto heels.
+pub const BULGE_WEIGHT: f64 = 4.0;
 
 /// Y's vertices (farthest points by D_Y) among which a sign pattern's sampled vertices find
 /// their images: a pattern's score only ranks it for refinement, and a brute-force search over
@@ -343,6 +350,21 @@ fn correspond_checked(
     let local = stages.step(control, "local neighbourhoods", || {
         LocalRefiner::new(pair, options.local)
     })?;
+    // The vertices' bulges (crate::bulge), where the finalists are sharpened: they take part in
+    // the choice between them.
+    let bulges = match (surface_x, surface_y, sharpen) {
+        (Some(mx), Some(my), true) => Some(stages.step(control, "bulges", || {
+            let of = |m: &TriMesh, d: &[f32]| {
+                Bulges::new(m, d, &m.vertex_areas(VertexAreaKind::Barycentric))
+            };
+            rayon::join(|| of(mx, dx), || of(my, dy))
+        })?),
+        _ => None,
+    };
+    let bulged = |map: &[u32]| match bulges.as_ref() {
+        Some((bx, by)) => BULGE_WEIGHT * bx.mismatch(by, map),
+        None => 0.0,
+    };
     // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
     // competes beside it.
     let turn_y = match (surface_y, sharpen) {
@@ -401,9 +423,9 @@ fn correspond_checked(
                     .enumerate()
                     .map(|(i, map)| {
                         let sharpened = map_score((dx, nx, dy, ny), scored_balls, &pairs, &map);
-                        let (turned, undecided) = (i > 0, indecision(&map));
-                        tracing::debug!(score, sharpened, turned, undecided, "finalist");
-                        (sharpened + undecided, map)
+                        let (turned, undecided, bulged) = (i > 0, indecision(&map), bulged(&map));
+                        tracing::debug!(score, sharpened, turned, undecided, bulged, "finalist");
+                        (sharpened + undecided + bulged, map)
                     })
                     .collect()
             })

@@ -9,6 +9,7 @@
 
 pub mod ball_area;
 mod ball_tree;
+pub mod bulge;
 mod control;
 mod correspondence;
 pub mod coverage;
@@ -32,6 +33,7 @@ pub mod symmetry;
 mod turn;
 
 pub use ball_area::{BallAreas, BallWeights};
+pub use bulge::Bulges;
 pub use control::{Cancelled, Control, Unattended};
 pub use correspondence::{Correspondence, Shape, correspond, correspond_with};
 pub use coverage::{CoverageOptions, fill_uncovered};

@@ -29,7 +29,7 @@ pub struct Orientation<'a> {
 }
 
 /// The signed volume enclosed by `m` (positive when a closed mesh is wound outward).
-fn signed_volume(m: &TriMesh) -> f64 {
+pub(crate) fn signed_volume(m: &TriMesh) -> f64 {
     (0..m.triangle_count())
         .map(|t| {
             let [a, b, c] = m.corners(t);
@@ -37,6 +37,34 @@ fn signed_volume(m: &TriMesh) -> f64 {
         })
         .sum::<f64>()
         / 6.0
+}
+
+/// Unit area-weighted vertex normals of `m`, times `sign` (−1 turns them the other way).
+pub(crate) fn vertex_normals(m: &TriMesh, sign: f64) -> Vec<[f64; 3]> {
+    let mut normals = vec![[0.0f64; 3]; m.vertex_count()];
+    for (t, tri) in m.triangles.iter().enumerate() {
+        let [a, b, c] = m.corners(t);
+        let n = cross(sub(b, a), sub(c, a));
+        for &v in tri {
+            for k in 0..3 {
+                normals[v as usize][k] += sign * n[k];
+            }
+        }
+    }
+    for n in &mut normals {
+        let len = dot(*n, *n).sqrt();
+        if len > 0.0 {
+            n.iter_mut().for_each(|c| *c /= len);
+        }
+    }
+    normals
+}
+
+/// Unit vertex normals of `m` pointing outward: turned round when `m` is closed and wound
+/// inward (negative enclosed volume); as wound otherwise.
+pub(crate) fn outward_normals(m: &TriMesh) -> Vec<[f64; 3]> {
+    let inward = Topology::build(m).is_closed() && signed_volume(m) < 0.0;
+    vertex_normals(m, if inward { -1.0 } else { 1.0 })
 }
 
 impl<'a> Orientation<'a> {
@@ -48,27 +76,11 @@ impl<'a> Orientation<'a> {
         } else {
             1.0
         };
-        let mut normals = vec![[0.0f64; 3]; y.vertex_count()];
-        for (t, tri) in y.triangles.iter().enumerate() {
-            let [a, b, c] = y.corners(t);
-            let n = cross(sub(b, a), sub(c, a));
-            for &v in tri {
-                for k in 0..3 {
-                    normals[v as usize][k] += outward * n[k];
-                }
-            }
-        }
-        for n in &mut normals {
-            let len = dot(*n, *n).sqrt();
-            if len > 0.0 {
-                n.iter_mut().for_each(|c| *c /= len);
-            }
-        }
         Orientation {
             x,
             y,
             areas: x.triangle_areas(),
-            normals,
+            normals: vertex_normals(y, outward),
         }
     }
 
