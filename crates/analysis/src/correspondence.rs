@@ -35,8 +35,10 @@
 //!    ([`crate::turn`]: a body turned around — limbs on their twins, torso back to front — is
 //!    t_Y∘π for the right π, and the search finds it more easily than π; tuning half, FAUST 96
 //!    pairs: 11 flips → 8). The finalist with the best score plus [`ORIENTATION_WEIGHT`] times
-//!    its orientation's indecision wins: a body turned around distorts D_g as little as the
-//!    truth, but its triangles' images are less consistently oriented. Orientation otherwise
+//!    its orientation's indecision plus [`BULGE_WEIGHT`] times its bulges' mismatch
+//!    ([`crate::bulge`]) wins: a body turned around distorts D_g as little as the truth, but
+//!    its triangles' images are less consistently oriented, and it carries the nose onto the
+//!    back of the head and toes onto heels. Orientation otherwise
 //!    plays no part in the search: D_g decides the map up to its mirror image, step 5 decides
 //!    the mirror.
 //! 5. A shape's intrinsic symmetry makes a map and its mirror image equally good to D_g, and
