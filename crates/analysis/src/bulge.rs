@@ -116,13 +116,19 @@ mod tests {
         d
     }
 
+    /// `mesh`'s chord distances, barycentric vertex areas and the bulges from them.
+    fn bulges_of(mesh: &TriMesh) -> (Vec<f32>, Vec<f64>, Bulges) {
+        let d = chords(mesh);
+        let areas = mesh.vertex_areas(VertexAreaKind::Barycentric);
+        let bulges = Bulges::new(mesh, &d, &areas);
+        (d, areas, bulges)
+    }
+
     #[test]
     fn a_sphere_bulges_alike_everywhere_and_outward_whichever_way_it_is_wound() {
         let s = shapes::icosphere(1.0, 16);
         let mesh = &s.mesh;
-        let d = chords(mesh);
-        let areas = mesh.vertex_areas(VertexAreaKind::Barycentric);
-        let bulges = Bulges::new(mesh, &d, &areas);
+        let (d, areas, bulges) = bulges_of(mesh);
         // On a sphere of radius R the cap of chord radius r is r²/(2R) high and, its area spread
         // evenly over its height, has its centroid half as deep: h_r = r/(4R).
         let area: f64 = areas.iter().sum();
@@ -151,11 +157,8 @@ mod tests {
     #[test]
     fn the_creatures_mirror_keeps_its_bulges_and_a_collapse_does_not() {
         let s = shapes::creature_with_vertices(1500, 0.0);
-        let mesh = &s.mesh;
-        let d = chords(mesh);
-        let areas = mesh.vertex_areas(VertexAreaKind::Barycentric);
-        let bulges = Bulges::new(mesh, &d, &areas);
-        let n = mesh.vertex_count();
+        let (_, _, bulges) = bulges_of(&s.mesh);
+        let n = s.mesh.vertex_count();
         let identity: Vec<u32> = (0..n as u32).collect();
         assert_eq!(bulges.mismatch(&bulges, &identity), 0.0);
         // Its left/right mirror is an isometry that keeps every bulge; a map onto one vertex

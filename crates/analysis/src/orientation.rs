@@ -29,7 +29,7 @@ pub struct Orientation<'a> {
 }
 
 /// The signed volume enclosed by `m` (positive when a closed mesh is wound outward).
-pub(crate) fn signed_volume(m: &TriMesh) -> f64 {
+fn signed_volume(m: &TriMesh) -> f64 {
     (0..m.triangle_count())
         .map(|t| {
             let [a, b, c] = m.corners(t);
@@ -40,7 +40,7 @@ pub(crate) fn signed_volume(m: &TriMesh) -> f64 {
 }
 
 /// Unit area-weighted vertex normals of `m`, times `sign` (−1 turns them the other way).
-pub(crate) fn vertex_normals(m: &TriMesh, sign: f64) -> Vec<[f64; 3]> {
+fn vertex_normals(m: &TriMesh, sign: f64) -> Vec<[f64; 3]> {
     let mut normals = vec![[0.0f64; 3]; m.vertex_count()];
     for (t, tri) in m.triangles.iter().enumerate() {
         let [a, b, c] = m.corners(t);
