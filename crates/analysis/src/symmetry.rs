@@ -36,7 +36,8 @@
 //!    once more on patterns that may also leave eigenvectors out of the embedding (each of
 //!    φ2..φ8 +1, −1 or 0: 3^7 patterns, refined from the main search's k0): an asymmetric pose
 //!    mixes eigenvectors under the symmetry (TOSCA cat10: φ4, φ5, φ6 carried onto mixtures of
-//!    each other, no sign fitting them), and only the embedding without them maps right. The
+//!    each other, no sign fitting them), and only the embedding without them maps right (it is
+//!    skipped where the main search's map already scores at most [`PARTIAL_SEARCH_ABOVE`]). The
 //!    best of the searches' maps wins — by distortion plus [`INJECTIVITY_WEIGHT`] × the
 //!    fraction of vertices that are no vertex's image: on FAUST the left/right pattern is often
 //!    not among those of 10 eigenvectors, and the main search's map then folds the shape onto
@@ -112,6 +113,13 @@ pub const MAX_STILL_START: f64 = 1.0 / 3.0;
 /// search's right but less precise maps. Chosen on the BCICP data (28 TOSCA and 50 FAUST shapes:
 /// 0.2 left four FAUST folds, 0.4 lost TOSCA cat4).
 pub const INJECTIVITY_WEIGHT: f64 = 0.3;
+
+/// The partial search (step 4) runs only where no earlier search's map scores at most this
+/// (distortion plus the ball areas' mismatch): it is there for asymmetric poses, whose
+/// symmetry no sign pattern of the main search fits. On the tuning half the 15 shapes whose
+/// main-search map scored 0.025–0.035 (14 FAUST, horse5) got a map scoring within 0.2 % of
+/// it from the partial search, at 0.6–1.1 s a shape; the next lowest scored 0.044.
+pub const PARTIAL_SEARCH_ABOVE: f64 = 0.04;
 
 /// The fraction of vertices that are the image of some vertex under `map`.
 pub(crate) fn distinct_fraction(map: &[u32]) -> f64 {
@@ -368,11 +376,18 @@ fn self_maps_checked(
             refine_from: main_k0.max(k),
         });
     }
+    // Whether a search's map for the first preference fits well enough that the partial search
+    // is not needed (its orientation as wanted, its score at most PARTIAL_SEARCH_ABOVE).
+    let fits = |r: &SearchResult| r.0 <= PARTIAL_SEARCH_ABOVE && oriented[0].has(&r.2);
     // Each search and the refinement timed (logged at debug level) and open to cancelling.
     let mut stages = Stages::default();
     // results[search][preference]: (score, signs, map).
     let mut results: Vec<Vec<SearchResult>> = Vec::new();
     for search in searches {
+        if search.partial && results.iter().any(|r| fits(&r[0])) {
+            tracing::debug!(k0 = search.k, "partial search not needed");
+            continue;
+        }
         tracing::debug!(k0 = search.k, partial = search.partial, "symmetry search");
         results.push(stages.step(control, "symmetry search", || {
             sign_search(d, spectrum, options, search, (&oriented, extra, balls))
