@@ -23,7 +23,8 @@
 //!    sent onto the tail). Every map below is scored the same way.
 //! 4. Look at the best `candidates` (16) with one refinement round, refine the best `finalists`
 //!    (2) of those — and, with the meshes, the best by score plus [`ORIENTATION_WEIGHT`] times
-//!    the orientation's indecision where it is not one of them — to the end (functional maps,
+//!    the orientation's indecision and the best by that plus [`BULGE_WEIGHT`] times the bulges'
+//!    mismatch, where they are not among them — to the end (functional maps,
 //!    growing k: [`crate::refine::refine_map`],
 //!    the ball areas appended to both eigenbases as coordinates, weighted by
 //!    [`SearchOptions::balls`]`.coordinates` / √n_Y, so that the nearest neighbour must agree on
@@ -112,6 +113,10 @@ pub const ORIENTATION_WEIGHT: f64 = 0.1;
 /// three scales) in the choice between finalists, beside the score and the orientation's
 /// indecision. A body turned around keeps the orientation and distorts D_g about as little as
 /// the truth, but carries the nose onto the back of the head and toes onto heels.
+/// The same sum picks one more finalist among the candidates (step 4), beside the one the
+/// indecision picks (tuning half: FAUST 96 pairs 0.0525 → 0.0475 mean error with flips counted,
+/// 2 → 1 flips, 0.0444 → 0.0438 forgiven; TOSCA 83 pairs 0.0512 → 0.0516). In place of that one
+/// it was worse (0.0485 counted, 0.0448 forgiven): a coarse map's bulges are noisy.
 pub const BULGE_WEIGHT: f64 = 4.0;
 
 /// Y's vertices (farthest points by D_Y) among which a sign pattern's sampled vertices find
@@ -321,39 +326,13 @@ fn correspond_checked(
         }
         _ => 0.0,
     };
-    let finished: Vec<Scored<Vec<u32>>> = stages.step(control, "search", || {
-        options
-            .searches(x.k().min(y.k()))
-            .into_iter()
-            .flat_map(|(k, free)| {
-                let finished = sign_search(
-                    pair,
-                    (dx, x, area_x),
-                    (dy, y, area_y),
-                    scored_balls,
-                    options,
-                    (k, free),
-                    (extra, Some(&indecision)),
-                );
-                let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
-                tracing::debug!(k0 = k, free, score = best, "correspondence search");
-                finished
-            })
-            .collect()
-    })?;
-    // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
-    // indecision of the orientation (either orientation is fine: step 5 mends a mirror image).
     // With the meshes, each finalist is sharpened (step 6) before the choice and scored again:
     // a map's orientation is decisive only once it is precise (tuning half: the seven worst
     // FAUST pairs 0.307 → 0.222 mean error with flips counted, every fourth TOSCA pair 0.049 →
     // 0.046).
     let sharpen = orientation.is_some();
-    // Step 6's neighbourhoods, shared by every local refinement below.
-    let local = stages.step(control, "local neighbourhoods", || {
-        LocalRefiner::new(pair, options.local)
-    })?;
     // The vertices' bulges (crate::bulge), where the finalists are sharpened: they take part in
-    // the choice between them.
+    // the choice of the search's extra finalist and in the choice between the finalists.
     let bulges = match (surface_x, surface_y, sharpen) {
         (Some(mx), Some(my), true) => Some(stages.step(control, "bulges", || {
             let of = |m: &TriMesh, d: &[f32]| {
@@ -367,6 +346,35 @@ fn correspond_checked(
         Some((bx, by)) => BULGE_WEIGHT * bx.mismatch(by, map),
         None => 0.0,
     };
+    // What picks the search's extra finalist beside its score: the indecision and the bulges.
+    let beside = |map: &[u32]| indecision(map) + bulged(map);
+    let finished: Vec<Scored<Vec<u32>>> = stages.step(control, "search", || {
+        options
+            .searches(x.k().min(y.k()))
+            .into_iter()
+            .flat_map(|(k, free)| {
+                let finished = sign_search(
+                    pair,
+                    (dx, x, area_x),
+                    (dy, y, area_y),
+                    scored_balls,
+                    options,
+                    (k, free),
+                    (extra, &[&indecision, &beside]),
+                );
+                let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+                tracing::debug!(k0 = k, free, score = best, "correspondence search");
+                finished
+            })
+            .collect()
+    })?;
+    // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
+    // indecision of the orientation (either orientation is fine: step 5 mends a mirror image)
+    // plus the bulges' mismatch, each finalist sharpened first (above).
+    // Step 6's neighbourhoods, shared by every local refinement below.
+    let local = stages.step(control, "local neighbourhoods", || {
+        LocalRefiner::new(pair, options.local)
+    })?;
     // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
     // competes beside it.
     let turn_y = match (surface_y, sharpen) {

@@ -315,9 +315,9 @@ const TIE: f64 = 1e-6;
 /// Which maps have the orientation wanted (None: no preference).
 pub type Wanted<'a> = Option<&'a (dyn Fn(&[u32]) -> bool + Sync)>;
 
-/// A penalty on candidate maps that picks one more finalist in [`refine_candidates`] (None: no
-/// more).
-pub type Also<'a> = Option<&'a (dyn Fn(&[u32]) -> f64 + Sync)>;
+/// Penalties on candidate maps, each of which picks one more finalist in [`refine_candidates`]
+/// (the candidate with the least score plus it; none: no more).
+pub type Also<'a> = &'a [&'a (dyn Fn(&[u32]) -> f64 + Sync)];
 
 /// A scored item: (score, whether it has the orientation wanted, the item).
 pub type Scored<T> = (f64, bool, T);
@@ -388,15 +388,18 @@ pub fn refine_candidates(
         })
         .collect();
     looked.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let also_best = also.and_then(|also| {
-        let key = |l: &Looked| l.0 + also(&l.3);
-        (0..looked.len()).min_by(|&a, &b| key(&looked[a]).total_cmp(&key(&looked[b])))
-    });
+    let also_best: Vec<usize> = also
+        .iter()
+        .filter_map(|also| {
+            let key = |l: &Looked| l.0 + also(&l.3);
+            (0..looked.len()).min_by(|&a, &b| key(&looked[a]).total_cmp(&key(&looked[b])))
+        })
+        .collect();
     let takes: Vec<Vec<bool>> = (0..wanted.len())
         .map(|w| {
             let flags: Vec<bool> = looked.iter().map(|l| l.1[w]).collect();
             let mut take = finalists_taken(&flags, finalists);
-            if let Some(best) = also_best {
+            for &best in &also_best {
                 take[best] = true;
             }
             take

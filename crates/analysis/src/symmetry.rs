@@ -612,7 +612,7 @@ fn sign_search(
                 + penalty
                 + local(&|p| map[p] as usize, &mut (0..n))
         },
-        (&wanted, extra, options.involution, None),
+        (&wanted, extra, options.involution, &[]),
     );
     each.into_iter()
         .zip(oriented)
