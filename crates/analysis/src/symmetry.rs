@@ -376,15 +376,12 @@ fn self_maps_checked(
             refine_from: main_k0.max(k),
         });
     }
-    // Whether a search's map for the first preference fits well enough that the partial search
-    // is not needed (its orientation as wanted, its score at most PARTIAL_SEARCH_ABOVE).
-    let fits = |r: &SearchResult| r.0 <= PARTIAL_SEARCH_ABOVE && oriented[0].has(&r.2);
     // Each search and the refinement timed (logged at debug level) and open to cancelling.
     let mut stages = Stages::default();
     // results[search][preference]: (score, signs, map).
     let mut results: Vec<Vec<SearchResult>> = Vec::new();
     for search in searches {
-        if search.partial && results.iter().any(|r| fits(&r[0])) {
+        if search.partial && !partial_search_needed(&results, &oriented[0]) {
             tracing::debug!(k0 = search.k, "partial search not needed");
             continue;
         }
@@ -436,6 +433,15 @@ fn self_maps_checked(
         maps.push(finished(d, spectrum, options, (k0, &asym), signs, map));
     }
     Ok(maps)
+}
+
+/// Whether the partial search is still needed after `results` (results[search][preference]):
+/// no search's map for the first preference has its orientation and scores at most
+/// [`PARTIAL_SEARCH_ABOVE`].
+fn partial_search_needed(results: &[Vec<SearchResult>], first: &Oriented<'_>) -> bool {
+    !results
+        .iter()
+        .any(|r| r[0].0 <= PARTIAL_SEARCH_ABOVE && first.has(&r[0].2))
 }
 
 /// One search's result for one preference: (score, signs, map).
@@ -630,4 +636,47 @@ fn sign_search(
             (score, signs, map)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Oriented, PARTIAL_SEARCH_ABOVE, Preference, SearchResult, partial_search_needed};
+    use crate::orientation::Orientation;
+    use isoscope_mesh::shapes;
+
+    #[test]
+    fn the_partial_search_runs_only_where_no_map_with_the_orientation_wanted_fits() {
+        let s = shapes::creature_with_vertices(500, 0.0);
+        let orientation = Orientation::new(&s.mesh, &s.mesh);
+        let identity: Vec<u32> = (0..s.mesh.positions.len() as u32).collect();
+        let with = |score: f64, map: &[u32]| -> Vec<SearchResult> {
+            vec![(score, vec![1.0], map.to_vec())]
+        };
+        let result = |score: f64| with(score, &identity);
+        let any = Oriented {
+            preference: None,
+            orientation: None,
+        };
+        let low = PARTIAL_SEARCH_ABOVE * 0.75;
+        assert!(partial_search_needed(&[], &any));
+        assert!(!partial_search_needed(&[result(low)], &any));
+        assert!(!partial_search_needed(&[result(1.0), result(low)], &any));
+        assert!(partial_search_needed(
+            &[result(PARTIAL_SEARCH_ABOVE * 1.25)],
+            &any
+        ));
+        // The identity keeps the orientation, the mirror reverses it: each fits one preference.
+        let reverse = Oriented {
+            preference: Some(Preference::Reverse),
+            orientation: Some(&orientation),
+        };
+        let keep = Oriented {
+            preference: Some(Preference::Keep),
+            orientation: Some(&orientation),
+        };
+        assert!(partial_search_needed(&[result(low)], &reverse));
+        assert!(!partial_search_needed(&[result(low)], &keep));
+        assert!(!partial_search_needed(&[with(low, &s.symmetry)], &reverse));
+        assert!(partial_search_needed(&[with(low, &s.symmetry)], &keep));
+    }
 }
