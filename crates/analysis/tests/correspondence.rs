@@ -138,7 +138,10 @@ fn a_cancelled_correspondence_stops_between_stages() {
         &control,
     );
     assert_eq!(c, Err(AnalysisError::Cancelled));
-    assert_eq!(*control.0.lock().unwrap(), ["ball areas", "search"]);
+    assert_eq!(
+        *control.0.lock().unwrap(),
+        ["ball areas", "bulges", "search"]
+    );
     // Not cancelled, the same call finishes and reports every stage it ran.
     let c = correspond_with(
         shape(&dx, &sx, &x.mesh),
