@@ -68,6 +68,7 @@ use isoscope_spectral::Spectrum;
 
 use rayon::prelude::*;
 
+use crate::balance::balance;
 use crate::ball_area::BallAreas;
 use crate::bulge::Bulges;
 use crate::control::{Cancelled, Control, Unattended};
@@ -531,6 +532,19 @@ fn correspond_checked(
         );
         if taken { filled } else { map }
     })?;
+    // Step 8: the anchors placed by an area-balanced assignment, then the local refinement
+    // again (crate::balance).
+    if options.balance.rounds > 0 {
+        map = stages.step(control, "balance", || {
+            let weights = |mesh: Option<&TriMesh>, n: usize| match mesh {
+                Some(m) => m.vertex_areas(VertexAreaKind::Barycentric),
+                None => vec![1.0; n],
+            };
+            let (wx, wy) = (weights(surface_x, nx), weights(surface_y, ny));
+            let balanced = balance(&local, map, (&wx, &wy), area_x, options.balance);
+            local.refine(balanced, false)
+        })?;
+    }
     let matched = match_eigenvectors(x, y, k0);
     let dist = distortion(dx, nx, dy, ny, &pairs, |p| map[p] as usize);
     let y = &matched;

@@ -7,6 +7,7 @@
 // Embedding loops index several parallel arrays by coordinate.
 #![allow(clippy::needless_range_loop)]
 
+pub mod balance;
 pub mod ball_area;
 mod ball_tree;
 pub mod bulge;
@@ -32,6 +33,7 @@ mod stages;
 pub mod symmetry;
 mod turn;
 
+pub use balance::BalanceOptions;
 pub use ball_area::{BallAreas, BallWeights};
 pub use bulge::Bulges;
 pub use control::{Cancelled, Control, Unattended};

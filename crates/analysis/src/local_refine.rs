@@ -212,6 +212,68 @@ impl<'a> LocalRefiner<'a> {
         &self.around
     }
 
+    /// Y's distances to the images of X's anchors under `map`, anchors × n_Y, each anchor's row
+    /// in the locality order of Y and scaled to X's distances.
+    fn distances_to_images(&self, map: &[u32]) -> Vec<f32> {
+        let ny = self.ny;
+        let mut to_images = vec![0.0f32; self.anchors.len() * ny];
+        to_images
+            .par_chunks_mut(ny)
+            .zip(&self.anchors)
+            .for_each(|(row, &a)| self.fill(row, map[a] as usize));
+        to_images
+    }
+
+    /// One row of [`LocalRefiner::distances_to_images`]: Y's distances to `image`.
+    fn fill(&self, row: &mut [f32], image: usize) {
+        let ny = self.ny;
+        for (&r, &v) in self.rank.iter().zip(&self.dy[image * ny..(image + 1) * ny]) {
+            row[r as usize] = self.scale * v;
+        }
+    }
+
+    /// Every vertex p's first `count` candidate images around `map[p]` and their costs, the
+    /// summed mismatch of the distances to p's nearest anchors and to their images (as a round
+    /// of [`LocalRefiner::refine`] scores them): n_X × count each, row-major. Empty when idle.
+    pub(crate) fn candidate_costs(&self, map: &[u32], count: usize) -> (Vec<u32>, Vec<f32>) {
+        check_inputs(self.dx, self.nx, self.dy, self.ny, map);
+        if self.around.is_empty() {
+            return (Vec::new(), Vec::new());
+        }
+        let (ny, c) = (self.ny, self.options.candidates.min(self.ny));
+        let count = count.min(c);
+        let k = self.options.nearest.min(self.anchors.len());
+        let to_images = self.distances_to_images(map);
+        let candidates: Vec<u32> = (0..self.nx)
+            .flat_map(|p| {
+                let centre = map[p] as usize;
+                self.around[centre * c..centre * c + count].iter().copied()
+            })
+            .collect();
+        let costs: Vec<f32> = (0..self.nx)
+            .into_par_iter()
+            .flat_map_iter(|p| {
+                let near = &self.near[p * k..(p + 1) * k];
+                let own = &self.own_near[p * k..(p + 1) * k];
+                let centre = map[p] as usize;
+                let ranked = &self.around_ranked[centre * c..centre * c + count];
+                let to_images = &to_images;
+                ranked.iter().map(move |&r| {
+                    near.iter()
+                        .zip(own)
+                        .map(|(&i, &o)| (o - to_images[i as usize * ny + r as usize]).abs())
+                        .sum::<f32>()
+                })
+            })
+            .collect();
+        (candidates, costs)
+    }
+
+    /// How many anchors score each vertex's candidates (the terms of a cost).
+    pub(crate) fn terms(&self) -> usize {
+        self.options.nearest.min(self.anchors.len())
+    }
+
     /// `map` refined locally (module doc); `tethered` as [`LocalRefineOptions::tethered`].
     pub fn refine(&self, mut map: Vec<u32>, tethered: bool) -> Vec<u32> {
         let (nx, ny) = (self.nx, self.ny);
@@ -227,16 +289,7 @@ impl<'a> LocalRefiner<'a> {
         let start = map.clone();
         // Y's distances to the anchors' images, anchors × ny (each anchor's row in the locality
         // order of Y, so that a neighbourhood's entries lie close together), scaled to X's.
-        let mut to_images = vec![0.0f32; m * ny];
-        let fill = |row: &mut [f32], image: usize| {
-            for (&r, &v) in rank.iter().zip(&self.dy[image * ny..(image + 1) * ny]) {
-                row[r as usize] = self.scale * v;
-            }
-        };
-        to_images
-            .par_chunks_mut(ny)
-            .zip(&self.anchors)
-            .for_each(|(row, &a)| fill(row, map[a] as usize));
+        let mut to_images = self.distances_to_images(&map);
         // A vertex's best image depends only on its own image (the centre of its candidates)
         // and on its nearest anchors' images: where none of them moved in the last round, it
         // stays where that round put it. Every vertex is due in the first round.
@@ -278,7 +331,7 @@ impl<'a> LocalRefiner<'a> {
             // they are near to (or that moved themselves), are due again.
             let anchor_moved: Vec<bool> = self.anchors.iter().map(|&a| moved[a]).collect();
             for (i, _) in anchor_moved.iter().enumerate().filter(|(_, m)| **m) {
-                fill(
+                self.fill(
                     &mut to_images[i * ny..(i + 1) * ny],
                     map[self.anchors[i]] as usize,
                 );

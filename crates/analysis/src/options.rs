@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::balance::BalanceOptions;
 use crate::ball_area::BallWeights;
 use crate::coverage::CoverageOptions;
 use crate::distance_refine::DistanceRefineOptions;
@@ -34,8 +35,10 @@ pub struct CorrespondenceOptions {
     pub distances: DistanceRefineOptions,
     /// Filling the parts of Y the map leaves uncovered ([`crate::coverage`]).
     pub coverage: CoverageOptions,
-    /// The last, local refinement (`crate::local_refine`).
+    /// The local refinement (`crate::local_refine`).
     pub local: LocalRefineOptions,
+    /// The last step, the balanced refinement (`crate::balance`).
+    pub balance: BalanceOptions,
     /// Local geometry (geodesic ball areas) in the scores and the refinement.
     pub balls: BallWeights,
     /// Shapes above a size are analysed on a decimation and the map lifted to every vertex
@@ -57,6 +60,7 @@ impl Default for CorrespondenceOptions {
             distances: s.distances,
             coverage: s.coverage,
             local: s.local,
+            balance: s.balance,
             balls: s.balls,
             multiresolution: MultiresolutionOptions::default(),
         }
@@ -80,6 +84,7 @@ impl CorrespondenceOptions {
             distances: self.distances,
             coverage: self.coverage,
             local: self.local,
+            balance: self.balance,
             balls: self.balls,
         }
     }

@@ -2,6 +2,7 @@
 
 use isoscope_spectral::Spectrum;
 
+use crate::balance::BalanceOptions;
 use crate::ball_area::BallWeights;
 use crate::coverage::CoverageOptions;
 use crate::distance_refine::DistanceRefineOptions;
@@ -204,6 +205,9 @@ pub struct SearchOptions {
     /// The last step of both: local refinement by distances to each vertex's nearest anchors
     /// (`crate::local_refine`).
     pub local: LocalRefineOptions,
+    /// Correspondence only: the balanced refinement after the coverage
+    /// ([`crate::balance`], step 8 of `crate::correspondence`).
+    pub balance: BalanceOptions,
     /// Local geometry, the vertices' geodesic ball areas ([`crate::ball_area`]), in the scores
     /// and the functional-map refinement (symmetry maps: only where the mesh is given).
     pub balls: BallWeights,
@@ -225,6 +229,7 @@ impl Default for SearchOptions {
             distances: DistanceRefineOptions::default(),
             coverage: CoverageOptions::default(),
             local: LocalRefineOptions::default(),
+            balance: BalanceOptions::default(),
             balls: BallWeights::default(),
         }
     }
