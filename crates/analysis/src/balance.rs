@@ -28,7 +28,8 @@
 
 use rayon::prelude::*;
 
-use crate::local_refine::LocalRefiner;
+use crate::distance_refine::Pair;
+use crate::local_refine::{LocalRefineOptions, LocalRefiner};
 
 /// Settings of the balanced refinement.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -48,7 +49,7 @@ pub struct BalanceOptions {
 impl Default for BalanceOptions {
     fn default() -> Self {
         BalanceOptions {
-            rounds: 6,
+            rounds: 10,
             candidates: 64,
             epsilon: 0.02,
             iterations: 50,
@@ -59,6 +60,22 @@ impl Default for BalanceOptions {
 /// Largest scaling of a vertex of Y: one that no candidate list reaches keeps its scaling, one
 /// that few reach cannot draw unbounded mass.
 const MAX_SCALING: f64 = 1e6;
+
+/// `map` balanced and then refined locally (module doc): `x` and `y` are each shape's distance
+/// matrix (row-major, square, symmetric) and vertex weights (areas; one per vertex), `area_x`
+/// X's surface area.
+pub fn refine_balanced(
+    (dx, weights_x): (&[f32], &[f64]),
+    (dy, weights_y): (&[f32], &[f64]),
+    map: Vec<u32>,
+    area_x: f64,
+    (local, options): (LocalRefineOptions, BalanceOptions),
+) -> Vec<u32> {
+    let (nx, ny) = (weights_x.len(), weights_y.len());
+    let refiner = LocalRefiner::new(Pair::new(dx, nx, dy, ny), local);
+    let balanced = balance(&refiner, map, (weights_x, weights_y), area_x, options);
+    refiner.refine(balanced, false)
+}
 
 /// `map` balanced (module doc) with the local refinement's anchors and neighbourhoods, X's and
 /// Y's vertex weights (any positive scale; each is normalised) and X's area; the local
@@ -90,13 +107,20 @@ pub(crate) fn balance(
         }
         let width = candidates.len() / nx;
         // The kernel exp(−(C − min_q C)/ε) per row: its largest entry is 1.
-        let kernel: Vec<f64> = costs
+        let kernel: Vec<f32> = costs
             .par_chunks_exact(width)
             .flat_map_iter(|row| {
                 let least = row.iter().copied().fold(f32::INFINITY, f32::min);
                 row.iter()
-                    .map(move |&c| (-(f64::from(c - least)) / unit).exp())
+                    .map(move |&c| (-(f64::from(c - least)) / unit).exp() as f32)
             })
+            .collect();
+        // The kernel's entries by the vertex of Y they name, with their rows.
+        let by_column = Columns::new(&candidates, ny, width);
+        let kernel_by_column: Vec<f32> = by_column
+            .entries
+            .iter()
+            .map(|&e| kernel[e as usize])
             .collect();
         let mut u = vec![0.0f64; nx];
         for _ in 0..options.iterations {
@@ -105,32 +129,35 @@ pub(crate) fn balance(
                 .zip(candidates.par_chunks_exact(width))
                 .zip(&a)
                 .for_each(|(((u, k), q), &a)| {
-                    let s: f64 = k.iter().zip(q).map(|(k, &q)| k * v[q as usize]).sum();
+                    let s: f64 = k
+                        .iter()
+                        .zip(q)
+                        .map(|(&k, &q)| f64::from(k) * v[q as usize])
+                        .sum();
                     *u = a / s.max(f64::MIN_POSITIVE);
                 });
-            let mut column = vec![0.0f64; ny];
-            for ((k, q), &u) in kernel
-                .chunks_exact(width)
-                .zip(candidates.chunks_exact(width))
-                .zip(&u)
-            {
-                for (k, &q) in k.iter().zip(q) {
-                    column[q as usize] += k * u;
-                }
-            }
-            for ((v, c), &b) in v.iter_mut().zip(&column).zip(&b) {
-                if *c > 0.0 {
-                    *v = (b / c).min(MAX_SCALING);
-                }
-            }
+            v.par_iter_mut()
+                .enumerate()
+                .zip(&b)
+                .for_each(|((q, v), &b)| {
+                    let span = by_column.span(q);
+                    let column: f64 = kernel_by_column[span.clone()]
+                        .iter()
+                        .zip(&by_column.rows[span])
+                        .map(|(&k, &p)| f64::from(k) * u[p as usize])
+                        .sum();
+                    if column > 0.0 {
+                        *v = (b / column).min(MAX_SCALING);
+                    }
+                });
         }
         let next: Vec<u32> = kernel
             .par_chunks_exact(width)
             .zip(candidates.par_chunks_exact(width))
             .map(|(k, q)| {
                 let mut best = (f64::NEG_INFINITY, q[0]);
-                for (k, &q) in k.iter().zip(q) {
-                    let mass = k * v[q as usize];
+                for (&k, &q) in k.iter().zip(q) {
+                    let mass = f64::from(k) * v[q as usize];
                     if mass > best.0 {
                         best = (mass, q);
                     }
@@ -143,4 +170,45 @@ pub(crate) fn balance(
         map = next;
     }
     map
+}
+
+/// The entries of an n_X × width candidate table by the vertex of Y they name: a table's
+/// column sums as gathers, computed side by side.
+struct Columns {
+    /// Where each vertex of Y's entries start in `entries` (n_Y + 1).
+    starts: Vec<u32>,
+    /// Indices into the table, grouped by the vertex of Y they name, ascending within a group.
+    entries: Vec<u32>,
+    /// The row (vertex of X) of each of `entries`.
+    rows: Vec<u32>,
+}
+
+impl Columns {
+    /// The grouping of `table`'s entries (vertices of Y below `ny`; rows of `width`).
+    fn new(table: &[u32], ny: usize, width: usize) -> Self {
+        let mut starts = vec![0u32; ny + 1];
+        for &q in table {
+            starts[q as usize + 1] += 1;
+        }
+        for q in 0..ny {
+            starts[q + 1] += starts[q];
+        }
+        let mut next = starts.clone();
+        let mut entries = vec![0u32; table.len()];
+        for (e, &q) in table.iter().enumerate() {
+            entries[next[q as usize] as usize] = e as u32;
+            next[q as usize] += 1;
+        }
+        let rows = entries.iter().map(|&e| e / width as u32).collect();
+        Columns {
+            starts,
+            entries,
+            rows,
+        }
+    }
+
+    /// Where the entries naming vertex `q` of Y lie in `entries` and `rows`.
+    fn span(&self, q: usize) -> std::ops::Range<usize> {
+        self.starts[q] as usize..self.starts[q + 1] as usize
+    }
 }

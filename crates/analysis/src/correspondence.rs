@@ -59,6 +59,11 @@
 //!    ([`crate::coverage`]), sharpened by a tethered local refinement, and the result is taken if
 //!    it covers at least [`crate::coverage::COVERAGE_GAIN`] more of Y, scores within
 //!    [`crate::coverage::COVERAGE_SLACK`] and keeps the orientation as the map did.
+//! 8. Every step before is driven by D_g, and between poses that are not quite isometric the map
+//!    that distorts D_g least crowds parts of X onto part of their image and leaves the rest of
+//!    Y bare. The balanced refinement ([`crate::balance`]) places the local refinement's anchors
+//!    by an area-balanced transport instead of each vertex's own best image, and the local
+//!    refinement runs again from there.
 //!
 //! [`Correspondence::stages`] has the wall time of each step.
 

@@ -33,7 +33,7 @@ mod stages;
 pub mod symmetry;
 mod turn;
 
-pub use balance::BalanceOptions;
+pub use balance::{BalanceOptions, refine_balanced};
 pub use ball_area::{BallAreas, BallWeights};
 pub use bulge::Bulges;
 pub use control::{Cancelled, Control, Unattended};

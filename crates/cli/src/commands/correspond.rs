@@ -60,6 +60,10 @@ pub struct Args {
     /// default 2).
     #[arg(long)]
     fill_rounds: Option<usize>,
+    /// Rounds of the balanced refinement, the last step: the local refinement's anchors placed
+    /// by an area-balanced transport (0: none; default 10).
+    #[arg(long)]
+    balance_rounds: Option<usize>,
     #[command(flatten)]
     truth: TruthArgs,
     /// Print a JSON report.
@@ -247,6 +251,9 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     }
     if let Some(r) = args.fill_rounds {
         options.coverage.rounds = r;
+    }
+    if let Some(r) = args.balance_rounds {
+        options.balance.rounds = r;
     }
     if args.search.print_config {
         println!("{}", serde_json::to_string_pretty(&options)?);
