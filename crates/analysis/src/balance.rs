@@ -59,7 +59,7 @@ impl Default for BalanceOptions {
 
 /// Largest scaling of a vertex of Y: one that no candidate list reaches keeps its scaling, one
 /// that few reach cannot draw unbounded mass.
-const MAX_SCALING: f64 = 1e6;
+const MAX_SCALING: f32 = 1e6;
 
 /// `map` balanced and then refined locally (module doc): `x` and `y` are each shape's distance
 /// matrix (row-major, square, symmetric) and vertex weights (areas; one per vertex), `area_x`
@@ -95,13 +95,15 @@ pub(crate) fn balance(
     }
     let normalised = |w: &[f64]| {
         let total: f64 = w.iter().sum();
-        w.iter().map(|v| v / total).collect::<Vec<f64>>()
+        w.iter().map(|v| (v / total) as f32).collect::<Vec<f32>>()
     };
     let (a, b) = (normalised(weights_x), normalised(weights_y));
     let unit = options.epsilon * area_x.sqrt() * local.terms() as f64;
-    let mut v = vec![1.0f64; ny];
+    let mut v = vec![1.0f32; ny];
     for round in 0..options.rounds {
+        let started = std::time::Instant::now();
         let (candidates, costs) = local.candidate_costs(&map, count);
+        let costed = started.elapsed().as_secs_f64();
         if candidates.is_empty() {
             return map;
         }
@@ -122,29 +124,25 @@ pub(crate) fn balance(
             .iter()
             .map(|&e| kernel[e as usize])
             .collect();
-        let mut u = vec![0.0f64; nx];
+        let mut u = vec![0.0f32; nx];
         for _ in 0..options.iterations {
             u.par_iter_mut()
                 .zip(kernel.par_chunks_exact(width))
                 .zip(candidates.par_chunks_exact(width))
                 .zip(&a)
                 .for_each(|(((u, k), q), &a)| {
-                    let s: f64 = k
-                        .iter()
-                        .zip(q)
-                        .map(|(&k, &q)| f64::from(k) * v[q as usize])
-                        .sum();
-                    *u = a / s.max(f64::MIN_POSITIVE);
+                    let s: f32 = k.iter().zip(q).map(|(&k, &q)| k * v[q as usize]).sum();
+                    *u = a / s.max(f32::MIN_POSITIVE);
                 });
             v.par_iter_mut()
                 .enumerate()
                 .zip(&b)
                 .for_each(|((q, v), &b)| {
                     let span = by_column.span(q);
-                    let column: f64 = kernel_by_column[span.clone()]
+                    let column: f32 = kernel_by_column[span.clone()]
                         .iter()
                         .zip(&by_column.rows[span])
-                        .map(|(&k, &p)| f64::from(k) * u[p as usize])
+                        .map(|(&k, &p)| k * u[p as usize])
                         .sum();
                     if column > 0.0 {
                         *v = (b / column).min(MAX_SCALING);
@@ -155,9 +153,9 @@ pub(crate) fn balance(
             .par_chunks_exact(width)
             .zip(candidates.par_chunks_exact(width))
             .map(|(k, q)| {
-                let mut best = (f64::NEG_INFINITY, q[0]);
+                let mut best = (f32::NEG_INFINITY, q[0]);
                 for (&k, &q) in k.iter().zip(q) {
-                    let mass = f64::from(k) * v[q as usize];
+                    let mass = k * v[q as usize];
                     if mass > best.0 {
                         best = (mass, q);
                     }
@@ -166,7 +164,8 @@ pub(crate) fn balance(
             })
             .collect();
         let changed = next.iter().zip(&map).filter(|(a, b)| a != b).count();
-        tracing::debug!(round, changed, "balanced refinement");
+        let seconds = started.elapsed().as_secs_f64();
+        tracing::debug!(round, changed, costed, seconds, "balanced refinement");
         map = next;
     }
     map
