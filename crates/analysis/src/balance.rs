@@ -51,7 +51,7 @@ impl Default for BalanceOptions {
         BalanceOptions {
             rounds: 10,
             candidates: 64,
-            epsilon: 0.02,
+            epsilon: 0.01,
             iterations: 50,
         }
     }
