@@ -72,7 +72,7 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
             let norms = &norms;
             (0..b).map(move |i| {
                 let column = s.col(i).try_as_col_major().expect("contiguous column");
-                argmin_sum(norms, column.as_slice())
+                argmin_sum_native(norms, column.as_slice())
             })
         })
         .collect()
@@ -130,8 +130,41 @@ pub fn nearest_under_patterns(
 }
 
 /// One block of queries' images under every pattern ([`nearest_under_patterns`]),
-/// pattern-major: `patterns.len()` × the block's queries.
+/// pattern-major: `patterns.len()` × the block's queries. Compiled for AVX2 where the CPU has
+/// it (wider lanes, the same arithmetic: the same images bit for bit).
 fn pattern_block(
+    chunk: &[f64],
+    k: usize,
+    columns: &[Vec<f32>],
+    norms: &[f32],
+    zeros: &[f32],
+    patterns: &[&[f64]],
+) -> Vec<u32> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { pattern_block_avx2(chunk, k, columns, norms, zeros, patterns) };
+    }
+    pattern_block_generic(chunk, k, columns, norms, zeros, patterns)
+}
+
+/// [`pattern_block_generic`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn pattern_block_avx2(
+    chunk: &[f64],
+    k: usize,
+    columns: &[Vec<f32>],
+    norms: &[f32],
+    zeros: &[f32],
+    patterns: &[&[f64]],
+) -> Vec<u32> {
+    pattern_block_generic(chunk, k, columns, norms, zeros, patterns)
+}
+
+/// [`pattern_block`] for any CPU (inlined into each compiled variant).
+#[inline(always)]
+fn pattern_block_generic(
     chunk: &[f64],
     k: usize,
     columns: &[Vec<f32>],
@@ -191,6 +224,23 @@ fn add_scaled(row: &mut [f32], a: f32, column: &[f32]) {
     for (r, &c) in row.iter_mut().zip(column) {
         *r += a * c;
     }
+}
+
+/// [`argmin_sum`] compiled for AVX2 where the CPU has it (the same index).
+fn argmin_sum_native(a: &[f32], b: &[f32]) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        return unsafe { argmin_sum_avx2(a, b) };
+    }
+    argmin_sum(a, b)
+}
+
+/// [`argmin_sum`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn argmin_sum_avx2(a: &[f32], b: &[f32]) -> u32 {
+    argmin_sum(a, b)
 }
 
 /// The first index of the smallest a[i] + b[i]: the minimum of each block of [`BLOCK_SUMS`]
