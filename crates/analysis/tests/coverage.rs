@@ -8,18 +8,14 @@ use isoscope_analysis::distance_refine::mean;
 use isoscope_analysis::{
     CoverageOptions, LocalRefineOptions, fill_uncovered, map_error, refine_locally,
 };
-use isoscope_mesh::shapes;
 
 mod common;
 
-use common::{distances, quarter};
+use common::{quarter, rest_and_bent};
 
 #[test]
 fn a_quarter_doubled_onto_its_twin_is_moved_back_to_the_bare_part() {
-    let x = shapes::creature_with_vertices(1500, 0.0);
-    let y = shapes::creature_with_vertices(1500, 1.0);
-    let n = x.mesh.vertex_count();
-    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let (x, y, n, dx, dy) = rest_and_bent();
     let truth: Vec<u32> = (0..n as u32).collect();
     let options = CoverageOptions::default();
     let radius = (options.radius * mean(&dy)) as f32;

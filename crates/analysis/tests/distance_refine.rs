@@ -8,14 +8,11 @@ use isoscope_mesh::shapes;
 
 mod common;
 
-use common::{distances, quarter};
+use common::{distances, quarter, rest_and_bent};
 
 #[test]
 fn a_quarter_sent_to_its_mirror_twin_is_mapped_back() {
-    let x = shapes::creature_with_vertices(1500, 0.0);
-    let y = shapes::creature_with_vertices(1500, 1.0);
-    let n = x.mesh.vertex_count();
-    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let (x, y, n, dx, dy) = rest_and_bent();
     let wrong = quarter(&x.mesh);
     let start: Vec<u32> = (0..n)
         .map(|p| if wrong[p] { x.symmetry[p] } else { p as u32 })

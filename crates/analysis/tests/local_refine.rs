@@ -8,7 +8,7 @@ use isoscope_mesh::shapes;
 
 mod common;
 
-use common::distances;
+use common::{distances, rest_and_bent};
 
 /// `map` with every image replaced by a vertex of Y at a pseudo-random distance of up to
 /// `radius` from it (deterministic).
@@ -30,10 +30,7 @@ fn scrambled(dy: &[f32], n: usize, map: &[u32], radius: f32) -> Vec<u32> {
 
 #[test]
 fn a_locally_scrambled_map_is_sharpened_and_a_mirrored_one_stays_mirrored() {
-    let x = shapes::creature_with_vertices(1500, 0.0);
-    let y = shapes::creature_with_vertices(1500, 1.0);
-    let n = x.mesh.vertex_count();
-    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let (_, y, n, dx, dy) = rest_and_bent();
     let area = y.mesh.total_area();
     let truth: Vec<u32> = (0..n as u32).collect();
     let radius = (0.08 * area.sqrt()) as f32;
