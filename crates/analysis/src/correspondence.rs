@@ -451,8 +451,8 @@ fn correspond_checked(
         .into_iter()
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .expect("at least the main search");
-    // Step 5: the patches of the map that reverse the orientation are carried over by Y's
-    // symmetry (crate::mirror).
+    // Step 5: the patches of the map that reverse the orientation are carried over by the
+    // shapes' symmetries (crate::mirror).
     let mut mirrored_patches = 0;
     if let Some(o) = orientation.as_ref() {
         let patch = stages.step(control, "patches", || {
@@ -460,9 +460,6 @@ fn correspond_checked(
         })?;
         let votes = mirror::patch_votes(o, &patch, &map);
         if mirror::any_reversed(&votes) {
-            // Y's symmetry composed after the map (π(p) ← s_Y(π(p))); where Y's search fails
-            // (an asymmetric pose), X's composed before it (π(p) ← π(s_X(p))), which mends a
-            // mirrored whole or swapped parts as well but not a part doubled onto its twin.
             let plausible = |s: &SymmetryMap, mesh: Option<&TriMesh>| {
                 let reverses = mesh.is_some_and(|m| Orientation::new(m, m).reverses(&s.map));
                 mirror::plausible(s.distortion, &s.map, reverses)
@@ -475,20 +472,32 @@ fn correspond_checked(
             let sym_y = stages.step(control, "symmetry of Y", || {
                 symmetry_of(dy, y, surface_y, Some(cell_y))
             })?;
-            let repaired = if plausible(&sym_y, surface_y) {
-                Some(mirror::repair(&votes, &patch, &map, &sym_y.map))
-            } else {
-                let sym_x = stages.step(control, "symmetry of X", || {
-                    symmetry_of(dx, x, surface_x, cell_x)
-                })?;
-                tracing::debug!(
-                    y_distortion = sym_y.distortion,
-                    x_distortion = sym_x.distortion,
-                    x_plausible = plausible(&sym_x, surface_x),
-                    "Y's symmetry implausible"
-                );
-                plausible(&sym_x, surface_x)
-                    .then(|| mirror::repair_before(&votes, &patch, &map, &sym_x.map))
+            let sym_x = stages.step(control, "symmetry of X", || {
+                symmetry_of(dx, x, surface_x, cell_x)
+            })?;
+            let (y_ok, x_ok) = (plausible(&sym_y, surface_y), plausible(&sym_x, surface_x));
+            tracing::debug!(
+                y_distortion = sym_y.distortion,
+                x_distortion = sym_x.distortion,
+                y_ok,
+                x_ok,
+                "symmetries for the orientation repair"
+            );
+            // Y's symmetry composed after the map (π(p) ← s_Y(π(p))), or X's before it
+            // (π(p) ← π(s_X(p))) where Y's is the far more distorted (mirror::repair_mixed) or
+            // Y's search failed (an asymmetric pose); none where both did.
+            let repaired = match (y_ok, x_ok) {
+                (true, true) => Some(mirror::repair_mixed(
+                    &votes,
+                    &patch,
+                    &map,
+                    (dy, ny),
+                    (&sym_y.map, &sym_x.map),
+                    sym_y.distortion > mirror::PREFER_X_RATIO * sym_x.distortion,
+                )),
+                (true, false) => Some(mirror::repair(&votes, &patch, &map, &sym_y.map)),
+                (false, true) => Some(mirror::repair_before(&votes, &patch, &map, &sym_x.map)),
+                (false, false) => None,
             };
             if let Some((repaired, moved)) = repaired {
                 tracing::debug!(

@@ -16,6 +16,10 @@
 //! zero (the symmetry plane, undecided or folded parts) stay. The caller sharpens the result
 //! locally ([`crate::local_refine`]), which also mends the seams between moved and kept patches.
 //!
+//! Where Y's symmetry map is far more distorted than X's ([`PREFER_X_RATIO`]), X's is composed
+//! before the map instead, π(p) ← π(s_X(p)), except where that leaves a vertex in place while
+//! s_Y moves it (a part doubled onto its twin, which only s_Y mends): [`repair_mixed`].
+//!
 //! No distortion test follows: the decision is the orientation's, the one cue that sees it.
 
 use rayon::prelude::*;
@@ -115,6 +119,47 @@ pub fn repair_before(
     (repaired, reversed.iter().filter(|&&r| r).count())
 }
 
+/// `map` with every reversed patch carried over by one of the two shapes' symmetries, chosen
+/// per vertex p between a = s_Y(π(p)) and b = π(s_X(p)): b where `prefer_x` unless b leaves p
+/// where it is while a moves it (b moves it under half as far, in `dy`: a part doubled onto its
+/// twin, which only Y's symmetry mends); a otherwise. And how many patches moved.
+pub fn repair_mixed(
+    votes: &[f64],
+    patch: &[u32],
+    map: &[u32],
+    (dy, ny): (&[f32], usize),
+    (symmetry_y, symmetry_x): (&[u32], &[u32]),
+    prefer_x: bool,
+) -> (Vec<u32>, usize) {
+    let reversed = reversed(votes);
+    let repaired = (0..map.len())
+        .map(|p| {
+            let q = map[p] as usize;
+            if !reversed[patch[p] as usize] {
+                return map[p];
+            }
+            let (a, b) = (symmetry_y[q], map[symmetry_x[p] as usize]);
+            let moved = |v: u32| dy[q * ny + v as usize];
+            if prefer_x && moved(b) >= 0.5 * moved(a) {
+                b
+            } else {
+                a
+            }
+        })
+        .collect();
+    (repaired, reversed.iter().filter(|&&r| r).count())
+}
+
+/// X's symmetry is preferred by [`repair_mixed`] where Y's distorts D_g over this many times as
+/// much (and both are [`plausible`]). A search of an asymmetric pose can settle on a part
+/// reflected onto itself (TOSCA horse7's front legs, each onto itself: the pose stretched one
+/// leg, so the true symmetry distorts D_g more; 0.12 against horse0's 0.006), and composing
+/// with it leaves that part on the wrong side. Tuning half, against Y's symmetry alone: TOSCA
+/// 83 pairs 0.0450 → 0.0425 mean error (13 better, 5 worse; horse0 → horse7 0.071 → 0.020,
+/// cat8 → cat9 0.101 → 0.058), FAUST 96 pairs 0.0392 → 0.0395 (3 better, 3 worse); at 1.0 the
+/// FAUST pairs whose two symmetries are alike (0.009–0.014) lost 0.003.
+pub const PREFER_X_RATIO: f64 = 1.5;
+
 /// `map` with every reversed patch carried over by Y's symmetry `symmetry_y` (module doc), and
 /// how many patches moved.
 pub fn repair(votes: &[f64], patch: &[u32], map: &[u32], symmetry_y: &[u32]) -> (Vec<u32>, usize) {
@@ -181,5 +226,81 @@ mod tests {
             .filter(|&(v, &q)| q == v as u32)
             .count();
         assert!(right as f64 > 0.9 * n as f64, "{right} of {n} right");
+    }
+
+    #[test]
+    fn a_broken_symmetry_of_y_is_passed_over_for_xs_but_a_doubled_part_still_takes_ys() {
+        let s = shapes::creature_with_vertices(1500, 0.0);
+        let n = s.mesh.vertex_count();
+        let p = &s.mesh.positions;
+        let d: Vec<f32> = (0..n * n)
+            .map(|i| {
+                let (a, b) = (p[i / n], p[i % n]);
+                ((0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>()).sqrt() as f32
+            })
+            .collect();
+        let o = Orientation::new(&s.mesh, &s.mesh);
+        let patch = patches(&d, n, PATCHES);
+        let identity: Vec<u32> = (0..n as u32).collect();
+        let right = |m: &[u32]| {
+            m.iter()
+                .enumerate()
+                .filter(|&(v, &q)| q == v as u32)
+                .count()
+        };
+        // Y's symmetry broken on the front (y > 0.3 of the extent): each vertex there left in
+        // place, as a search that reflects a part onto itself leaves it.
+        let top = p.iter().map(|v| v[1]).fold(f64::MIN, f64::max);
+        let broken: Vec<u32> = (0..n)
+            .map(|v| {
+                if p[v][1] > 0.3 * top {
+                    v as u32
+                } else {
+                    s.symmetry[v]
+                }
+            })
+            .collect();
+        let front = (0..n).filter(|&v| p[v][1] > 0.3 * top).count();
+        assert!(front > n / 20, "{front} vertices in the broken part");
+        // The wholly mirrored map: Y's broken symmetry leaves the front mirrored, X's mends it.
+        let votes = patch_votes(&o, &patch, &s.symmetry);
+        let sym = (&broken[..], &s.symmetry[..]);
+        let (with_y, _) = repair_mixed(&votes, &patch, &s.symmetry, (&d, n), sym, false);
+        let (with_x, _) = repair_mixed(&votes, &patch, &s.symmetry, (&d, n), sym, true);
+        assert!(
+            right(&with_y) + front / 2 < n,
+            "{} of {n} right with Y's",
+            right(&with_y)
+        );
+        assert!(
+            right(&with_x) as f64 > 0.98 * n as f64,
+            "{} of {n}",
+            right(&with_x)
+        );
+        // One side (x < 0) doubled onto its twin: X's symmetry would leave it in place, so
+        // Y's (right there) moves it even where X's is preferred.
+        let doubled: Vec<u32> = (0..n)
+            .map(|v| {
+                if p[v][0] < 0.0 {
+                    s.symmetry[v]
+                } else {
+                    v as u32
+                }
+            })
+            .collect();
+        let votes = patch_votes(&o, &patch, &doubled);
+        let sym = (&s.symmetry[..], &s.symmetry[..]);
+        let (fixed, _) = repair_mixed(&votes, &patch, &doubled, (&d, n), sym, true);
+        assert!(
+            right(&fixed) as f64 > 0.9 * n as f64,
+            "{} of {n} right",
+            right(&fixed)
+        );
+        // A right map has no reversed patch and stays as it is.
+        let votes = patch_votes(&o, &patch, &identity);
+        assert_eq!(
+            repair_mixed(&votes, &patch, &identity, (&d, n), sym, true).0,
+            identity
+        );
     }
 }
