@@ -24,7 +24,7 @@
 //! spread as the truth spreads them; the local refinement started from it then sharpens it
 //! against anchors that are where they should be.
 //! Cost per round: n_X · candidates · nearest lookups and `iterations` passes over n_X ·
-//! candidates entries (5k × 64: a few tens of milliseconds).
+//! candidates entries (5k × 128: about 50 ms).
 
 use rayon::prelude::*;
 
@@ -49,8 +49,8 @@ pub struct BalanceOptions {
 impl Default for BalanceOptions {
     fn default() -> Self {
         BalanceOptions {
-            rounds: 10,
-            candidates: 64,
+            rounds: 16,
+            candidates: 128,
             epsilon: 0.01,
             iterations: 50,
         }

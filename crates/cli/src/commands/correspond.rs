@@ -61,7 +61,7 @@ pub struct Args {
     #[arg(long)]
     fill_rounds: Option<usize>,
     /// Rounds of the balanced refinement, the last step: the local refinement's anchors placed
-    /// by an area-balanced transport (0: none; default 10).
+    /// by an area-balanced transport (0: none; default 16).
     #[arg(long)]
     balance_rounds: Option<usize>,
     #[command(flatten)]
