@@ -472,13 +472,20 @@ fn correspond_checked(
             let sym_y = stages.step(control, "symmetry of Y", || {
                 symmetry_of(dy, y, surface_y, Some(cell_y))
             })?;
-            let sym_x = stages.step(control, "symmetry of X", || {
-                symmetry_of(dx, x, surface_x, cell_x)
-            })?;
-            let (y_ok, x_ok) = (plausible(&sym_y, surface_y), plausible(&sym_x, surface_x));
+            let y_ok = plausible(&sym_y, surface_y);
+            // X's symmetry, where it may be needed: Y's is implausible or not clearly right.
+            let sym_x = if !y_ok || sym_y.distortion > mirror::RIGHT_SYMMETRY_DISTORTION {
+                Some(stages.step(control, "symmetry of X", || {
+                    symmetry_of(dx, x, surface_x, cell_x)
+                })?)
+            } else {
+                None
+            };
+            let x_ok = sym_x.as_ref().is_some_and(|s| plausible(s, surface_x));
+            let x_distortion = sym_x.as_ref().map_or(f64::NAN, |s| s.distortion);
             tracing::debug!(
                 y_distortion = sym_y.distortion,
-                x_distortion = sym_x.distortion,
+                x_distortion,
                 y_ok,
                 x_ok,
                 "symmetries for the orientation repair"
@@ -486,8 +493,8 @@ fn correspond_checked(
             // Y's symmetry composed after the map (π(p) ← s_Y(π(p))), or X's before it
             // (π(p) ← π(s_X(p))) where Y's is the far more distorted (mirror::repair_mixed) or
             // Y's search failed (an asymmetric pose); none where both did.
-            let repaired = match (y_ok, x_ok) {
-                (true, true) => Some(mirror::repair_mixed(
+            let repaired = match (y_ok, sym_x.as_ref().filter(|_| x_ok)) {
+                (true, Some(sym_x)) => Some(mirror::repair_mixed(
                     &votes,
                     &patch,
                     &map,
@@ -495,9 +502,11 @@ fn correspond_checked(
                     (&sym_y.map, &sym_x.map),
                     sym_y.distortion > mirror::PREFER_X_RATIO * sym_x.distortion,
                 )),
-                (true, false) => Some(mirror::repair(&votes, &patch, &map, &sym_y.map)),
-                (false, true) => Some(mirror::repair_before(&votes, &patch, &map, &sym_x.map)),
-                (false, false) => None,
+                (true, None) => Some(mirror::repair(&votes, &patch, &map, &sym_y.map)),
+                (false, Some(sym_x)) => {
+                    Some(mirror::repair_before(&votes, &patch, &map, &sym_x.map))
+                }
+                (false, None) => None,
             };
             if let Some((repaired, moved)) = repaired {
                 tracing::debug!(

@@ -160,6 +160,14 @@ pub fn repair_mixed(
 /// FAUST pairs whose two symmetries are alike (0.009–0.014) lost 0.003.
 pub const PREFER_X_RATIO: f64 = 1.5;
 
+/// A plausible symmetry map of Y distorting D_g at most this much is taken as right, and X's is
+/// not searched for [`repair_mixed`] (0.2–0.4 s saved). Tuning half: right symmetry maps distort
+/// 0.004–0.014 on poses near symmetric and up to 0.049 on asymmetric ones (FAUST tr_reg_004,
+/// 0.026 mean error from the true symmetry); those reflecting a part onto itself 0.118 (TOSCA
+/// horse7) and 0.136 (cat9). Against 0.03: FAUST 0.0382 → 0.0380 (2 pairs better, 3 worse),
+/// TOSCA the same.
+pub const RIGHT_SYMMETRY_DISTORTION: f64 = 0.05;
+
 /// `map` with every reversed patch carried over by Y's symmetry `symmetry_y` (module doc), and
 /// how many patches moved.
 pub fn repair(votes: &[f64], patch: &[u32], map: &[u32], symmetry_y: &[u32]) -> (Vec<u32>, usize) {
