@@ -106,11 +106,22 @@ pub fn repair_before(
     map: &[u32],
     symmetry_x: &[u32],
 ) -> (Vec<u32>, usize) {
+    carry_reversed(votes, patch, map, |p, _| map[symmetry_x[p] as usize])
+}
+
+/// `map` with each vertex p of a reversed patch sent to `image(p, π(p))` (the others kept), and
+/// how many patches are reversed: what the repairs below share.
+fn carry_reversed(
+    votes: &[f64],
+    patch: &[u32],
+    map: &[u32],
+    image: impl Fn(usize, usize) -> u32,
+) -> (Vec<u32>, usize) {
     let reversed = reversed(votes);
     let repaired = (0..map.len())
         .map(|p| {
             if reversed[patch[p] as usize] {
-                map[symmetry_x[p] as usize]
+                image(p, map[p] as usize)
             } else {
                 map[p]
             }
@@ -131,23 +142,15 @@ pub fn repair_mixed(
     (symmetry_y, symmetry_x): (&[u32], &[u32]),
     prefer_x: bool,
 ) -> (Vec<u32>, usize) {
-    let reversed = reversed(votes);
-    let repaired = (0..map.len())
-        .map(|p| {
-            let q = map[p] as usize;
-            if !reversed[patch[p] as usize] {
-                return map[p];
-            }
-            let (a, b) = (symmetry_y[q], map[symmetry_x[p] as usize]);
-            let moved = |v: u32| dy[q * ny + v as usize];
-            if prefer_x && moved(b) >= 0.5 * moved(a) {
-                b
-            } else {
-                a
-            }
-        })
-        .collect();
-    (repaired, reversed.iter().filter(|&&r| r).count())
+    carry_reversed(votes, patch, map, |p, q| {
+        let (a, b) = (symmetry_y[q], map[symmetry_x[p] as usize]);
+        let moved = |v: u32| dy[q * ny + v as usize];
+        if prefer_x && moved(b) >= 0.5 * moved(a) {
+            b
+        } else {
+            a
+        }
+    })
 }
 
 /// X's symmetry is preferred by [`repair_mixed`] where Y's distorts D_g over this many times as
@@ -171,38 +174,46 @@ pub const RIGHT_SYMMETRY_DISTORTION: f64 = 0.05;
 /// `map` with every reversed patch carried over by Y's symmetry `symmetry_y` (module doc), and
 /// how many patches moved.
 pub fn repair(votes: &[f64], patch: &[u32], map: &[u32], symmetry_y: &[u32]) -> (Vec<u32>, usize) {
-    let reversed = reversed(votes);
-    let repaired = map
-        .iter()
-        .zip(patch)
-        .map(|(&q, &c)| {
-            if reversed[c as usize] {
-                symmetry_y[q as usize]
-            } else {
-                q
-            }
-        })
-        .collect();
-    (repaired, reversed.iter().filter(|&&r| r).count())
+    carry_reversed(votes, patch, map, |_, q| symmetry_y[q])
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use isoscope_mesh::shapes;
+    use isoscope_mesh::{Shape, TriMesh, shapes};
+
+    /// Straight-line distances between the vertices (good enough for patches), row-major.
+    fn straight_line_distances(mesh: &TriMesh) -> Vec<f32> {
+        let (p, n) = (&mesh.positions, mesh.vertex_count());
+        (0..n * n)
+            .map(|i| {
+                let (a, b) = (p[i / n], p[i % n]);
+                ((0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>()).sqrt() as f32
+            })
+            .collect()
+    }
+
+    /// The shape's self-map that is its mirror where `mirrored(v)` and the identity elsewhere.
+    fn mirrored_where(s: &Shape, mirrored: impl Fn(usize) -> bool) -> Vec<u32> {
+        (0..s.mesh.vertex_count())
+            .map(|v| if mirrored(v) { s.symmetry[v] } else { v as u32 })
+            .collect()
+    }
+
+    /// How many vertices `map` leaves in place (all are right when the truth is the identity).
+    fn in_place(map: &[u32]) -> usize {
+        map.iter()
+            .enumerate()
+            .filter(|&(v, &q)| q == v as u32)
+            .count()
+    }
 
     #[test]
     fn a_mirrored_map_is_repaired_whole_and_a_right_one_is_left() {
         let s = shapes::creature_with_vertices(1500, 0.0);
         let n = s.mesh.vertex_count();
-        // Distances good enough for patches: straight-line distances.
         let p = &s.mesh.positions;
-        let d: Vec<f32> = (0..n * n)
-            .map(|i| {
-                let (a, b) = (p[i / n], p[i % n]);
-                ((0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>()).sqrt() as f32
-            })
-            .collect();
+        let d = straight_line_distances(&s.mesh);
         let o = Orientation::new(&s.mesh, &s.mesh);
         let patch = patches(&d, n, PATCHES);
         let identity: Vec<u32> = (0..n as u32).collect();
@@ -217,22 +228,10 @@ mod tests {
         assert!(moved >= PATCHES * 9 / 10, "{moved} patches moved");
         // Mirrored in part: one side (x < 0) mirrored, the other right; only the mirrored
         // patches move back.
-        let half: Vec<u32> = (0..n)
-            .map(|v| {
-                if p[v][0] < 0.0 {
-                    s.symmetry[v]
-                } else {
-                    v as u32
-                }
-            })
-            .collect();
+        let half = mirrored_where(&s, |v| p[v][0] < 0.0);
         let votes = patch_votes(&o, &patch, &half);
         let (fixed, _) = repair(&votes, &patch, &half, &s.symmetry);
-        let right = fixed
-            .iter()
-            .enumerate()
-            .filter(|&(v, &q)| q == v as u32)
-            .count();
+        let right = in_place(&fixed);
         assert!(right as f64 > 0.9 * n as f64, "{right} of {n} right");
     }
 
@@ -241,33 +240,15 @@ mod tests {
         let s = shapes::creature_with_vertices(1500, 0.0);
         let n = s.mesh.vertex_count();
         let p = &s.mesh.positions;
-        let d: Vec<f32> = (0..n * n)
-            .map(|i| {
-                let (a, b) = (p[i / n], p[i % n]);
-                ((0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>()).sqrt() as f32
-            })
-            .collect();
+        let d = straight_line_distances(&s.mesh);
         let o = Orientation::new(&s.mesh, &s.mesh);
         let patch = patches(&d, n, PATCHES);
         let identity: Vec<u32> = (0..n as u32).collect();
-        let right = |m: &[u32]| {
-            m.iter()
-                .enumerate()
-                .filter(|&(v, &q)| q == v as u32)
-                .count()
-        };
+        let right = in_place;
         // Y's symmetry broken on the front (y > 0.3 of the extent): each vertex there left in
         // place, as a search that reflects a part onto itself leaves it.
         let top = p.iter().map(|v| v[1]).fold(f64::MIN, f64::max);
-        let broken: Vec<u32> = (0..n)
-            .map(|v| {
-                if p[v][1] > 0.3 * top {
-                    v as u32
-                } else {
-                    s.symmetry[v]
-                }
-            })
-            .collect();
+        let broken = mirrored_where(&s, |v| p[v][1] <= 0.3 * top);
         let front = (0..n).filter(|&v| p[v][1] > 0.3 * top).count();
         assert!(front > n / 20, "{front} vertices in the broken part");
         // The wholly mirrored map: Y's broken symmetry leaves the front mirrored, X's mends it.
@@ -287,15 +268,7 @@ mod tests {
         );
         // One side (x < 0) doubled onto its twin: X's symmetry would leave it in place, so
         // Y's (right there) moves it even where X's is preferred.
-        let doubled: Vec<u32> = (0..n)
-            .map(|v| {
-                if p[v][0] < 0.0 {
-                    s.symmetry[v]
-                } else {
-                    v as u32
-                }
-            })
-            .collect();
+        let doubled = mirrored_where(&s, |v| p[v][0] < 0.0);
         let votes = patch_votes(&o, &patch, &doubled);
         let sym = (&s.symmetry[..], &s.symmetry[..]);
         let (fixed, _) = repair_mixed(&votes, &patch, &doubled, (&d, n), sym, true);
