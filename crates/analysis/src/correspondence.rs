@@ -64,16 +64,20 @@
 //!    Y bare. The balanced refinement ([`crate::balance`]) places the local refinement's anchors
 //!    by an area-balanced transport instead of each vertex's own best image, and the local
 //!    refinement runs again from there.
+//! 9. With the meshes, ZoomOut in their Laplace–Beltrami eigenbases ([`crate::zoomout`]):
+//!    the Laplacian's eigenfunctions stretch with a stretched limb where D_g's distances do
+//!    not, so the map that carries X's onto Y's follows the truth where steps 4–8 slide.
 //!
 //! [`Correspondence::stages`] has the wall time of each step.
 
 use std::sync::OnceLock;
 
-use isoscope_spectral::Spectrum;
+use isoscope_spectral::{Spectrum, laplace_beltrami};
 
 use rayon::prelude::*;
 
 use crate::balance::balance;
+use crate::zoomout::zoomout;
 use crate::ball_area::BallAreas;
 use crate::bulge::Bulges;
 use crate::control::{Cancelled, Control, Unattended};
@@ -566,6 +570,20 @@ fn correspond_checked(
             let (wx, wy) = (weights(surface_x, nx), weights(surface_y, ny));
             let balanced = balance(&local, map, (&wx, &wy), area_x, options.balance);
             local.refine(balanced, false)
+        })?;
+    }
+    // Step 9: ZoomOut in the meshes' Laplace–Beltrami eigenbases (crate::zoomout).
+    if let (Some(mx), Some(my), true) = (surface_x, surface_y, options.zoomout.enabled()) {
+        map = stages.step(control, "zoomout", || {
+            let k = options.zoomout.k_end;
+            let lb = |m: &TriMesh| laplace_beltrami(m, k.min(m.vertex_count()), 1e-10);
+            match rayon::join(|| lb(mx), || lb(my)) {
+                (Ok(bx), Ok(by)) => zoomout(&bx, &by, map, options.zoomout),
+                (Err(e), _) | (_, Err(e)) => {
+                    tracing::warn!("no ZoomOut: {e}");
+                    map
+                }
+            }
         })?;
     }
     let matched = match_eigenvectors(x, y, k0);

@@ -32,6 +32,7 @@ pub mod stable;
 mod stages;
 pub mod symmetry;
 mod turn;
+pub mod zoomout;
 
 pub use balance::{BalanceOptions, refine_balanced};
 pub use ball_area::{BallAreas, BallWeights};
@@ -54,3 +55,4 @@ pub use stable::{
 };
 pub use stages::Stages;
 pub use symmetry::{SymmetryMap, symmetry_map, symmetry_map_with};
+pub use zoomout::{ZoomOutOptions, zoomout};

@@ -12,6 +12,7 @@ use crate::distance_refine::DistanceRefineOptions;
 use crate::lift::MultiresolutionOptions;
 use crate::local_refine::LocalRefineOptions;
 use crate::refine::SearchOptions;
+use crate::zoomout::ZoomOutOptions;
 
 /// Settings of the correspondence X → Y ([`crate::correspond`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -37,8 +38,11 @@ pub struct CorrespondenceOptions {
     pub coverage: CoverageOptions,
     /// The local refinement (`crate::local_refine`).
     pub local: LocalRefineOptions,
-    /// The last step, the balanced refinement (`crate::balance`).
+    /// The balanced refinement (`crate::balance`).
     pub balance: BalanceOptions,
+    /// The last step, with the meshes: ZoomOut in their Laplace–Beltrami eigenbases
+    /// ([`crate::zoomout`]).
+    pub zoomout: ZoomOutOptions,
     /// Local geometry (geodesic ball areas) in the scores and the refinement.
     pub balls: BallWeights,
     /// Shapes above a size are analysed on a decimation and the map lifted to every vertex
@@ -61,6 +65,7 @@ impl Default for CorrespondenceOptions {
             coverage: s.coverage,
             local: s.local,
             balance: s.balance,
+            zoomout: s.zoomout,
             balls: s.balls,
             multiresolution: MultiresolutionOptions::default(),
         }
@@ -85,6 +90,7 @@ impl CorrespondenceOptions {
             coverage: self.coverage,
             local: self.local,
             balance: self.balance,
+            zoomout: self.zoomout,
             balls: self.balls,
         }
     }

@@ -9,6 +9,7 @@ use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
 use crate::local_refine::LocalRefineOptions;
 use crate::nearest::nearest_dense;
+use crate::zoomout::ZoomOutOptions;
 use faer::linalg::solvers::Solve;
 use rayon::prelude::*;
 
@@ -208,6 +209,9 @@ pub struct SearchOptions {
     /// Correspondence only: the balanced refinement after the coverage
     /// ([`crate::balance`], step 8 of `crate::correspondence`).
     pub balance: BalanceOptions,
+    /// Correspondence only, with the meshes: ZoomOut in their Laplace–Beltrami eigenbases, the
+    /// last step ([`crate::zoomout`], step 9 of `crate::correspondence`).
+    pub zoomout: ZoomOutOptions,
     /// Local geometry, the vertices' geodesic ball areas ([`crate::ball_area`]), in the scores
     /// and the functional-map refinement (symmetry maps: only where the mesh is given).
     pub balls: BallWeights,
@@ -230,6 +234,7 @@ impl Default for SearchOptions {
             coverage: CoverageOptions::default(),
             local: LocalRefineOptions::default(),
             balance: BalanceOptions::default(),
+            zoomout: ZoomOutOptions::default(),
             balls: BallWeights::default(),
         }
     }

@@ -66,15 +66,49 @@ pub fn top_k(op: &DistanceOperator<'_>, k: usize, tol: f64) -> Result<Spectrum> 
             "asked for {k} eigenpairs of a {n}×{n} matrix (1..={n})"
         )));
     }
+    // A few more pairs than needed: the last requested ones then converge reliably.
+    let want = (k + 4).min(n);
+    // A basis of twice that (at least 32), and faer's default 1000 restarts.
+    let (vals, vecs, converged) = krylov_largest(op, want, tol, ((2 * want).max(32), 1000));
+    if converged < k {
+        return Err(SpectralError::NotConverged {
+            converged,
+            wanted: k,
+        });
+    }
+    let mut order: Vec<usize> = (0..converged.min(want)).collect();
+    order.sort_by(|&a, &b| vals[b].abs().total_cmp(&vals[a].abs()).then(a.cmp(&b)));
+    order.truncate(k);
+    let mut vectors = Vec::with_capacity(n * k);
+    let mut values = Vec::with_capacity(k);
+    for &j in &order {
+        let mut v: Vec<f64> = (0..n).map(|i| vecs[(i, j)]).collect();
+        orient(&mut v);
+        vectors.extend(v);
+        values.push(vals[j]);
+    }
+    tracing::debug!(n, k, converged, "eigenpairs");
+    Ok(Spectrum { values, vectors, n })
+}
+
+/// The `want` eigenpairs of largest eigenvalue (in magnitude) of the symmetric operator `op`
+/// by faer's Krylov–Schur iteration from a deterministic start vector: the values, the vectors
+/// (n × want) and how many converged to `tol`.
+pub(crate) fn krylov_largest(
+    op: &impl faer::matrix_free::LinOp<f64>,
+    want: usize,
+    tol: f64,
+    (max_dim, max_restarts): (usize, usize),
+) -> (Vec<f64>, Mat<f64>, usize) {
+    let n = op.nrows();
     let par = if rayon::current_num_threads() > 1 {
         Par::rayon(0)
     } else {
         Par::Seq
     };
-    // Ask for a few more pairs than needed: the last requested ones then converge reliably.
-    let want = (k + 4).min(n);
     let params = PartialEigenParams {
-        max_dim: (2 * want).max(32).min(n),
+        max_dim: max_dim.max(want + 1).min(n),
+        max_restarts,
         ..Default::default()
     };
     let mut vecs = Mat::<f64>::zeros(n, want);
@@ -101,23 +135,5 @@ pub fn top_k(op: &DistanceOperator<'_>, k: usize, tol: f64) -> Result<Spectrum> 
         MemStack::new(&mut mem),
         params,
     );
-    if info.n_converged_eigen < k {
-        return Err(SpectralError::NotConverged {
-            converged: info.n_converged_eigen,
-            wanted: k,
-        });
-    }
-    let mut order: Vec<usize> = (0..info.n_converged_eigen.min(want)).collect();
-    order.sort_by(|&a, &b| vals[b].abs().total_cmp(&vals[a].abs()).then(a.cmp(&b)));
-    order.truncate(k);
-    let mut vectors = Vec::with_capacity(n * k);
-    let mut values = Vec::with_capacity(k);
-    for &j in &order {
-        let mut v: Vec<f64> = (0..n).map(|i| vecs[(i, j)]).collect();
-        orient(&mut v);
-        vectors.extend(v);
-        values.push(vals[j]);
-    }
-    tracing::debug!(n, k, converged = info.n_converged_eigen, "eigenpairs");
-    Ok(Spectrum { values, vectors, n })
+    (vals, vecs, info.n_converged_eigen)
 }

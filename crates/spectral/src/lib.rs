@@ -1,15 +1,18 @@
 //! The spectrum of a geodesic distance matrix: the top-k eigenpairs of D_g (or D∘D, or the
 //! classical-MDS kernel) by largest |eigenvalue| ([`eigen`]), computed with faer's Krylov–Schur
 //! solver on an operator that reads the f32 matrix in place (`operator`), or approximated from
-//! landmark rows ([`nystrom`]); written as `.npz` ([`npz`]).
+//! landmark rows ([`nystrom`]); written as `.npz` ([`npz`]). Beside D_g, the mesh's own
+//! Laplace–Beltrami eigenbasis ([`laplace_beltrami`]), where maps are refined last.
 
 pub mod eigen;
 mod error;
+pub mod laplace_beltrami;
 pub mod npz;
 pub mod nystrom;
 mod operator;
 
 pub use eigen::{Spectrum, top_k};
 pub use error::{Result, SpectralError};
+pub use laplace_beltrami::{LaplaceBeltrami, laplace_beltrami};
 pub use nystrom::{nystrom, subspace_cosines};
 pub use operator::{DistanceOperator, Kernel, Traversal};

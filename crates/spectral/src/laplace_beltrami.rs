@@ -1,0 +1,289 @@
+//! The Laplace–Beltrami spectrum of a triangle mesh: the `k` smallest eigenpairs of the
+//! cotangent Laplacian, W φ = λ M φ, with W the stiffness matrix (w_ij = ½(cot α_ij + cot β_ij),
+//! positive semi-definite) and M the lumped mass (a third of each triangle's area to each of
+//! its corners). The eigenvectors are M-orthonormal (Σ_p M_p φ_i(p) φ_j(p) = δ_ij).
+//!
+//! Solved by shift and invert: the largest eigenvalues μ = 1 / (λ + σ) of the symmetric
+//! operator M^½ (W + σM)⁻¹ M^½, applied through one sparse Cholesky factorisation of W + σM
+//! (positive definite for σ > 0), with faer's Krylov–Schur iteration. σ = [`SHIFT`] / area, of
+//! the order of the first non-zero eigenvalues (a unit sphere's 2 is 25 / area; BCICP's TOSCA
+//! and FAUST shapes 9–11 / area): with σ a hundred times smaller the constant's μ = 1/σ dwarfs
+//! the rest and the iteration stalls before the last pairs converge (a 302-vertex creature, 40
+//! pairs: over a minute, against 10 ms).
+
+use faer::dyn_stack::{MemStack, StackReq};
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::Llt;
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{MatMut, MatRef, Par, Side};
+use isoscope_mesh::{TriMesh, VertexAreaKind};
+
+use crate::eigen::{krylov_largest, orient};
+use crate::error::{Result, SpectralError};
+
+/// σ × area, the shift of the shift-and-invert iteration (module doc).
+pub const SHIFT: f64 = 100.0;
+
+/// Krylov–Schur restarts before the solver gives up (an error, not a stall).
+const RESTARTS: usize = 300;
+
+/// The lowest eigenpairs of a mesh's Laplace–Beltrami operator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaplaceBeltrami {
+    /// Eigenvalues λ ascending (the first ≈ 0: the constants).
+    pub values: Vec<f64>,
+    /// M-orthonormal eigenvectors, column j for `values[j]`, column-major n × k.
+    pub vectors: Vec<f64>,
+    /// The lumped mass of every vertex (its share of the area).
+    pub mass: Vec<f64>,
+    /// Vertex count.
+    pub n: usize,
+}
+
+impl LaplaceBeltrami {
+    /// Number of eigenpairs.
+    pub fn k(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Eigenvector j.
+    pub fn vector(&self, j: usize) -> &[f64] {
+        &self.vectors[j * self.n..(j + 1) * self.n]
+    }
+}
+
+/// The `k` smallest eigenpairs of `mesh`'s cotangent Laplacian (module doc), to relative
+/// tolerance `tol` (1e-10 is plenty).
+pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBeltrami> {
+    let n = mesh.vertex_count();
+    if k == 0 || k > n {
+        return Err(SpectralError::Request(format!(
+            "asked for {k} Laplace–Beltrami eigenpairs of a mesh with {n} vertices (1..={n})"
+        )));
+    }
+    let area = mesh.total_area();
+    if !(area.is_finite() && area > 0.0) {
+        return Err(SpectralError::Shape(format!(
+            "the mesh's area is {area}: no Laplace–Beltrami operator"
+        )));
+    }
+    // Vertices on no triangle get a tiny mass so that W + σM stays definite; they decouple.
+    let floor = 1e-12 * area / n as f64;
+    let mass: Vec<f64> = mesh
+        .vertex_areas(VertexAreaKind::Barycentric)
+        .into_iter()
+        .map(|m| m.max(floor))
+        .collect();
+    let sigma = SHIFT / area;
+    let op = ShiftInvert::new(mesh, &mass, sigma)?;
+    // Four pairs more than asked for, a basis of three times that: with twice (as for D_g) one
+    // of BCICP's TOSCA cats (cat5, 100 pairs) stalled past 1000 restarts; with three times every
+    // TOSCA and FAUST shape converges in 0.2–0.5 s. A stall ends after RESTARTS.
+    let want = (k + 4).min(n);
+    let (vals, vecs, converged) = krylov_largest(&op, want, tol, (3 * want, RESTARTS));
+    if converged < k {
+        return Err(SpectralError::NotConverged {
+            converged,
+            wanted: k,
+        });
+    }
+    // μ descending is λ ascending.
+    let mut order: Vec<usize> = (0..converged.min(want)).collect();
+    order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]).then(a.cmp(&b)));
+    order.truncate(k);
+    let mut vectors = Vec::with_capacity(n * k);
+    let mut values = Vec::with_capacity(k);
+    for &j in &order {
+        // φ = M^-½ ψ, M-orthonormal where ψ is orthonormal.
+        let mut v: Vec<f64> = (0..n).map(|i| vecs[(i, j)] / op.root[i]).collect();
+        orient(&mut v);
+        vectors.extend(v);
+        values.push(1.0 / vals[j] - sigma);
+    }
+    tracing::debug!(n, k, converged, "Laplace–Beltrami eigenpairs");
+    Ok(LaplaceBeltrami {
+        values,
+        vectors,
+        mass,
+        n,
+    })
+}
+
+/// The cotangent stiffness matrix W plus σM, lower triangle, as triplets.
+fn shifted_stiffness(mesh: &TriMesh, mass: &[f64], sigma: f64) -> Vec<Triplet<usize, usize, f64>> {
+    let mut entries = Vec::with_capacity(mesh.triangle_count() * 6 + mass.len());
+    let mut diagonal: Vec<f64> = mass.iter().map(|m| sigma * m).collect();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let p = mesh.corners(t);
+        for c in 0..3 {
+            // The angle at corner c is opposite the edge (c+1, c+2).
+            let (i, j) = (tri[(c + 1) % 3] as usize, tri[(c + 2) % 3] as usize);
+            let u = isoscope_mesh::trimesh::sub(p[(c + 1) % 3], p[c]);
+            let v = isoscope_mesh::trimesh::sub(p[(c + 2) % 3], p[c]);
+            let s = isoscope_mesh::trimesh::norm(isoscope_mesh::trimesh::cross(u, v));
+            // A degenerate triangle contributes nothing (its cotangents are unbounded).
+            if !(s > 0.0) || i == j {
+                continue;
+            }
+            let w = 0.5 * isoscope_mesh::trimesh::dot(u, v) / s;
+            let (r, col) = if i > j { (i, j) } else { (j, i) };
+            entries.push(Triplet::new(r, col, -w));
+            diagonal[i] += w;
+            diagonal[j] += w;
+        }
+    }
+    entries.extend(
+        diagonal
+            .iter()
+            .enumerate()
+            .map(|(i, &d)| Triplet::new(i, i, d)),
+    );
+    entries
+}
+
+/// M^½ (W + σM)⁻¹ M^½ as an operator for the Krylov solver.
+#[derive(Debug)]
+struct ShiftInvert {
+    llt: Llt<usize, f64>,
+    /// √M per vertex.
+    root: Vec<f64>,
+}
+
+impl ShiftInvert {
+    fn new(mesh: &TriMesh, mass: &[f64], sigma: f64) -> Result<Self> {
+        let n = mass.len();
+        let triplets = shifted_stiffness(mesh, mass, sigma);
+        let matrix = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets)
+            .map_err(|e| SpectralError::Shape(format!("cotangent Laplacian: {e:?}")))?;
+        let llt = matrix.sp_cholesky(Side::Lower).map_err(|e| {
+            SpectralError::Shape(format!(
+                "the cotangent Laplacian is not positive definite ({e:?}): a mesh with \
+                 non-finite or degenerate coordinates"
+            ))
+        })?;
+        let root = mass.iter().map(|m| m.sqrt()).collect();
+        Ok(ShiftInvert { llt, root })
+    }
+
+    fn apply_block(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
+        for j in 0..rhs.ncols() {
+            for i in 0..rhs.nrows() {
+                out[(i, j)] = self.root[i] * rhs[(i, j)];
+            }
+        }
+        self.llt.solve_in_place(out.as_mut());
+        for j in 0..out.ncols() {
+            for i in 0..out.nrows() {
+                out[(i, j)] *= self.root[i];
+            }
+        }
+    }
+}
+
+impl faer::matrix_free::LinOp<f64> for ShiftInvert {
+    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::EMPTY
+    }
+
+    fn nrows(&self) -> usize {
+        self.root.len()
+    }
+
+    fn ncols(&self) -> usize {
+        self.root.len()
+    }
+
+    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
+        self.apply_block(out, rhs);
+    }
+
+    fn conj_apply(
+        &self,
+        out: MatMut<'_, f64>,
+        rhs: MatRef<'_, f64>,
+        _par: Par,
+        _stack: &mut MemStack,
+    ) {
+        // Real symmetric: the conjugate is the operator itself.
+        self.apply_block(out, rhs);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use isoscope_mesh::shapes::icosphere;
+
+    /// A unit icosphere with its vertices moved off the icosahedral pattern (by up to a fifth of
+    /// an edge, back onto the sphere): exact multiplicities, which one Krylov start vector
+    /// cannot resolve, become near ones, as on any scanned shape.
+    fn jittered_sphere(frequency: usize) -> TriMesh {
+        let mut mesh = icosphere(1.0, frequency).mesh;
+        let mut state = 11u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let step = 0.4 / frequency as f64;
+        for p in &mut mesh.positions {
+            let q = [p[0] + step * next(), p[1] + step * next(), p[2] + step * next()];
+            let r = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+            *p = [q[0] / r, q[1] / r, q[2] / r];
+        }
+        mesh
+    }
+
+    #[test]
+    fn the_unit_spheres_spectrum_is_l_times_l_plus_one_with_multiplicity_2l_plus_one() {
+        let sphere = jittered_sphere(12);
+        let lb = laplace_beltrami(&sphere, 16, 1e-10).unwrap();
+        let expected = [0.0, 2.0, 2.0, 2.0, 6.0, 6.0, 6.0, 6.0, 6.0];
+        for (j, &e) in expected.iter().enumerate() {
+            assert!(
+                (lb.values[j] - e).abs() < 0.02 * e.max(1.0),
+                "λ_{j} = {} (expected {e})",
+                lb.values[j]
+            );
+        }
+        // The next seven are 12 (l = 3).
+        assert!(
+            lb.values[9..16].iter().all(|&v| (v - 12.0).abs() < 0.3),
+            "{:?}",
+            &lb.values[9..16]
+        );
+    }
+
+    #[test]
+    fn the_eigenvectors_are_mass_orthonormal_and_the_first_is_constant() {
+        let sphere = jittered_sphere(6);
+        let lb = laplace_beltrami(&sphere, 10, 1e-10).unwrap();
+        for a in 0..10 {
+            for b in 0..10 {
+                let dot: f64 = (0..lb.n)
+                    .map(|p| lb.mass[p] * lb.vector(a)[p] * lb.vector(b)[p])
+                    .sum();
+                let want = if a == b { 1.0 } else { 0.0 };
+                assert!((dot - want).abs() < 1e-8, "⟨φ{a}, φ{b}⟩_M = {dot}");
+            }
+        }
+        let first = lb.vector(0);
+        let spread = first.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - first.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(spread < 1e-8, "the first eigenvector varies by {spread}");
+    }
+
+    #[test]
+    fn a_request_beyond_the_vertex_count_or_a_flat_mesh_is_an_error() {
+        let sphere = icosphere(1.0, 2).mesh;
+        let n = sphere.vertex_count();
+        assert!(matches!(
+            laplace_beltrami(&sphere, n + 1, 1e-10),
+            Err(SpectralError::Request(_))
+        ));
+        let flat = TriMesh::new(vec![[0.0; 3]; 3], vec![[0, 1, 2]]);
+        assert!(matches!(
+            laplace_beltrami(&flat, 1, 1e-10),
+            Err(SpectralError::Shape(_))
+        ));
+    }
+}
