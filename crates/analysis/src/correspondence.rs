@@ -77,7 +77,6 @@ use isoscope_spectral::{Spectrum, laplace_beltrami};
 use rayon::prelude::*;
 
 use crate::balance::balance;
-use crate::zoomout::zoomout;
 use crate::ball_area::BallAreas;
 use crate::bulge::Bulges;
 use crate::control::{Cancelled, Control, Unattended};
@@ -103,6 +102,7 @@ use crate::symmetry::{
     Known, SymmetryMap, mirror_and_turn_checked, still_share, symmetry_checked, turn_checked,
 };
 use crate::turn;
+use crate::zoomout::zoomout;
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
 /// Weight of an orientation's indecision, 1 − |2f − 1| with f the fraction of X's area whose

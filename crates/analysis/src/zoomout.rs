@@ -29,7 +29,10 @@ use crate::nearest::nearest_dense;
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ZoomOutOptions {
-    /// The basis size the first functional map is fitted in (0: no ZoomOut).
+    /// The basis size the first functional map is fitted in (0: no ZoomOut). 15: the tuning
+    /// half with pyFM's ZoomOut from this crate's maps, k0 = 10 / 15 / 20 / 30 — FAUST 96 pairs
+    /// 0.0380 → 0.0582 / 0.0301 / 0.0301 / 0.0303, TOSCA cat + horse 83 pairs 0.0412 → 0.0343 /
+    /// 0.0367 / 0.0370 (from 10 a human's low eigenfunctions cannot tell left from right).
     pub k0: usize,
     /// The last basis size (the Laplace–Beltrami eigenpairs computed per shape).
     pub k_end: usize,
@@ -42,7 +45,7 @@ pub struct ZoomOutOptions {
 impl Default for ZoomOutOptions {
     fn default() -> Self {
         ZoomOutOptions {
-            k0: 10,
+            k0: 15,
             k_end: 100,
             step: 5,
             sample: 1000,
@@ -95,8 +98,11 @@ pub fn zoomout(
         return map;
     }
     let (phi_x, phi_y) = (columns(x, k_end), columns(y, k_end));
-    let sample: Option<Vec<usize>> = (options.sample > 0 && x.n > 2 * options.sample)
-        .then(|| (0..options.sample).map(|i| i * x.n / options.sample).collect());
+    let sample: Option<Vec<usize>> = (options.sample > 0 && x.n > 2 * options.sample).then(|| {
+        (0..options.sample)
+            .map(|i| i * x.n / options.sample)
+            .collect()
+    });
     let fit_on: Vec<usize> = sample.clone().unwrap_or_else(|| (0..x.n).collect());
     let mut k = options.k0.min(k_end).max(1);
     loop {

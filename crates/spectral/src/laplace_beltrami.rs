@@ -122,7 +122,7 @@ fn shifted_stiffness(mesh: &TriMesh, mass: &[f64], sigma: f64) -> Vec<Triplet<us
             let v = isoscope_mesh::trimesh::sub(p[(c + 2) % 3], p[c]);
             let s = isoscope_mesh::trimesh::norm(isoscope_mesh::trimesh::cross(u, v));
             // A degenerate triangle contributes nothing (its cotangents are unbounded).
-            if !(s > 0.0) || i == j {
+            if s.is_nan() || s <= 0.0 || i == j {
                 continue;
             }
             let w = 0.5 * isoscope_mesh::trimesh::dot(u, v) / s;
@@ -226,7 +226,11 @@ mod tests {
         };
         let step = 0.4 / frequency as f64;
         for p in &mut mesh.positions {
-            let q = [p[0] + step * next(), p[1] + step * next(), p[2] + step * next()];
+            let q = [
+                p[0] + step * next(),
+                p[1] + step * next(),
+                p[2] + step * next(),
+            ];
             let r = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
             *p = [q[0] / r, q[1] / r, q[2] / r];
         }
