@@ -75,6 +75,11 @@ pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBel
         .map(|m| m.max(floor))
         .collect();
     let sigma = SHIFT / area;
+    // Where the Krylov basis would span most of the space, the dense decomposition is cheaper
+    // (and faer's iteration needs a basis larger than the pairs wanted, below n).
+    if 3 * (k + 4) >= n {
+        return dense(mesh, &mass, k);
+    }
     let op = ShiftInvert::new(mesh, &mass, sigma)?;
     // Four pairs more than asked for, a basis of three times that: with twice (as for D_g) one
     // of BCICP's TOSCA cats (cat5, 100 pairs) stalled past 1000 restarts; with three times every
@@ -105,6 +110,39 @@ pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBel
         values,
         vectors,
         mass,
+        n,
+    })
+}
+
+/// [`laplace_beltrami`] of a small mesh by the dense decomposition of M^-½ W M^-½.
+fn dense(mesh: &TriMesh, mass: &[f64], k: usize) -> Result<LaplaceBeltrami> {
+    let n = mass.len();
+    let mut a = faer::Mat::<f64>::zeros(n, n);
+    for t in shifted_stiffness(mesh, mass, 0.0) {
+        let v = t.val / (mass[t.row] * mass[t.col]).sqrt();
+        a[(t.row, t.col)] += v;
+        if t.row != t.col {
+            a[(t.col, t.row)] += v;
+        }
+    }
+    let eig = a
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| SpectralError::Shape(format!("cotangent Laplacian: {e:?}")))?;
+    let (u, w) = (eig.U(), eig.S().column_vector());
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| w[i].total_cmp(&w[j]).then(i.cmp(&j)));
+    let mut vectors = Vec::with_capacity(n * k);
+    let mut values = Vec::with_capacity(k);
+    for &j in order.iter().take(k) {
+        let mut v: Vec<f64> = (0..n).map(|i| u[(i, j)] / mass[i].sqrt()).collect();
+        orient(&mut v);
+        vectors.extend(v);
+        values.push(w[j]);
+    }
+    Ok(LaplaceBeltrami {
+        values,
+        vectors,
+        mass: mass.to_vec(),
         n,
     })
 }
@@ -289,5 +327,28 @@ mod tests {
             laplace_beltrami(&flat, 1, 1e-10),
             Err(SpectralError::Shape(_))
         ));
+    }
+
+    #[test]
+    fn every_eigenpair_of_a_small_mesh_can_be_asked_for() {
+        // The whole spectrum (the Krylov basis cannot exceed n): as ZoomOut asks of a mesh with
+        // fewer vertices than its k_end.
+        let sphere = jittered_sphere(1);
+        let n = sphere.vertex_count();
+        let lb = laplace_beltrami(&sphere, n, 1e-10).unwrap();
+        assert_eq!(lb.k(), n);
+        assert!(
+            lb.values[0].abs() < 1e-9 && lb.values[1] > 1.0,
+            "{:?}",
+            &lb.values[..3]
+        );
+        // Dense and Krylov agree where both apply (a mesh just above the switch).
+        let larger = jittered_sphere(6);
+        let k = larger.vertex_count().div_ceil(3) - 4;
+        let krylov = laplace_beltrami(&larger, k - 1, 1e-10).unwrap();
+        let dense = laplace_beltrami(&larger, k, 1e-10).unwrap();
+        for j in 0..20 {
+            assert!((krylov.values[j] - dense.values[j]).abs() < 1e-8 * (1.0 + dense.values[j]));
+        }
     }
 }
