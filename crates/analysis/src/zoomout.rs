@@ -66,7 +66,7 @@ fn columns(basis: &LaplaceBeltrami, k: usize) -> Mat<f64> {
 }
 
 /// The rows `ids` of `m` as an embedding (row-major).
-fn rows_of(m: &Mat<f64>, ids: Option<&[usize]>) -> Embedding {
+fn rows_of(m: faer::MatRef<'_, f64>, ids: Option<&[usize]>) -> Embedding {
     let k = m.ncols();
     let coords: Vec<f64> = match ids {
         Some(ids) => ids
@@ -110,14 +110,14 @@ pub fn zoomout(
         let c = fitted(&phi_x, &x.mass, &phi_y, &map, &fit_on, k);
         // Y's vertices carried into X's basis, q ↦ Φ_Y(q) Cᵀ.
         let targets = phi_y.subcols(0, k) * c.transpose();
-        let targets = rows_of(&targets, None);
-        let queries = phi_x.subcols(0, k).to_owned();
+        let targets = rows_of(targets.as_ref(), None);
+        let queries = phi_x.subcols(0, k);
         match sample.as_deref().filter(|_| !last) {
             Some(s) => {
-                let images = nearest_dense(&rows_of(&queries, Some(s)), &targets);
+                let images = nearest_dense(&rows_of(queries, Some(s)), &targets);
                 s.iter().zip(images).for_each(|(&p, q)| map[p] = q);
             }
-            None => map = nearest_dense(&rows_of(&queries, None), &targets),
+            None => map = nearest_dense(&rows_of(queries, None), &targets),
         }
         if last {
             return map;
