@@ -20,6 +20,7 @@ pub mod embedding;
 mod error;
 mod evaluate;
 mod kd_tree;
+mod least_squares;
 mod lift;
 mod local_refine;
 mod mirror;

@@ -7,10 +7,10 @@ use crate::ball_area::BallWeights;
 use crate::coverage::CoverageOptions;
 use crate::distance_refine::DistanceRefineOptions;
 use crate::embedding::Embedding;
+use crate::least_squares::least_squares;
 use crate::local_refine::LocalRefineOptions;
 use crate::nearest::nearest_dense;
 use crate::zoomout::ZoomOutOptions;
-use faer::linalg::solvers::Solve;
 use rayon::prelude::*;
 
 /// The first `k` eigenvectors of `spectrum`, unscaled, as an n × k embedding.
@@ -150,12 +150,7 @@ fn fitted_on(bx: &Embedding, by: &Embedding, map: &[u32], sample: &[usize]) -> V
     let k = bx.k;
     let a = faer::Mat::<f64>::from_fn(sample.len(), k, |r, j| bx.point(sample[r])[j]);
     let b = faer::Mat::<f64>::from_fn(sample.len(), k, |r, j| by.point(map[sample[r]] as usize)[j]);
-    let gram = a.transpose() * &a;
-    let rhs = a.transpose() * &b;
-    let c = match gram.llt(faer::Side::Lower) {
-        Ok(llt) => llt.solve(&rhs),
-        Err(_) => rhs,
-    };
+    let c = least_squares(&a, &b, None);
     (0..k * k).map(|ij| c[(ij / k, ij % k)]).collect()
 }
 

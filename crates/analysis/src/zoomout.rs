@@ -19,10 +19,10 @@
 //! fit C to it; the last maps every vertex.
 
 use faer::Mat;
-use faer::linalg::solvers::Solve;
 use isoscope_spectral::LaplaceBeltrami;
 
 use crate::embedding::Embedding;
+use crate::least_squares::least_squares;
 use crate::nearest::nearest_dense;
 
 /// Settings of [`zoomout`].
@@ -136,14 +136,9 @@ fn fitted(
     k: usize,
 ) -> Mat<f64> {
     let a = Mat::<f64>::from_fn(on.len(), k, |r, j| phi_x[(on[r], j)]);
-    let wa = Mat::<f64>::from_fn(on.len(), k, |r, j| mass[on[r]] * phi_x[(on[r], j)]);
     let b = Mat::<f64>::from_fn(on.len(), k, |r, j| phi_y[(map[on[r]] as usize, j)]);
-    let gram = wa.transpose() * &a;
-    let rhs = wa.transpose() * &b;
-    match gram.llt(faer::Side::Lower) {
-        Ok(llt) => llt.solve(&rhs),
-        Err(_) => rhs,
-    }
+    let weights: Vec<f64> = on.iter().map(|&p| mass[p]).collect();
+    least_squares(&a, &b, Some(&weights))
 }
 
 #[cfg(test)]

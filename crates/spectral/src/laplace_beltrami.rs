@@ -11,15 +11,15 @@
 //! the rest and the iteration stalls before the last pairs converge (a 302-vertex creature, 40
 //! pairs: over a minute, against 10 ms).
 
-use faer::dyn_stack::{MemStack, StackReq};
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::Llt;
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{MatMut, MatRef, Par, Side};
+use faer::{MatMut, MatRef, Side};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
 use crate::eigen::{krylov_largest, orient};
 use crate::error::{Result, SpectralError};
+use crate::symmetric_op::symmetric_lin_op;
 
 /// σ × area, the shift of the shift-and-invert iteration (module doc).
 pub const SHIFT: f64 = 100.0;
@@ -218,34 +218,7 @@ impl ShiftInvert {
     }
 }
 
-impl faer::matrix_free::LinOp<f64> for ShiftInvert {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-
-    fn nrows(&self) -> usize {
-        self.root.len()
-    }
-
-    fn ncols(&self) -> usize {
-        self.root.len()
-    }
-
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
-        self.apply_block(out, rhs);
-    }
-
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        // Real symmetric: the conjugate is the operator itself.
-        self.apply_block(out, rhs);
-    }
-}
+symmetric_lin_op!(ShiftInvert, |this| this.root.len());
 
 #[cfg(test)]
 mod tests {

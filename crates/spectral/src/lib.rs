@@ -10,6 +10,7 @@ pub mod laplace_beltrami;
 pub mod npz;
 pub mod nystrom;
 mod operator;
+mod symmetric_op;
 
 pub use eigen::{Spectrum, top_k};
 pub use error::{Result, SpectralError};

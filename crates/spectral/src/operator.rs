@@ -6,11 +6,11 @@
 //! y_j += a_ij x_i, half the bytes of reading every row. The matrix must be symmetric (every
 //! caller symmetrises D_g first); the lower triangle is then never read.
 
-use faer::dyn_stack::{MemStack, StackReq};
-use faer::{MatMut, MatRef, Par};
+use faer::{MatMut, MatRef};
 use rayon::prelude::*;
 
 use crate::error::{Result, SpectralError};
+use crate::symmetric_op::symmetric_lin_op;
 
 /// Which symmetric matrix of the distances is decomposed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -364,34 +364,7 @@ fn dot_and_axpy_group(
     sums
 }
 
-impl faer::matrix_free::LinOp<f64> for DistanceOperator<'_> {
-    fn apply_scratch(&self, _rhs_ncols: usize, _par: Par) -> StackReq {
-        StackReq::EMPTY
-    }
-
-    fn nrows(&self) -> usize {
-        self.n
-    }
-
-    fn ncols(&self) -> usize {
-        self.n
-    }
-
-    fn apply(&self, out: MatMut<'_, f64>, rhs: MatRef<'_, f64>, _par: Par, _stack: &mut MemStack) {
-        self.apply_block(out, rhs);
-    }
-
-    fn conj_apply(
-        &self,
-        out: MatMut<'_, f64>,
-        rhs: MatRef<'_, f64>,
-        _par: Par,
-        _stack: &mut MemStack,
-    ) {
-        // Real symmetric: the conjugate is the operator itself.
-        self.apply_block(out, rhs);
-    }
-}
+symmetric_lin_op!(DistanceOperator<'_>, |this| this.n);
 
 #[cfg(test)]
 mod tests {
