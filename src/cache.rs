@@ -178,6 +178,56 @@ pub fn store_self_map(
     Ok(true)
 }
 
+/// Where the first `k` Laplace–Beltrami eigenpairs of a mesh whose content hash is `content`
+/// live in `dir` (the correspondence's ZoomOut basis): `<stem>-<key>-lb<k>.npz`, the key covering
+/// the content, k and the spectral code's version.
+pub fn laplace_path(dir: &Path, stem: &str, content: u64, k: usize) -> PathBuf {
+    let key = format!(
+        "{content:016x} laplace-beltrami {k} {}",
+        code_version::SPECTRA
+    );
+    keyed_path(dir, stem, &key, &format!("-lb{k}.npz"))
+}
+
+/// Gives `shape` its first `k` Laplace–Beltrami eigenpairs from the cache folder `dir` when an
+/// earlier analysis left them there ([`store_laplace`]). Returns whether they were there.
+pub fn load_laplace(shape: &Shape, dir: &Path, stem: &str, content: u64, k: usize) -> Result<bool> {
+    let path = laplace_path(dir, stem, content, k);
+    if shape.laplace_basis().is_some() || !path.is_file() {
+        return Ok(false);
+    }
+    let bad =
+        |m: String| Error::Invalid(format!("{}: {m} (delete it to recompute)", path.display()));
+    let basis = isoscope_spectral::npz::read_spectrum(&path).map_err(|e| bad(e.to_string()))?;
+    if basis.k() != k {
+        return Err(bad(format!("{} eigenpairs, not {k}", basis.k())));
+    }
+    shape
+        .set_laplace_basis(basis)
+        .map_err(|e| bad(e.to_string()))?;
+    Ok(true)
+}
+
+/// Writes `shape`'s Laplace–Beltrami basis into the cache folder `dir` (atomically) when it has
+/// one of `k` eigenpairs and the cache does not. Returns whether it wrote it.
+pub fn store_laplace(
+    shape: &Shape,
+    dir: &Path,
+    stem: &str,
+    content: u64,
+    k: usize,
+) -> Result<bool> {
+    let path = laplace_path(dir, stem, content, k);
+    let Some(lb) = shape.laplace_basis().filter(|b| b.k() == k) else {
+        return Ok(false);
+    };
+    if path.is_file() {
+        return Ok(false);
+    }
+    isoscope_spectral::npz::write_spectrum(&path, &lb.basis)?;
+    Ok(true)
+}
+
 /// A key for an analysis's results: the code version, the options as JSON and whatever else
 /// decides them (`parts`: mesh content hashes, k, …).
 pub fn results_key(options_json: &str, parts: &[u64]) -> u64 {
@@ -252,5 +302,39 @@ mod tests {
             ..s
         };
         assert!(load().set_self_map(SelfMap::Turn, short).is_err());
+    }
+
+    #[test]
+    fn a_laplace_beltrami_basis_comes_back_from_the_cache_bit_for_bit_under_its_size() {
+        let dir = tempfile::tempdir().unwrap();
+        let load = || Shape::load(Path::new("builtin:creature:24"), &Default::default()).unwrap();
+        let (a, b) = (load(), load());
+        let k = 12;
+        assert!(
+            !store_laplace(&a, dir.path(), "c", 7, k).unwrap(),
+            "no basis yet"
+        );
+        let lb = isoscope_spectral::laplace_beltrami(&a.mesh, k, 1e-10).unwrap();
+        a.set_laplace_basis(lb.basis.clone()).unwrap();
+        assert!(
+            !store_laplace(&a, dir.path(), "c", 7, k + 1).unwrap(),
+            "another size"
+        );
+        assert!(store_laplace(&a, dir.path(), "c", 7, k).unwrap());
+        assert!(
+            !load_laplace(&b, dir.path(), "c", 8, k).unwrap(),
+            "another content's key"
+        );
+        assert!(
+            !load_laplace(&b, dir.path(), "c", 7, k + 1).unwrap(),
+            "another size"
+        );
+        assert!(load_laplace(&b, dir.path(), "c", 7, k).unwrap());
+        assert_eq!(b.laplace_basis(), Some(&lb));
+        let other = Shape::load(Path::new("builtin:creature:28"), &Default::default()).unwrap();
+        assert!(
+            other.set_laplace_basis(lb.basis).is_err(),
+            "a basis of another vertex count"
+        );
     }
 }

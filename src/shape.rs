@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use isoscope_analysis::{Control, SymmetryMap};
 use isoscope_geodesic::{DistanceMatrix, MappedMatrix};
 use isoscope_mesh::{LoadedMesh, RepairOptions, Topology, TriMesh};
-use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
+use isoscope_spectral::{DistanceOperator, Kernel, LaplaceBeltrami, Spectrum, top_k};
 
 use crate::error::{Error, Result};
 
@@ -97,6 +97,7 @@ pub struct Shape {
     spectrum: Mutex<Option<Arc<Spectrum>>>,
     symmetry: OnceLock<SymmetryMap>,
     turn: OnceLock<SymmetryMap>,
+    laplace: OnceLock<LaplaceBeltrami>,
     coarse: Mutex<Option<Arc<crate::multires::Coarse>>>,
 }
 
@@ -119,6 +120,7 @@ impl Shape {
             spectrum: Mutex::new(None),
             symmetry: OnceLock::new(),
             turn: OnceLock::new(),
+            laplace: OnceLock::new(),
             coarse: Mutex::new(None),
         }
     }
@@ -181,6 +183,7 @@ impl Shape {
             spectrum: Mutex::new(None),
             symmetry: OnceLock::new(),
             turn: OnceLock::new(),
+            laplace: OnceLock::new(),
             coarse: Mutex::new(None),
         }
     }
@@ -262,6 +265,20 @@ impl Shape {
         Ok(())
     }
 
+    /// Its Laplace–Beltrami basis, if a correspondence's ZoomOut computed it (or it was given).
+    pub fn laplace_basis(&self) -> Option<&LaplaceBeltrami> {
+        self.laplace.get()
+    }
+
+    /// Gives the shape its Laplace–Beltrami eigenpairs, computed elsewhere (checked: n entries
+    /// per eigenvector); ignored when it already has a basis.
+    pub fn set_laplace_basis(&self, basis: Spectrum) -> Result<()> {
+        let lb = LaplaceBeltrami::from_basis(&self.mesh, basis)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", self.name)))?;
+        let _ = self.laplace.set(lb);
+        Ok(())
+    }
+
     /// The cell holding its self-map of that kind.
     fn cell(&self, kind: SelfMap) -> &OnceLock<SymmetryMap> {
         match kind {
@@ -338,6 +355,7 @@ impl Shape {
             surface: Some(&self.mesh),
             symmetry: Some(&self.symmetry),
             turn: Some(&self.turn),
+            laplace: Some(&self.laplace),
         })
     }
 }

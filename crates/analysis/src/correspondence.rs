@@ -70,9 +70,10 @@
 //!
 //! [`Correspondence::stages`] has the wall time of each step.
 
+use std::borrow::Cow;
 use std::sync::OnceLock;
 
-use isoscope_spectral::{Spectrum, laplace_beltrami};
+use isoscope_spectral::{LaplaceBeltrami, Spectrum, laplace_beltrami};
 
 use rayon::prelude::*;
 
@@ -152,6 +153,9 @@ pub struct Shape<'a> {
     pub symmetry: Option<&'a OnceLock<SymmetryMap>>,
     /// A cell for its turn ([`crate::turn`], step 4), as `symmetry` is for its symmetry map.
     pub turn: Option<&'a OnceLock<SymmetryMap>>,
+    /// A cell for its Laplace–Beltrami basis (step 9), filled on first need and reused by later
+    /// pairs with this shape; one with fewer eigenpairs than ZoomOut asks for is not used.
+    pub laplace: Option<&'a OnceLock<LaplaceBeltrami>>,
 }
 
 /// A map X → Y and its measures.
@@ -309,6 +313,7 @@ fn correspond_checked(
     let own_y = OnceLock::new();
     let (cell_x, cell_y) = (x.symmetry, y.symmetry.unwrap_or(&own_y));
     let turn_cell = y.turn;
+    let laplace_cells = (x.laplace, y.laplace);
     let (x, y) = (x.spectrum, y.spectrum);
     let (nx, ny) = (x.n, y.n);
     assert_eq!(
@@ -576,8 +581,8 @@ fn correspond_checked(
     if let (Some(mx), Some(my), true) = (surface_x, surface_y, options.zoomout.enabled()) {
         map = stages.step(control, "zoomout", || {
             let k = options.zoomout.k_end;
-            let lb = |m: &TriMesh| laplace_beltrami(m, k.min(m.vertex_count()), 1e-10);
-            match rayon::join(|| lb(mx), || lb(my)) {
+            let lb = |m: &TriMesh, cell| basis_in(cell, m, k.min(m.vertex_count()));
+            match rayon::join(|| lb(mx, laplace_cells.0), || lb(my, laplace_cells.1)) {
                 (Ok(bx), Ok(by)) => zoomout(&bx, &by, map, options.zoomout),
                 (Err(e), _) | (_, Err(e)) => {
                     tracing::warn!("no ZoomOut: {e}");
@@ -623,6 +628,27 @@ fn correspond_checked(
         mirrored_patches,
         stages,
     })
+}
+
+/// A mesh's first `k` Laplace–Beltrami eigenpairs from its cell (None: no cell), computed and
+/// kept there on first need; a basis in the cell with fewer pairs is left and not used.
+fn basis_in<'a>(
+    cell: Option<&'a OnceLock<LaplaceBeltrami>>,
+    mesh: &TriMesh,
+    k: usize,
+) -> isoscope_spectral::Result<Cow<'a, LaplaceBeltrami>> {
+    if let Some(b) = cell.and_then(OnceLock::get).filter(|b| b.k() >= k) {
+        return Ok(Cow::Borrowed(b));
+    }
+    let basis = laplace_beltrami(mesh, k, 1e-10)?;
+    // Kept where the cell is empty (a fuller basis or another pair's may be there already).
+    let Some(c) = cell else {
+        return Ok(Cow::Owned(basis));
+    };
+    match c.set(basis) {
+        Ok(()) => Ok(Cow::Borrowed(c.get().expect("just set"))),
+        Err(basis) => Ok(Cow::Owned(basis)),
+    }
 }
 
 /// A shape's self-map from its cell (None: no cell), computed there on first need by an
@@ -740,4 +766,24 @@ fn sign_search(
         .into_iter()
         .map(|(score, kept, (_, map))| (score, kept, map))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shapes_basis_is_computed_once_into_its_cell_and_a_smaller_one_is_not_used() {
+        let mesh = isoscope_mesh::shapes::creature(24, 0.0).mesh;
+        assert!(matches!(basis_in(None, &mesh, 8).unwrap(), Cow::Owned(_)));
+        let cell = OnceLock::new();
+        let first = basis_in(Some(&cell), &mesh, 8).unwrap();
+        assert!(matches!(first, Cow::Borrowed(_)) && first.k() == 8);
+        assert_eq!(cell.get().map(LaplaceBeltrami::k), Some(8));
+        // Fewer pairs than the cell holds: the cell's; more: computed apart, the cell kept.
+        assert!(matches!(basis_in(Some(&cell), &mesh, 6).unwrap(), Cow::Borrowed(_)));
+        let more = basis_in(Some(&cell), &mesh, 10).unwrap();
+        assert!(matches!(more, Cow::Owned(_)) && more.k() == 10);
+        assert_eq!(cell.get().map(LaplaceBeltrami::k), Some(8));
+    }
 }

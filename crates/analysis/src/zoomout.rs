@@ -62,7 +62,7 @@ impl ZoomOutOptions {
 
 /// The first `k` columns of an n × K column-major basis as a faer matrix.
 fn columns(basis: &LaplaceBeltrami, k: usize) -> Mat<f64> {
-    Mat::from_fn(basis.n, k, |p, j| basis.vector(j)[p])
+    Mat::from_fn(basis.n(), k, |p, j| basis.vector(j)[p])
 }
 
 /// The rows `ids` of `m` as an embedding (row-major).
@@ -92,18 +92,19 @@ pub fn zoomout(
     mut map: Vec<u32>,
     options: ZoomOutOptions,
 ) -> Vec<u32> {
-    assert_eq!(map.len(), x.n, "the map does not cover X");
+    assert_eq!(map.len(), x.n(), "the map does not cover X");
     let k_end = options.k_end.min(x.k()).min(y.k());
     if !options.enabled() || k_end == 0 {
         return map;
     }
     let (phi_x, phi_y) = (columns(x, k_end), columns(y, k_end));
-    let sample: Option<Vec<usize>> = (options.sample > 0 && x.n > 2 * options.sample).then(|| {
-        (0..options.sample)
-            .map(|i| i * x.n / options.sample)
-            .collect()
-    });
-    let fit_on: Vec<usize> = sample.clone().unwrap_or_else(|| (0..x.n).collect());
+    let sample: Option<Vec<usize>> =
+        (options.sample > 0 && x.n() > 2 * options.sample).then(|| {
+            (0..options.sample)
+                .map(|i| i * x.n() / options.sample)
+                .collect()
+        });
+    let fit_on: Vec<usize> = sample.clone().unwrap_or_else(|| (0..x.n()).collect());
     let mut k = options.k0.min(k_end).max(1);
     loop {
         let last = k >= k_end;

@@ -27,6 +27,7 @@ fn shape<'a>(d: &'a [f32], s: &'a Spectrum, mesh: &'a TriMesh) -> Shape<'a> {
         surface: Some(mesh),
         symmetry: None,
         turn: None,
+        laplace: None,
     }
 }
 

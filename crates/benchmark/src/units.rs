@@ -133,9 +133,19 @@ impl Job {
         let (x, y) = (&lx.shape, &ly.shape);
         let k = self.k.min(x.vertex_count()).min(y.vertex_count());
         let shapes = [(a, lx), (b, ly)];
+        // ZoomOut's Laplace–Beltrami bases are shared the same way.
+        let zoomout = self.options.correspond.zoomout;
+        let lb = |l: &Loaded| {
+            zoomout
+                .enabled()
+                .then(|| zoomout.k_end.min(l.shape.vertex_count()))
+        };
         for (name, l) in shapes {
             for kind in SelfMap::ALL {
                 isoscope::cache::load_self_map(&l.shape, &self.cache, name, l.content, kind)?;
+            }
+            if let Some(k) = lb(l) {
+                isoscope::cache::load_laplace(&l.shape, &self.cache, name, l.content, k)?;
             }
         }
         let (c, multires) =
@@ -143,6 +153,9 @@ impl Job {
         for (name, l) in shapes {
             for kind in SelfMap::ALL {
                 isoscope::cache::store_self_map(&l.shape, &self.cache, name, l.content, kind)?;
+            }
+            if let Some(k) = lb(l) {
+                isoscope::cache::store_laplace(&l.shape, &self.cache, name, l.content, k)?;
             }
         }
         let truth = self.truth(a, b, x, y)?;

@@ -42,9 +42,9 @@ fn main() {
                 let t = Instant::now();
                 let lb = pool.install(|| laplace_beltrami(mesh, k, tol).expect("converges"));
                 let s = t.elapsed().as_secs_f64();
-                let (b, ref_values) = base.get_or_insert_with(|| (s, lb.values.clone()));
+                let (b, ref_values) = base.get_or_insert_with(|| (s, lb.values().to_vec()));
                 let worst = lb
-                    .values
+                    .values()
                     .iter()
                     .zip(ref_values.iter())
                     .skip(1)

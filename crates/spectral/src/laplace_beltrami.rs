@@ -17,7 +17,7 @@ use faer::sparse::{SparseColMat, Triplet};
 use faer::{MatMut, MatRef, Side};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
-use crate::eigen::{krylov_largest, orient};
+use crate::eigen::{Spectrum, krylov_largest, orient};
 use crate::error::{Result, SpectralError};
 use crate::symmetric_op::symmetric_lin_op;
 
@@ -30,26 +30,57 @@ const RESTARTS: usize = 300;
 /// The lowest eigenpairs of a mesh's Laplace–Beltrami operator.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LaplaceBeltrami {
-    /// Eigenvalues λ ascending (the first ≈ 0: the constants).
-    pub values: Vec<f64>,
-    /// M-orthonormal eigenvectors, column j for `values[j]`, column-major n × k.
-    pub vectors: Vec<f64>,
+    /// Eigenvalues λ ascending (the first ≈ 0: the constants) and their M-orthonormal
+    /// eigenvectors.
+    pub basis: Spectrum,
     /// The lumped mass of every vertex (its share of the area).
     pub mass: Vec<f64>,
-    /// Vertex count.
-    pub n: usize,
 }
 
 impl LaplaceBeltrami {
+    /// A basis computed before (e.g. read back from a cache file) with `mesh`'s lumped mass;
+    /// an error where its vertex count is not the mesh's.
+    pub fn from_basis(mesh: &TriMesh, basis: Spectrum) -> Result<LaplaceBeltrami> {
+        let n = mesh.vertex_count();
+        if basis.n != n || basis.vectors.len() != n * basis.k() {
+            return Err(SpectralError::Request(format!(
+                "a Laplace–Beltrami basis of {} entries per vector for a mesh of {n} vertices",
+                basis.n
+            )));
+        }
+        let mass = lumped_mass(mesh);
+        Ok(LaplaceBeltrami { basis, mass })
+    }
+
+    /// Vertex count.
+    pub fn n(&self) -> usize {
+        self.basis.n
+    }
+
     /// Number of eigenpairs.
     pub fn k(&self) -> usize {
-        self.values.len()
+        self.basis.k()
+    }
+
+    /// Eigenvalues λ ascending.
+    pub fn values(&self) -> &[f64] {
+        &self.basis.values
     }
 
     /// Eigenvector j.
     pub fn vector(&self, j: usize) -> &[f64] {
-        &self.vectors[j * self.n..(j + 1) * self.n]
+        self.basis.vector(j)
     }
+}
+
+/// Each vertex's lumped (barycentric) mass; a vertex on no triangle gets a tiny one so that
+/// W + σM stays definite (it decouples).
+fn lumped_mass(mesh: &TriMesh) -> Vec<f64> {
+    let floor = 1e-12 * mesh.total_area() / mesh.vertex_count().max(1) as f64;
+    mesh.vertex_areas(VertexAreaKind::Barycentric)
+        .into_iter()
+        .map(|m| m.max(floor))
+        .collect()
 }
 
 /// The `k` smallest eigenpairs of `mesh`'s cotangent Laplacian (module doc), to relative
@@ -67,13 +98,7 @@ pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBel
             "the mesh's area is {area}: no Laplace–Beltrami operator"
         )));
     }
-    // Vertices on no triangle get a tiny mass so that W + σM stays definite; they decouple.
-    let floor = 1e-12 * area / n as f64;
-    let mass: Vec<f64> = mesh
-        .vertex_areas(VertexAreaKind::Barycentric)
-        .into_iter()
-        .map(|m| m.max(floor))
-        .collect();
+    let mass = lumped_mass(mesh);
     let sigma = SHIFT / area;
     // Where the Krylov basis would span most of the space, the dense decomposition is cheaper
     // (and faer's iteration needs a basis larger than the pairs wanted, below n).
@@ -106,12 +131,8 @@ pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBel
         values.push(1.0 / vals[j] - sigma);
     }
     tracing::debug!(n, k, converged, "Laplace–Beltrami eigenpairs");
-    Ok(LaplaceBeltrami {
-        values,
-        vectors,
-        mass,
-        n,
-    })
+    let basis = Spectrum { values, vectors, n };
+    Ok(LaplaceBeltrami { basis, mass })
 }
 
 /// [`laplace_beltrami`] of a small mesh by the dense decomposition of M^-½ W M^-½.
@@ -139,11 +160,10 @@ fn dense(mesh: &TriMesh, mass: &[f64], k: usize) -> Result<LaplaceBeltrami> {
         vectors.extend(v);
         values.push(w[j]);
     }
+    let basis = Spectrum { values, vectors, n };
     Ok(LaplaceBeltrami {
-        values,
-        vectors,
+        basis,
         mass: mass.to_vec(),
-        n,
     })
 }
 
@@ -255,16 +275,16 @@ mod tests {
         let expected = [0.0, 2.0, 2.0, 2.0, 6.0, 6.0, 6.0, 6.0, 6.0];
         for (j, &e) in expected.iter().enumerate() {
             assert!(
-                (lb.values[j] - e).abs() < 0.02 * e.max(1.0),
+                (lb.values()[j] - e).abs() < 0.02 * e.max(1.0),
                 "λ_{j} = {} (expected {e})",
-                lb.values[j]
+                lb.values()[j]
             );
         }
         // The next seven are 12 (l = 3).
         assert!(
-            lb.values[9..16].iter().all(|&v| (v - 12.0).abs() < 0.3),
+            lb.values()[9..16].iter().all(|&v| (v - 12.0).abs() < 0.3),
             "{:?}",
-            &lb.values[9..16]
+            &lb.values()[9..16]
         );
     }
 
@@ -274,7 +294,7 @@ mod tests {
         let lb = laplace_beltrami(&sphere, 10, 1e-10).unwrap();
         for a in 0..10 {
             for b in 0..10 {
-                let dot: f64 = (0..lb.n)
+                let dot: f64 = (0..lb.n())
                     .map(|p| lb.mass[p] * lb.vector(a)[p] * lb.vector(b)[p])
                     .sum();
                 let want = if a == b { 1.0 } else { 0.0 };
@@ -311,9 +331,9 @@ mod tests {
         let lb = laplace_beltrami(&sphere, n, 1e-10).unwrap();
         assert_eq!(lb.k(), n);
         assert!(
-            lb.values[0].abs() < 1e-9 && lb.values[1] > 1.0,
+            lb.values()[0].abs() < 1e-9 && lb.values()[1] > 1.0,
             "{:?}",
-            &lb.values[..3]
+            &lb.values()[..3]
         );
         // Dense and Krylov agree where both apply (a mesh just above the switch).
         let larger = jittered_sphere(6);
@@ -321,7 +341,9 @@ mod tests {
         let krylov = laplace_beltrami(&larger, k - 1, 1e-10).unwrap();
         let dense = laplace_beltrami(&larger, k, 1e-10).unwrap();
         for j in 0..20 {
-            assert!((krylov.values[j] - dense.values[j]).abs() < 1e-8 * (1.0 + dense.values[j]));
+            assert!(
+                (krylov.values()[j] - dense.values()[j]).abs() < 1e-8 * (1.0 + dense.values()[j])
+            );
         }
     }
 }
