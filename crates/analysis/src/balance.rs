@@ -24,7 +24,7 @@
 //! spread as the truth spreads them; the local refinement started from it then sharpens it
 //! against anchors that are where they should be.
 //! Cost per round: n_X · candidates · nearest lookups and `iterations` passes over n_X ·
-//! candidates entries (5k × 128: about 50 ms).
+//! candidates entries (5k × 128: about 20 ms).
 
 use rayon::prelude::*;
 
@@ -42,7 +42,10 @@ pub struct BalanceOptions {
     /// The transport's entropic regularisation, a mean distance mismatch per anchor in units
     /// of √area(X).
     pub epsilon: f64,
-    /// Sinkhorn scaling steps per round.
+    /// Sinkhorn scaling steps per round (10: Y's scaling carries over from round to round, and
+    /// on the tuning half 10 gave what 50 did — TOSCA cat + horse 83 pairs 0.0363 → 0.0364,
+    /// FAUST 96 pairs 0.0311 → 0.0313, pairs moved by over 0.002 either way about equally — for
+    /// 0.18 s less a 5k pair).
     pub iterations: usize,
 }
 
@@ -52,7 +55,7 @@ impl Default for BalanceOptions {
             rounds: 16,
             candidates: 128,
             epsilon: 0.01,
-            iterations: 50,
+            iterations: 10,
         }
     }
 }

@@ -41,7 +41,11 @@
 //!    its triangles' images are less consistently oriented, and it carries the nose onto the
 //!    back of the head and toes onto heels. Orientation otherwise
 //!    plays no part in the search: D_g decides the map up to its mirror image, step 5 decides
-//!    the mirror.
+//!    the mirror. With [`SearchOptions::reverse`], steps 1–4 also run from Y to X and their best
+//!    map, inverted (each vertex of X to the vertex of Y whose image lies nearest it), is
+//!    sharpened and chosen among the finalists the same way: the search is not symmetric (it
+//!    queries X's vertices in Y's embedding), and where one direction misses the basin the
+//!    other often finds it (tuning half: TOSCA cat1 → cat10 0.307 → 0.031).
 //! 5. A shape's intrinsic symmetry makes a map and its mirror image equally good to D_g, and
 //!    the refinements settle as readily on maps mirrored in part (arms on their twins, legs
 //!    right). Given the two meshes ([`Shape::surface`]), the patches of the map whose images
@@ -383,6 +387,30 @@ fn correspond_checked(
             })
             .collect()
     })?;
+    // The search from Y to X, where asked: its best map inverted joins the finalists.
+    let mut finished = finished;
+    if options.reverse {
+        let reversed = stages.step(control, "reverse search", || {
+            let extra_r: Extra<'_> = (beta > 0.0).then_some((&extras.1, &extras.0));
+            let balls_r = (&balls.1, &balls.0, options.balls.score);
+            let (k, free) = options.searches(x.k().min(y.k()))[0];
+            let found = sign_search(
+                Pair::new(dy, ny, dx, nx),
+                (dy, y, area_y),
+                (dx, x, area_x),
+                balls_r,
+                options,
+                (k, free),
+                (extra_r, &[]),
+            );
+            found
+                .into_iter()
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(score, kept, map)| (score, kept, inverted(&map, dx, nx)))
+        })?;
+        tracing::debug!(score = reversed.as_ref().map(|r| r.0), "reverse search");
+        finished.extend(reversed);
+    }
     // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
     // indecision of the orientation (either orientation is fine: step 5 mends a mirror image)
     // plus the bulges' mismatch, each finalist sharpened first (above).
@@ -630,6 +658,25 @@ fn correspond_checked(
     })
 }
 
+/// The map X → Y whose image of each vertex p of X is the vertex q of Y whose image under
+/// `map_yx` (Y → X) is nearest p in X's distances `dx` (n_X × n_X).
+fn inverted(map_yx: &[u32], dx: &[f32], nx: usize) -> Vec<u32> {
+    (0..nx)
+        .into_par_iter()
+        .map(|p| {
+            let row = &dx[p * nx..(p + 1) * nx];
+            let mut best = (f32::INFINITY, 0u32);
+            for (q, &to) in map_yx.iter().enumerate() {
+                let d = row[to as usize];
+                if d < best.0 {
+                    best = (d, q as u32);
+                }
+            }
+            best.1
+        })
+        .collect()
+}
+
 /// A mesh's first `k` Laplace–Beltrami eigenpairs from its cell (None: no cell), computed and
 /// kept there on first need; a basis in the cell with fewer pairs is left and not used.
 fn basis_in<'a>(
@@ -773,6 +820,17 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_map_back_is_inverted_to_the_vertex_whose_image_is_nearest() {
+        // Four vertices on a line, distances |p − q|; Y → X sends Y's three vertices to 3, 0, 1.
+        let n: usize = 4;
+        let dx: Vec<f32> = (0..n * n).map(|i| (i / n).abs_diff(i % n) as f32).collect();
+        let back = [3u32, 0, 1];
+        // 0 ← q 1 (image 0), 1 ← q 2 (image 1), 2 ← the first of the images at distance 1
+        // (q 0 at 3, q 2 at 1), 3 ← q 0.
+        assert_eq!(inverted(&back, &dx, n), vec![1, 2, 0, 0]);
+    }
+
+    #[test]
     fn a_shapes_basis_is_computed_once_into_its_cell_and_a_smaller_one_is_not_used() {
         let mesh = isoscope_mesh::shapes::creature(24, 0.0).mesh;
         assert!(matches!(basis_in(None, &mesh, 8).unwrap(), Cow::Owned(_)));
@@ -781,7 +839,10 @@ mod tests {
         assert!(matches!(first, Cow::Borrowed(_)) && first.k() == 8);
         assert_eq!(cell.get().map(LaplaceBeltrami::k), Some(8));
         // Fewer pairs than the cell holds: the cell's; more: computed apart, the cell kept.
-        assert!(matches!(basis_in(Some(&cell), &mesh, 6).unwrap(), Cow::Borrowed(_)));
+        assert!(matches!(
+            basis_in(Some(&cell), &mesh, 6).unwrap(),
+            Cow::Borrowed(_)
+        ));
         let more = basis_in(Some(&cell), &mesh, 10).unwrap();
         assert!(matches!(more, Cow::Owned(_)) && more.k() == 10);
         assert_eq!(cell.get().map(LaplaceBeltrami::k), Some(8));

@@ -43,6 +43,9 @@ pub struct CorrespondenceOptions {
     /// The last step, with the meshes: ZoomOut in their Laplace–Beltrami eigenbases
     /// ([`crate::zoomout`]).
     pub zoomout: ZoomOutOptions,
+    /// The sign search run from Y to X as well, its best map inverted and sharpened beside the
+    /// finalists.
+    pub reverse: bool,
     /// Local geometry (geodesic ball areas) in the scores and the refinement.
     pub balls: BallWeights,
     /// Shapes above a size are analysed on a decimation and the map lifted to every vertex
@@ -66,6 +69,7 @@ impl Default for CorrespondenceOptions {
             local: s.local,
             balance: s.balance,
             zoomout: s.zoomout,
+            reverse: s.reverse,
             balls: s.balls,
             multiresolution: MultiresolutionOptions::default(),
         }
@@ -91,6 +95,7 @@ impl CorrespondenceOptions {
             local: self.local,
             balance: self.balance,
             zoomout: self.zoomout,
+            reverse: self.reverse,
             balls: self.balls,
         }
     }

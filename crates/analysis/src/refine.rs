@@ -207,6 +207,13 @@ pub struct SearchOptions {
     /// Correspondence only, with the meshes: ZoomOut in their Laplace–Beltrami eigenbases, the
     /// last step ([`crate::zoomout`], step 9 of `crate::correspondence`).
     pub zoomout: ZoomOutOptions,
+    /// Correspondence only: the search run from Y to X as well, its best map inverted and
+    /// sharpened beside the finalists (step 3 of `crate::correspondence`). On: on the tuning
+    /// half it mended both halves' last flips (TOSCA cat1 → cat10 0.307 → 0.031, FAUST
+    /// tr_reg_009 → 015 0.533 → 0.034) and TOSCA 83 pairs went 0.0359 → 0.0329, FAUST 96 pairs
+    /// 0.0302 → 0.0259 (six and seven pairs better by over 0.002, five and three worse, the worst
+    /// tr_reg_014 → 019 0.025 → 0.191), for 0.4–0.5 s a 5k pair.
+    pub reverse: bool,
     /// Local geometry, the vertices' geodesic ball areas ([`crate::ball_area`]), in the scores
     /// and the functional-map refinement (symmetry maps: only where the mesh is given).
     pub balls: BallWeights,
@@ -230,6 +237,7 @@ impl Default for SearchOptions {
             local: LocalRefineOptions::default(),
             balance: BalanceOptions::default(),
             zoomout: ZoomOutOptions::default(),
+            reverse: true,
             balls: BallWeights::default(),
         }
     }
