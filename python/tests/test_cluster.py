@@ -108,9 +108,13 @@ def test_the_same_rows_and_summary_as_the_cli(local_ray, data, cli_run, tmp_path
         assert (out / f).is_file(), f
     assert "crit2" in (tmp_path / "report.html").read_text()
     assert seen[-1] == (len(PAIRS) + 1, len(PAIRS) + 1)
-    # Matrices and spectra cached once, keyed by content: a rerun computes nothing.
-    cached = sorted(p.suffix for p in (out / "cache").iterdir())
-    assert cached.count(".npy") == 4 and cached.count(".npz") == 4, cached
+    # Matrices, spectra and ZoomOut's Laplace–Beltrami bases cached once, keyed by content: a
+    # rerun computes nothing.
+    names = sorted(p.name for p in (out / "cache").iterdir())
+    matrices = [n for n in names if n.endswith(".npy")]
+    bases = [n for n in names if n.endswith(".npz") and "-lb" in n]
+    spectra = [n for n in names if n.endswith(".npz") and "-lb" not in n]
+    assert len(matrices) == 4 and len(spectra) == 4 and len(bases) == 4, names
     again = cluster.benchmark(data / "pairs.txt", output=out, gt="identity")
     assert again["computed_now"] == 0 and again["reused"] == len(PAIRS)
     assert again["all"] == s["all"]
