@@ -395,7 +395,7 @@ fn correspond_checked(
             let balls_r = (&balls.1, &balls.0, options.balls.score);
             let (k, free) = options.searches(x.k().min(y.k()))[0];
             let found = sign_search(
-                Pair::new(dy, ny, dx, nx),
+                pair.reversed(),
                 (dy, y, area_y),
                 (dx, x, area_x),
                 balls_r,

@@ -93,6 +93,8 @@ pub(crate) struct Pair<'a> {
     pub(crate) scale: f32,
     /// Y's mean geodesic distance (radii relative to Y are multiples of it).
     pub(crate) mean_y: f64,
+    /// X's mean geodesic distance.
+    mean_x: f64,
 }
 
 impl<'a> Pair<'a> {
@@ -108,6 +110,14 @@ impl<'a> Pair<'a> {
         Self::with_means((d, n, mean), (d, n, mean))
     }
 
+    /// The pair Y → X, from the means measured for this one.
+    pub(crate) fn reversed(&self) -> Self {
+        Self::with_means(
+            (self.dy, self.ny, self.mean_y),
+            (self.dx, self.nx, self.mean_x),
+        )
+    }
+
     /// The pair from each matrix's mean.
     fn with_means(
         (dx, nx, mean_x): (&'a [f32], usize, f64),
@@ -120,6 +130,7 @@ impl<'a> Pair<'a> {
             ny,
             scale: (mean_x / mean_y) as f32,
             mean_y,
+            mean_x,
         }
     }
 }
