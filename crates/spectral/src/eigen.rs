@@ -40,6 +40,26 @@ impl Spectrum {
     }
 }
 
+/// The spectrum of the eigenpairs `order` names, in that order: the value of pair j is
+/// `value(j)`, entry i of its vector `vector(i, j)`, each vector flipped to the module's sign
+/// convention.
+pub(crate) fn ordered(
+    n: usize,
+    order: &[usize],
+    vector: impl Fn(usize, usize) -> f64,
+    value: impl Fn(usize) -> f64,
+) -> Spectrum {
+    let mut vectors = Vec::with_capacity(n * order.len());
+    let mut values = Vec::with_capacity(order.len());
+    for &j in order {
+        let mut v: Vec<f64> = (0..n).map(|i| vector(i, j)).collect();
+        orient(&mut v);
+        vectors.extend(v);
+        values.push(value(j));
+    }
+    Spectrum { values, vectors, n }
+}
+
 /// Flips `v` to the sign convention of the module.
 pub(crate) fn orient(v: &mut [f64]) {
     let m3: f64 = v.iter().map(|x| x * x * x).sum();
@@ -79,16 +99,8 @@ pub fn top_k(op: &DistanceOperator<'_>, k: usize, tol: f64) -> Result<Spectrum> 
     let mut order: Vec<usize> = (0..converged.min(want)).collect();
     order.sort_by(|&a, &b| vals[b].abs().total_cmp(&vals[a].abs()).then(a.cmp(&b)));
     order.truncate(k);
-    let mut vectors = Vec::with_capacity(n * k);
-    let mut values = Vec::with_capacity(k);
-    for &j in &order {
-        let mut v: Vec<f64> = (0..n).map(|i| vecs[(i, j)]).collect();
-        orient(&mut v);
-        vectors.extend(v);
-        values.push(vals[j]);
-    }
     tracing::debug!(n, k, converged, "eigenpairs");
-    Ok(Spectrum { values, vectors, n })
+    Ok(ordered(n, &order, |i, j| vecs[(i, j)], |j| vals[j]))
 }
 
 /// The `want` eigenpairs of largest eigenvalue (in magnitude) of the symmetric operator `op`

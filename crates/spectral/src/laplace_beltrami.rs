@@ -17,7 +17,7 @@ use faer::sparse::{SparseColMat, Triplet};
 use faer::{MatMut, MatRef, Side};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
-use crate::eigen::{Spectrum, krylov_largest, orient};
+use crate::eigen::{Spectrum, krylov_largest, ordered};
 use crate::error::{Result, SpectralError};
 use crate::symmetric_op::symmetric_lin_op;
 
@@ -121,17 +121,14 @@ pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBel
     let mut order: Vec<usize> = (0..converged.min(want)).collect();
     order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]).then(a.cmp(&b)));
     order.truncate(k);
-    let mut vectors = Vec::with_capacity(n * k);
-    let mut values = Vec::with_capacity(k);
-    for &j in &order {
-        // φ = M^-½ ψ, M-orthonormal where ψ is orthonormal.
-        let mut v: Vec<f64> = (0..n).map(|i| vecs[(i, j)] / op.root[i]).collect();
-        orient(&mut v);
-        vectors.extend(v);
-        values.push(1.0 / vals[j] - sigma);
-    }
     tracing::debug!(n, k, converged, "Laplace–Beltrami eigenpairs");
-    let basis = Spectrum { values, vectors, n };
+    // φ = M^-½ ψ, M-orthonormal where ψ is orthonormal; λ = 1/μ − σ.
+    let basis = ordered(
+        n,
+        &order,
+        |i, j| vecs[(i, j)] / op.root[i],
+        |j| 1.0 / vals[j] - sigma,
+    );
     Ok(LaplaceBeltrami { basis, mass })
 }
 
@@ -152,15 +149,8 @@ fn dense(mesh: &TriMesh, mass: &[f64], k: usize) -> Result<LaplaceBeltrami> {
     let (u, w) = (eig.U(), eig.S().column_vector());
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&i, &j| w[i].total_cmp(&w[j]).then(i.cmp(&j)));
-    let mut vectors = Vec::with_capacity(n * k);
-    let mut values = Vec::with_capacity(k);
-    for &j in order.iter().take(k) {
-        let mut v: Vec<f64> = (0..n).map(|i| u[(i, j)] / mass[i].sqrt()).collect();
-        orient(&mut v);
-        vectors.extend(v);
-        values.push(w[j]);
-    }
-    let basis = Spectrum { values, vectors, n };
+    order.truncate(k);
+    let basis = ordered(n, &order, |i, j| u[(i, j)] / mass[i].sqrt(), |j| w[j]);
     Ok(LaplaceBeltrami {
         basis,
         mass: mass.to_vec(),

@@ -13,7 +13,7 @@
 
 use faer::{Mat, Side};
 
-use crate::eigen::{Spectrum, orient};
+use crate::eigen::{Spectrum, ordered};
 use crate::error::{Result, SpectralError};
 use crate::operator::Kernel;
 
@@ -92,15 +92,7 @@ pub fn nystrom(
     order.sort_by(|&a, &b| sig[b].abs().total_cmp(&sig[a].abs()).then(a.cmp(&b)));
     order.truncate(k);
     let qv = &q * v;
-    let mut vectors = Vec::with_capacity(n * k);
-    let mut values = Vec::with_capacity(k);
-    for &j in &order {
-        let mut col: Vec<f64> = (0..n).map(|i| qv[(i, j)]).collect();
-        orient(&mut col);
-        vectors.extend(col);
-        values.push(sig[j]);
-    }
-    Ok(Spectrum { values, vectors, n })
+    Ok(ordered(n, &order, |i, j| qv[(i, j)], |j| sig[j]))
 }
 
 /// Cosines of the principal angles between the spans of the first `k` eigenvectors of `a` and
