@@ -109,22 +109,28 @@ pub fn cached_spectrum(
 ) -> Result<Option<f64>> {
     let path = spectrum_path(dir, stem, content, k);
     if path.is_file() {
-        let s = isoscope_spectral::npz::read_spectrum(&path)
-            .map_err(|e| Error::Invalid(format!("{e} (delete it to recompute)")))?;
-        if s.k() != k {
-            return Err(Error::Invalid(format!(
-                "{}: {} eigenpairs, not {k} (delete it to recompute)",
-                path.display(),
-                s.k()
-            )));
-        }
-        shape.set_spectrum(s)?;
+        shape.set_spectrum(read_pairs(&path, k)?)?;
         return Ok(None);
     }
     let t = Instant::now();
     let s = shape.spectrum(k, control)?;
     isoscope_spectral::npz::write_spectrum(&path, &s)?;
     Ok(Some(t.elapsed().as_secs_f64()))
+}
+
+/// The `k` eigenpairs a cache file holds ([`isoscope_spectral::npz::write_spectrum`]); an error
+/// that says to delete it where it cannot be read or holds another number.
+fn read_pairs(path: &Path, k: usize) -> Result<isoscope_spectral::Spectrum> {
+    let s = isoscope_spectral::npz::read_spectrum(path)
+        .map_err(|e| Error::Invalid(format!("{e} (delete it to recompute)")))?;
+    if s.k() != k {
+        return Err(Error::Invalid(format!(
+            "{}: {} eigenpairs, not {k} (delete it to recompute)",
+            path.display(),
+            s.k()
+        )));
+    }
+    Ok(s)
 }
 
 /// Where a self-map (the orientation repair's symmetry map, the turn) of a mesh whose content
@@ -196,15 +202,9 @@ pub fn load_laplace(shape: &Shape, dir: &Path, stem: &str, content: u64, k: usiz
     if shape.laplace_basis().is_some() || !path.is_file() {
         return Ok(false);
     }
-    let bad =
-        |m: String| Error::Invalid(format!("{}: {m} (delete it to recompute)", path.display()));
-    let basis = isoscope_spectral::npz::read_spectrum(&path).map_err(|e| bad(e.to_string()))?;
-    if basis.k() != k {
-        return Err(bad(format!("{} eigenpairs, not {k}", basis.k())));
-    }
     shape
-        .set_laplace_basis(basis)
-        .map_err(|e| bad(e.to_string()))?;
+        .set_laplace_basis(read_pairs(&path, k)?)
+        .map_err(|e| Error::Invalid(format!("{}: {e} (delete it to recompute)", path.display())))?;
     Ok(true)
 }
 
