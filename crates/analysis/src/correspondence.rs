@@ -608,8 +608,8 @@ fn correspond_checked(
     // Step 9: ZoomOut in the meshes' Laplace–Beltrami eigenbases (crate::zoomout).
     if let (Some(mx), Some(my), true) = (surface_x, surface_y, options.zoomout.enabled()) {
         map = stages.step(control, "zoomout", || {
-            let k = options.zoomout.k_end;
-            let lb = |m: &TriMesh, cell| basis_in(cell, m, k.min(m.vertex_count()));
+            let size = |m: &TriMesh| options.zoomout.basis_size(m.vertex_count());
+            let lb = |m: &TriMesh, cell| basis_in(cell, m, size(m));
             match rayon::join(|| lb(mx, laplace_cells.0), || lb(my, laplace_cells.1)) {
                 (Ok(bx), Ok(by)) => zoomout(&bx, &by, map, options.zoomout),
                 (Err(e), _) | (_, Err(e)) => {

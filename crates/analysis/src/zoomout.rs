@@ -60,6 +60,12 @@ impl ZoomOutOptions {
     pub fn enabled(&self) -> bool {
         self.k0 > 0 && self.k_end > 0
     }
+
+    /// The Laplace–Beltrami eigenpairs the step computes for a mesh of `n` vertices (what a
+    /// cache of the bases must hold).
+    pub fn basis_size(&self, n: usize) -> usize {
+        self.k_end.min(n)
+    }
 }
 
 /// The first `k` columns of an n × K column-major basis as a faer matrix.

@@ -138,7 +138,7 @@ impl Job {
         let lb = |l: &Loaded| {
             zoomout
                 .enabled()
-                .then(|| zoomout.k_end.min(l.shape.vertex_count()))
+                .then(|| zoomout.basis_size(l.shape.vertex_count()))
         };
         for (name, l) in shapes {
             for kind in SelfMap::ALL {
