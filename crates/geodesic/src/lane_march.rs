@@ -340,7 +340,7 @@ impl FimSolver {
                     since_check += 1;
                     if since_check >= 32 || heap.peek_value().is_none_or(|k| k > most_final) {
                         since_check = 0;
-                        if least_pending(&heap, &key, &pending, &t) > most_final {
+                        if !pending_at_most(&heap, &key, &pending, &t, most_final) {
                             break;
                         }
                     }
@@ -401,21 +401,20 @@ impl FimSolver {
     }
 }
 
-/// μ of the stop rule: the smallest pending lane value of any queued vertex (∞ when none).
-fn least_pending(heap: &TrialHeap, key: &[f32], pending: &[Mask], t: &[Lanes]) -> f32 {
-    let mut mu = f32::INFINITY;
-    for (k, v) in heap.entries() {
+/// Whether μ of the stop rule, the smallest pending lane value of any queued vertex, is at most
+/// `bound`: the scan ends at the first such value (the heap's array, smallest keys first, finds
+/// one early when the march cannot stop yet).
+fn pending_at_most(
+    heap: &TrialHeap,
+    key: &[f32],
+    pending: &[Mask],
+    t: &[Lanes],
+    bound: f32,
+) -> bool {
+    heap.entries().any(|(k, v)| {
         let v = v as usize;
-        if key[v] != k {
-            continue;
-        }
-        for l in 0..LANES {
-            if pending[v].0[l] != 0 {
-                mu = mu.min(t[v].0[l]);
-            }
-        }
-    }
-    mu
+        key[v] == k && (0..LANES).any(|l| pending[v].0[l] != 0 && t[v].0[l] <= bound)
+    })
 }
 
 /// Makes an n×n row-major matrix symmetric by copying each entry (i, j) whose row comes first in
