@@ -1,5 +1,6 @@
 //! The eigensolver call: the top-k eigenpairs of a distance kernel by largest |eigenvalue|
-//! (faer's Krylov–Schur `partial_self_adjoint_eigen`), with a deterministic order and sign.
+//! (block Lanczos, `block_lanczos`, or faer's Krylov–Schur `partial_self_adjoint_eigen`), with
+//! a deterministic order and sign.
 //!
 //! Order: |λ| descending ("lower-order" eigenvectors in the paper's sense come first; Φ¹ of the
 //! raw D_g is the Perron vector). D_g is indefinite, so large negative eigenvalues are among them.
@@ -14,8 +15,9 @@ use faer::matrix_free::eigen::{
 };
 use faer::{Col, Mat, Par};
 
+use crate::block_lanczos::block_lanczos;
 use crate::error::{Result, SpectralError};
-use crate::operator::DistanceOperator;
+use crate::operator::{BLOCK, DistanceOperator};
 
 /// Top-k eigenpairs of a symmetric kernel.
 #[derive(Debug, Clone, PartialEq)]
@@ -78,13 +80,45 @@ pub(crate) fn orient(v: &mut [f64]) {
     }
 }
 
-/// The `k` eigenpairs of largest |λ| of `op`, to relative tolerance `tol` (1e-10 is plenty).
+/// Which iteration [`top_k_using`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Solver {
+    /// Block Lanczos, four vectors a pass over the matrix (`block_lanczos`), falling back to
+    /// Krylov–Schur where its basis runs out: the default.
+    BlockLanczos,
+    /// faer's Krylov–Schur, one vector a pass (the benchmark's baseline).
+    KrylovSchur,
+}
+
+/// The `k` eigenpairs of largest |λ| of `op`, to tolerance `tol` (1e-10 is plenty): residuals
+/// at most `tol` · |λ_1| (block Lanczos) or `tol` (Krylov–Schur's estimate).
 pub fn top_k(op: &DistanceOperator<'_>, k: usize, tol: f64) -> Result<Spectrum> {
+    top_k_using(op, k, tol, Solver::BlockLanczos)
+}
+
+/// [`top_k`] with the iteration chosen.
+pub fn top_k_using(
+    op: &DistanceOperator<'_>,
+    k: usize,
+    tol: f64,
+    solver: Solver,
+) -> Result<Spectrum> {
     let n = op.dim();
     if k == 0 || k > n {
         return Err(SpectralError::Request(format!(
             "asked for {k} eigenpairs of a {n}×{n} matrix (1..={n})"
         )));
+    }
+    // A basis of up to four times the pairs and a block more (64 at least); small matrices go
+    // to Krylov–Schur, whose basis may span most of the space.
+    let max_dim = (4 * (k + BLOCK)).max(64);
+    if solver == Solver::BlockLanczos && n >= 2 * max_dim {
+        let apply =
+            |out: faer::MatMut<'_, f64>, rhs: faer::MatRef<'_, f64>| op.apply_four(out, rhs);
+        if let Some((vals, vecs)) = block_lanczos(n, apply, k, tol, max_dim) {
+            let order: Vec<usize> = (0..k).collect();
+            return Ok(ordered(n, &order, |i, j| vecs[(i, j)], |j| vals[j]));
+        }
     }
     // A few more pairs than needed: the last requested ones then converge reliably.
     let want = (k + 4).min(n);

@@ -4,6 +4,7 @@
 //! landmark rows ([`nystrom`]); written as `.npz` ([`npz`]). Beside D_g, the mesh's own
 //! Laplace–Beltrami eigenbasis ([`laplace_beltrami`]), where maps are refined last.
 
+mod block_lanczos;
 pub mod eigen;
 mod error;
 pub mod laplace_beltrami;
@@ -12,7 +13,7 @@ pub mod nystrom;
 mod operator;
 mod symmetric_op;
 
-pub use eigen::{Spectrum, top_k};
+pub use eigen::{Solver, Spectrum, top_k, top_k_using};
 pub use error::{Result, SpectralError};
 pub use laplace_beltrami::{LaplaceBeltrami, laplace_beltrami};
 pub use nystrom::{nystrom, subspace_cosines};

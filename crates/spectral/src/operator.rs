@@ -243,6 +243,188 @@ impl DistanceOperator<'_> {
         }
         result
     }
+
+    /// K·x for a block of [`BLOCK`] columns from the upper triangle, all columns in one pass
+    /// over each entry (the block Lanczos iteration's product: one read of the matrix serves
+    /// four vectors). `x` and the result are row-major n × [`BLOCK`].
+    pub(crate) fn upper_block_product(
+        &self,
+        x: &[[f64; BLOCK]],
+        f: impl Fn(f64) -> f64 + Sync + Copy,
+    ) -> Vec<[f64; BLOCK]> {
+        let n = self.n;
+        assert_eq!(
+            x.len(),
+            n,
+            "a block of {} rows for a {n}×{n} matrix",
+            x.len()
+        );
+        let bounds = upper_blocks(n, UPPER_PARTS.min(n.max(1)));
+        let partials: Vec<Vec<[f64; BLOCK]>> = bounds
+            .windows(2)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|w| {
+                let mut y = vec![[0.0f64; BLOCK]; n];
+                upper_rows_block(self.data, n, w[0]..w[1], x, &mut y, f);
+                y
+            })
+            .collect();
+        let mut result = vec![[0.0f64; BLOCK]; n];
+        for y in &partials {
+            for (r, v) in result.iter_mut().zip(y) {
+                for c in 0..BLOCK {
+                    r[c] += v[c];
+                }
+            }
+        }
+        result
+    }
+
+    /// `out = K · rhs` for an n × [`BLOCK`] block by [`Self::upper_block_product`] (the MDS
+    /// kernel centred as [`Self::apply_block`] does).
+    pub(crate) fn apply_four(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
+        let n = self.n;
+        assert_eq!(rhs.ncols(), BLOCK);
+        if self.traversal == Traversal::Rows {
+            return self.apply_block(out, rhs);
+        }
+        let mut x: Vec<[f64; BLOCK]> = (0..n)
+            .map(|i| std::array::from_fn(|c| rhs[(i, c)]))
+            .collect();
+        if self.kernel == Kernel::Mds {
+            centre(&mut x);
+        }
+        let mut y = match self.kernel {
+            Kernel::Raw => self.upper_block_product(&x, |d| d),
+            Kernel::Squared | Kernel::Mds => self.upper_block_product(&x, |d| d * d),
+        };
+        if self.kernel == Kernel::Mds {
+            centre(&mut y);
+            y.iter_mut().flatten().for_each(|v| *v *= -0.5);
+        }
+        for (i, row) in y.iter().enumerate() {
+            for c in 0..BLOCK {
+                out[(i, c)] = row[c];
+            }
+        }
+    }
+}
+
+/// Columns in the block product ([`DistanceOperator::upper_block_product`]).
+pub(crate) const BLOCK: usize = 4;
+
+/// Subtracts each column's mean (J x for the MDS kernel).
+fn centre(x: &mut [[f64; BLOCK]]) {
+    let n = x.len().max(1) as f64;
+    for c in 0..BLOCK {
+        let mean = x.iter().map(|r| r[c]).sum::<f64>() / n;
+        x.iter_mut().for_each(|r| r[c] -= mean);
+    }
+}
+
+/// y += (upper-triangle rows `rows` of f(D), mirrored) · x for a block of [`BLOCK`] columns
+/// (row-major): AVX2 build where the CPU has it, as [`upper_rows`].
+fn upper_rows_block(
+    d: &[f32],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    x: &[[f64; BLOCK]],
+    y: &mut [[f64; BLOCK]],
+    f: impl Fn(f64) -> f64 + Copy,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { upper_rows_block_avx2(d, n, rows, x, y, f) };
+        return;
+    }
+    upper_rows_block_generic(d, n, rows, x, y, f);
+}
+
+/// [`upper_rows_block_generic`] compiled for AVX2 (and FMA where the CPU has it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn upper_rows_block_avx2(
+    d: &[f32],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    x: &[[f64; BLOCK]],
+    y: &mut [[f64; BLOCK]],
+    f: impl Fn(f64) -> f64 + Copy,
+) {
+    upper_rows_block_generic(d, n, rows, x, y, f);
+}
+
+/// The kernel of [`upper_rows_block`]: rows in groups of [`GROUP`] (their small triangle entry
+/// by entry, their common columns beyond it in one pass), each entry multiplying all the
+/// block's columns at once.
+#[inline(always)]
+fn upper_rows_block_generic(
+    d: &[f32],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    x: &[[f64; BLOCK]],
+    y: &mut [[f64; BLOCK]],
+    f: impl Fn(f64) -> f64 + Copy,
+) {
+    let axpy = |acc: &mut [f64; BLOCK], a: f64, v: &[f64; BLOCK]| {
+        for c in 0..BLOCK {
+            acc[c] += a * v[c];
+        }
+    };
+    let mut i = rows.start;
+    while i < rows.end {
+        let g = GROUP.min(rows.end - i);
+        // The g × g corner (diagonal included).
+        for r in i..i + g {
+            let a = f(d[r * n + r] as f64);
+            let xr = x[r];
+            axpy(&mut y[r], a, &xr);
+            for j in r + 1..i + g {
+                let a = f(d[r * n + j] as f64);
+                let (xj, xr) = (x[j], x[r]);
+                axpy(&mut y[r], a, &xj);
+                axpy(&mut y[j], a, &xr);
+            }
+        }
+        let start = i + g;
+        if g == GROUP {
+            let group: [&[f32]; GROUP] =
+                std::array::from_fn(|r| &d[(i + r) * n + start..(i + r + 1) * n]);
+            let xi: [[f64; BLOCK]; GROUP] = std::array::from_fn(|r| x[i + r]);
+            let mut acc = [[0.0f64; BLOCK]; GROUP];
+            let (xs, ys) = (&x[start..n], &mut y[start..n]);
+            // Equal lengths, so that the loop's indexing needs no bounds checks.
+            let group: [&[f32]; GROUP] = std::array::from_fn(|r| &group[r][..xs.len()]);
+            for (l, (xl, yl)) in xs.iter().zip(ys.iter_mut()).enumerate() {
+                let mut yv = *yl;
+                for r in 0..GROUP {
+                    let a = f(group[r][l] as f64);
+                    axpy(&mut acc[r], a, xl);
+                    axpy(&mut yv, a, &xi[r]);
+                }
+                *yl = yv;
+            }
+            for r in 0..GROUP {
+                let sum = acc[r];
+                axpy(&mut y[i + r], 1.0, &sum);
+            }
+        } else {
+            for r in i..i + g {
+                let row = &d[r * n + start..(r + 1) * n];
+                let xr = x[r];
+                let mut acc = [0.0f64; BLOCK];
+                for (l, &e) in row.iter().enumerate() {
+                    let a = f(e as f64);
+                    axpy(&mut acc, a, &x[start + l]);
+                    axpy(&mut y[start + l], a, &xr);
+                }
+                axpy(&mut y[r], 1.0, &acc);
+            }
+        }
+        i += g;
+    }
 }
 
 /// Rows of the upper triangle at a time in the product kernel: each loaded x_j, y_j serves
@@ -408,6 +590,32 @@ mod tests {
                         assert!(
                             (a - b).abs() <= 1e-9 * (1.0 + a.abs()),
                             "n {n}, c {c}, {kernel:?}: {a} vs {b}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_four_column_product_equals_the_row_product_for_every_kernel() {
+        for n in [1usize, 3, 6, 37, 130] {
+            let d = symmetric(n);
+            let rhs =
+                faer::Mat::<f64>::from_fn(n, BLOCK, |i, j| ((i * 5 + j * 7) % 13) as f64 - 6.0);
+            for kernel in [Kernel::Raw, Kernel::Squared, Kernel::Mds] {
+                let op = DistanceOperator::new(&d, n, kernel).unwrap();
+                let mut four = faer::Mat::<f64>::zeros(n, BLOCK);
+                op.apply_four(four.as_mut(), rhs.as_ref());
+                let mut rows = faer::Mat::<f64>::zeros(n, BLOCK);
+                op.reading(Traversal::Rows)
+                    .apply_block(rows.as_mut(), rhs.as_ref());
+                for i in 0..n {
+                    for j in 0..BLOCK {
+                        let (a, b) = (rows[(i, j)], four[(i, j)]);
+                        assert!(
+                            (a - b).abs() <= 1e-9 * (1.0 + a.abs()),
+                            "n {n}, {kernel:?}, ({i}, {j}): {a} vs {b}"
                         );
                     }
                 }

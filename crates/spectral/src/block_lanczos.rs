@@ -1,0 +1,260 @@
+//! Block Lanczos for the top eigenpairs of D_g: the Krylov basis grows [`BLOCK`] vectors at a
+//! time, so that each pass over the matrix — the cost of the iteration, which is bound by memory
+//! traffic — serves four vectors instead of one (faer's Krylov–Schur reads the matrix once per
+//! vector).
+//!
+//! With Q_m the orthonormal basis so far (every new block orthogonalised against all of it,
+//! twice: classical Gram–Schmidt with reorthogonalisation), A Q_m = Q_m T_m + R E_mᵀ, where T_m =
+//! Q_mᵀ A Q_m and R (n × [`BLOCK`]) is the next block before normalisation, R = Q_{m+1} B. A Ritz
+//! pair (θ, Q_m y) of T_m then has the residual ‖A Q_m y − θ Q_m y‖ = ‖B y_last‖ (y_last: the
+//! last [`BLOCK`] entries of y), read off without touching the matrix. The iteration stops when
+//! the `k` Ritz pairs of largest |θ| have residuals at most `tol` · |θ_1|, or gives up at the
+//! basis size it is allowed (the caller then falls back to faer's restarted solver).
+
+use faer::{Mat, MatMut, MatRef, Side};
+
+use crate::operator::BLOCK;
+
+/// The `k` eigenpairs of largest |λ| of the symmetric operator `apply` (n × n, applied to n ×
+/// [`BLOCK`] blocks) with residuals at most `tol` · |λ_1|, found in a basis of at most `max_dim`
+/// vectors: the values (|λ| descending) and the vectors (n × k), or None where the basis ran out
+/// first.
+pub(crate) fn block_lanczos(
+    n: usize,
+    apply: impl Fn(MatMut<'_, f64>, MatRef<'_, f64>),
+    k: usize,
+    tol: f64,
+    max_dim: usize,
+) -> Option<(Vec<f64>, Mat<f64>)> {
+    let max_dim = max_dim.min(n) / BLOCK * BLOCK;
+    if k == 0 || max_dim < k + BLOCK {
+        return None;
+    }
+    let mut q = Mat::<f64>::zeros(n, max_dim);
+    // T_m = Q_mᵀ A Q_m, filled a block of columns at a time.
+    let mut t = Mat::<f64>::zeros(max_dim, max_dim);
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut random = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    // The start block: deterministic pseudo-random columns, orthonormalised.
+    let mut w = Mat::<f64>::from_fn(n, BLOCK, |_, _| random());
+    orthonormalise(q.as_ref().subcols(0, 0), w.as_mut(), &mut random);
+    q.subcols_mut(0, BLOCK).copy_from(&w);
+    let mut aq = Mat::<f64>::zeros(n, BLOCK);
+    let mut m = 0;
+    while m + BLOCK <= max_dim {
+        apply(aq.as_mut(), q.as_ref().subcols(m, BLOCK));
+        let basis = q.as_ref().subcols(0, m + BLOCK);
+        // R = A Q_j − Q_m (Q_mᵀ A Q_j), twice; the two coefficient blocks sum to Q_mᵀ A Q_j.
+        w.copy_from(&aq);
+        let mut h = Mat::<f64>::zeros(m + BLOCK, BLOCK);
+        for _ in 0..2 {
+            let c = basis.transpose() * &w;
+            w -= basis * &c;
+            h += &c;
+        }
+        t.as_mut()
+            .submatrix_mut(0, m, m + BLOCK, BLOCK)
+            .copy_from(&h);
+        m += BLOCK;
+        // The next block and its coefficients B (R = Q_next B).
+        let b = orthonormalise(basis, w.as_mut(), &mut random);
+        // The Ritz pairs of T_m, symmetrised (its upper part holds Q_mᵀ A Q_m exactly).
+        if m >= k + BLOCK {
+            let tm = Mat::<f64>::from_fn(m, m, |i, j| {
+                let (a, b) = if i <= j { (i, j) } else { (j, i) };
+                t[(a, b)]
+            });
+            let eig = tm.self_adjoint_eigen(Side::Upper).ok()?;
+            let (u, s) = (eig.U(), eig.S().column_vector());
+            let mut order: Vec<usize> = (0..m).collect();
+            order.sort_by(|&a, &b| s[b].abs().total_cmp(&s[a].abs()).then(a.cmp(&b)));
+            order.truncate(k);
+            let scale = s[order[0]].abs();
+            let converged = order.iter().all(|&j| {
+                // ‖B y_last‖ with y_last the last BLOCK entries of the Ritz vector.
+                let r2: f64 = (0..BLOCK)
+                    .map(|i| {
+                        (0..BLOCK)
+                            .map(|l| b[(i, l)] * u[(m - BLOCK + l, j)])
+                            .sum::<f64>()
+                            .powi(2)
+                    })
+                    .sum();
+                r2.sqrt() <= tol * scale
+            });
+            if converged {
+                let y = Mat::<f64>::from_fn(m, k, |i, c| u[(i, order[c])]);
+                let vectors = q.as_ref().subcols(0, m) * &y;
+                let values = order.iter().map(|&j| s[j]).collect();
+                tracing::debug!(n, k, basis = m, "block Lanczos converged");
+                return Some((values, vectors));
+            }
+        }
+        if m + BLOCK > max_dim {
+            break;
+        }
+        q.subcols_mut(m, BLOCK).copy_from(&w);
+    }
+    tracing::debug!(n, k, max_dim, "block Lanczos ran out of basis");
+    None
+}
+
+/// Orthonormalises the columns of `w` (already orthogonal to `basis`'s) among themselves and
+/// against `basis` once more, in place; returns B with w_before = w_after · B (upper
+/// triangular). A column that is (nearly) dependent on those before it is replaced by a random
+/// one orthogonal to everything, its B column kept: the block then restarts the invariant
+/// subspace's complement.
+fn orthonormalise(
+    basis: MatRef<'_, f64>,
+    mut w: MatMut<'_, f64>,
+    random: &mut impl FnMut() -> f64,
+) -> Mat<f64> {
+    let (n, cols) = (w.nrows(), w.ncols());
+    let mut b = Mat::<f64>::zeros(cols, cols);
+    let scale = (0..cols)
+        .map(|c| w.as_ref().col(c).norm_l2())
+        .fold(0.0f64, f64::max)
+        .max(f64::MIN_POSITIVE);
+    for c in 0..cols {
+        // Two passes; the first pass's coefficients on the block's columns are B's.
+        for pass in 0..2 {
+            let dots = orthogonalise_column(basis, w.as_mut(), c);
+            if pass == 0 {
+                for (l, dot) in dots.into_iter().enumerate() {
+                    b[(l, c)] = dot;
+                }
+            }
+        }
+        let mut norm = w.as_ref().col(c).norm_l2();
+        if norm > 1e-10 * scale {
+            b[(c, c)] = norm;
+        } else {
+            // Dependent: a random direction orthogonal to the basis and the block so far.
+            for i in 0..n {
+                w[(i, c)] = random();
+            }
+            for _ in 0..2 {
+                orthogonalise_column(basis, w.as_mut(), c);
+            }
+            norm = w.as_ref().col(c).norm_l2();
+        }
+        let mut col = w.as_mut().col_mut(c);
+        col *= 1.0 / norm;
+    }
+    b
+}
+
+/// Makes column `c` of `w` orthogonal to its columns before it (orthonormal already) and to
+/// `basis`'s, once; returns its coefficients on the columns before it.
+fn orthogonalise_column(basis: MatRef<'_, f64>, mut w: MatMut<'_, f64>, c: usize) -> Vec<f64> {
+    let (before, mut after) = w.as_mut().split_at_col_mut(c);
+    let mut col = after.as_mut().col_mut(0);
+    let dots: Vec<f64> = (0..c)
+        .map(|l| before.as_ref().col(l).transpose() * col.as_ref())
+        .collect();
+    for (l, &dot) in dots.iter().enumerate() {
+        col -= dot * before.as_ref().col(l);
+    }
+    if basis.ncols() > 0 {
+        let coef = basis.transpose() * col.as_ref();
+        col -= basis * &coef;
+    }
+    dots
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric matrix with eigenvalues `values` in a pseudo-random orthonormal basis.
+    fn with_spectrum(values: &[f64]) -> Mat<f64> {
+        let n = values.len();
+        let mut state = 3u64;
+        let g = Mat::<f64>::from_fn(n, n, |_, _| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        });
+        let qr = g.qr();
+        let q = qr.compute_thin_Q();
+        let d = Mat::<f64>::from_fn(n, n, |i, j| if i == j { values[i] } else { 0.0 });
+        &q * &d * q.transpose()
+    }
+
+    #[test]
+    fn finds_the_eigenpairs_of_largest_magnitude_of_an_indefinite_matrix() {
+        // λ_j ~ ±1/j², signs mixed as D_g's are; a near-double pair among the wanted ones.
+        let n = 300;
+        let values: Vec<f64> = (1..=n)
+            .map(|j| {
+                let v = 1000.0 / (j * j) as f64;
+                if j % 3 == 0 { v } else { -v }
+            })
+            .map(|v| {
+                if (v + 1000.0 / 49.0).abs() < 1e-12 {
+                    v * 0.999
+                } else {
+                    v
+                }
+            })
+            .collect();
+        let a = with_spectrum(&values);
+        let apply = |mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>| out.copy_from(&a * rhs);
+        let k = 12;
+        let (vals, vecs) = block_lanczos(n, apply, k, 1e-10, 200).expect("converged");
+        let mut want = values.clone();
+        want.sort_by(|x, y| y.abs().total_cmp(&x.abs()));
+        for j in 0..k {
+            assert!(
+                (vals[j] - want[j]).abs() <= 1e-9 * want[0].abs(),
+                "λ_{j} {} vs {}",
+                vals[j],
+                want[j]
+            );
+            let v = vecs.col(j);
+            let r = (&a * v - vals[j] * v).norm_l2();
+            assert!(r <= 1e-8 * want[0].abs(), "residual {r} of pair {j}");
+            assert!((v.norm_l2() - 1.0).abs() < 1e-10);
+        }
+        let gram = vecs.transpose() * &vecs;
+        for i in 0..k {
+            for j in 0..k {
+                let e = if i == j { 1.0 } else { 0.0 };
+                assert!(
+                    (gram[(i, j)] - e).abs() < 1e-9,
+                    "not orthonormal at {i},{j}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_matrix_of_low_rank_breaks_down_cleanly_and_a_small_basis_gives_up() {
+        // Rank 3: the Krylov space is invariant after one block; the random restart keeps the
+        // basis orthonormal and the three nonzero pairs come out.
+        let n = 60;
+        let values: Vec<f64> = (0..n)
+            .map(|j| match j {
+                0 => 50.0,
+                1 => -20.0,
+                2 => 5.0,
+                _ => 0.0,
+            })
+            .collect();
+        let a = with_spectrum(&values);
+        let apply = |mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>| out.copy_from(&a * rhs);
+        let (vals, _) = block_lanczos(n, apply, 3, 1e-10, 40).expect("converged");
+        for (v, w) in vals.iter().zip([50.0, -20.0, 5.0]) {
+            assert!((v - w).abs() < 1e-8, "{v} vs {w}");
+        }
+        // A slowly decaying spectrum with room for two blocks only: no answer, not a wrong one.
+        let slow: Vec<f64> = (0..n).map(|j| 1.0 + 1e-3 * j as f64).collect();
+        let b = with_spectrum(&slow);
+        let apply = |mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>| out.copy_from(&b * rhs);
+        assert!(block_lanczos(n, apply, 4, 1e-10, 8).is_none());
+    }
+}
