@@ -2,11 +2,15 @@
 //! the symmetry map, the correspondence, its stable regions (and their validation against a
 //! truth) and the evaluation of a map.
 
+use std::sync::Arc;
+
 use isoscope_analysis::{
-    Control, Correspondence, CorrespondenceOptions, MapError, StableOptions, StableRegions,
-    StableValidation, SymmetryMap, SymmetryOptions, correspond_with, map_error_at, stable_regions,
-    summarise_errors, symmetry_map_with,
+    CancelOnly, Control, Correspondence, CorrespondenceOptions, MapError, StableOptions,
+    StableRegions, StableValidation, SymmetryMap, SymmetryOptions, correspond_with, map_error_at,
+    stable_regions, summarise_errors, symmetry_map_with,
 };
+
+use isoscope_spectral::Spectrum;
 
 use crate::error::{Error, Result};
 use crate::multires::Multiresolution;
@@ -90,8 +94,18 @@ pub(crate) fn correspond_direct(
         )));
     }
     crate::budget::check_analysis("the correspondence", &[x, y])?;
-    let sx = x.spectrum(k, control)?;
-    let sy = y.spectrum(k, control)?;
+    // Each shape's distances, spectrum and (for ZoomOut) Laplace–Beltrami basis, the two shapes
+    // side by side; Y's progress goes unreported beside X's.
+    let prepare = |s: &Shape, control: &dyn Control| -> Result<Arc<Spectrum>> {
+        let spectrum = s.spectrum(k, control)?;
+        if options.zoomout.enabled() {
+            control.check()?;
+            s.ensure_laplace_basis(options.zoomout.basis_size(s.vertex_count()))?;
+        }
+        Ok(spectrum)
+    };
+    let (sx, sy) = rayon::join(|| prepare(x, control), || prepare(y, &CancelOnly(control)));
+    let (sx, sy) = (sx?, sy?);
     control.check()?;
     let (ax, ay) = (x.as_analysed(&sx, control)?, y.as_analysed(&sy, control)?);
     Ok(correspond_with(ax, ay, options, control)?)

@@ -29,7 +29,7 @@ pub use distances::{Sources, all_pairs, distance_rows};
 pub use engine::{Backend, DistanceEngine, DistanceOptions, GpuKernelChoice, hardware_gpu_present};
 pub use error::{Error, Result};
 pub use isoscope_analysis::{
-    AnalysisError, Control, Correspondence, CorrespondenceOptions, LiftOptions,
+    AnalysisError, CancelOnly, Control, Correspondence, CorrespondenceOptions, LiftOptions,
     MultiresolutionOptions, SearchOptions, StableOptions, StableRegions, StableValidation,
     SymmetryMap, SymmetryOptions, Unattended,
 };

@@ -270,6 +270,21 @@ impl Shape {
         self.laplace.get()
     }
 
+    /// Gives the shape a Laplace–Beltrami basis of at least `k` eigenpairs (at most its vertex
+    /// count), computed now unless it has one: what a correspondence's ZoomOut reads, computed
+    /// beforehand beside other work. A smaller basis held already stays (the ZoomOut then
+    /// computes its own).
+    pub fn ensure_laplace_basis(&self, k: usize) -> Result<()> {
+        let k = k.min(self.vertex_count());
+        if k == 0 || self.laplace.get().is_some() {
+            return Ok(());
+        }
+        let basis = isoscope_spectral::laplace_beltrami(&self.mesh, k, 1e-10)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", self.name)))?;
+        let _ = self.laplace.set(basis);
+        Ok(())
+    }
+
     /// Gives the shape its Laplace–Beltrami eigenpairs, computed elsewhere (checked: n entries
     /// per eigenvector); ignored when it already has a basis.
     pub fn set_laplace_basis(&self, basis: Spectrum) -> Result<()> {
@@ -371,4 +386,30 @@ pub fn spectrum_of(d: &[f32], n: usize, k: usize, what: &str) -> Result<Spectrum
     let op = DistanceOperator::new(d, n, Kernel::Raw)
         .map_err(|e| Error::Invalid(format!("{what}: {e}")))?;
     Ok(top_k(&op, k, 1e-10)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_laplace_beltrami_basis_asked_for_ahead_is_the_one_computed_and_is_kept() {
+        let shape = Shape::load(Path::new("builtin:creature:24"), &Default::default()).unwrap();
+        assert!(shape.laplace_basis().is_none());
+        shape.ensure_laplace_basis(0).unwrap();
+        assert!(shape.laplace_basis().is_none(), "0 asks for none");
+        shape.ensure_laplace_basis(10).unwrap();
+        let direct = isoscope_spectral::laplace_beltrami(&shape.mesh, 10, 1e-10).unwrap();
+        assert_eq!(shape.laplace_basis(), Some(&direct));
+        // Held already: a later request does not replace it.
+        shape.ensure_laplace_basis(12).unwrap();
+        assert_eq!(shape.laplace_basis().map(LaplaceBeltrami::k), Some(10));
+        // Capped at the vertex count.
+        let small = Shape::load(Path::new("builtin:creature:24"), &Default::default()).unwrap();
+        small.ensure_laplace_basis(usize::MAX).unwrap();
+        assert_eq!(
+            small.laplace_basis().map(LaplaceBeltrami::k),
+            Some(small.vertex_count())
+        );
+    }
 }

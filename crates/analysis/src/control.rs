@@ -39,6 +39,16 @@ impl Control for AtomicBool {
     }
 }
 
+/// Another control's cancel requests without its reports: for work done beside the reported
+/// work (a second shape's distances while the first's show their progress).
+pub struct CancelOnly<'a>(pub &'a dyn Control);
+
+impl Control for CancelOnly<'_> {
+    fn cancelled(&self) -> bool {
+        self.0.cancelled()
+    }
+}
+
 /// The analysis stopped because its caller asked it to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[error("analysis cancelled")]

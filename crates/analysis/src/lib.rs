@@ -38,7 +38,7 @@ pub mod zoomout;
 pub use balance::{BalanceOptions, refine_balanced};
 pub use ball_area::{BallAreas, BallWeights};
 pub use bulge::Bulges;
-pub use control::{Cancelled, Control, Unattended};
+pub use control::{CancelOnly, Cancelled, Control, Unattended};
 pub use correspondence::{Correspondence, Shape, correspond, correspond_with};
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};

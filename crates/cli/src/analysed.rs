@@ -19,9 +19,9 @@ pub struct Analysed {
     pub shape: Shape,
     /// Top-k eigenpairs of the raw D_g.
     pub spectrum: Arc<Spectrum>,
-    /// Seconds spent loading the mesh, on its distance matrix (computed or read) and on its
-    /// spectrum.
-    pub seconds: [f64; 3],
+    /// Seconds spent loading the mesh, on its distance matrix (computed or read), on its
+    /// spectrum and on its Laplace–Beltrami basis (0 where none was asked for).
+    pub seconds: [f64; 4],
 }
 
 /// Loads a mesh argument (file or built-in shape) as a shape.
@@ -58,24 +58,33 @@ pub fn analyse_pair(
 ) -> Result<(Analysed, Analysed)> {
     let (sx, lx) = load_checked(x, k, repair)?;
     let (sy, ly) = load_checked(y, k, repair)?;
-    analyse_loaded(job, (sx, lx, x, x_cached), (sy, ly, y, y_cached), k, quiet)
+    analyse_loaded(
+        job,
+        (sx, lx, x, x_cached),
+        (sy, ly, y, y_cached),
+        (k, 0),
+        quiet,
+    )
 }
 
-/// [`analyse_pair`] on shapes loaded already (`loaded`: the seconds their loading took).
+/// [`analyse_pair`] on shapes loaded already (`loaded`: the seconds their loading took), with
+/// `laplace` Laplace–Beltrami eigenpairs each too (0: none; a correspondence's ZoomOut reads
+/// them). The two shapes are prepared side by side, Y's progress hidden beside X's.
 pub fn analyse_loaded(
     job: &str,
     (sx, lx, x, x_cached): (Shape, f64, &Path, Option<&Path>),
     (sy, ly, y, y_cached): (Shape, f64, &Path, Option<&Path>),
-    k: usize,
+    (k, laplace): (usize, usize),
     quiet: bool,
 ) -> Result<(Analysed, Analysed)> {
     // Cached matrices first: a matrix held already is not counted again.
     let (rx, ry) = (read(&sx, x_cached, quiet)?, read(&sy, y_cached, quiet)?);
     isoscope::check_analysis(job, &[&sx, &sy])?;
-    Ok((
-        finish(sx, x, k, [lx, rx], quiet)?,
-        finish(sy, y, k, [ly, ry], quiet)?,
-    ))
+    let (ax, ay) = rayon::join(
+        || finish(sx, x, (k, laplace), [lx, rx], quiet),
+        || finish(sy, y, (k, laplace), [ly, ry], true),
+    );
+    Ok((ax?, ay?))
 }
 
 /// One loaded shape (`loaded`: the seconds its loading took) given its distances (read from
@@ -88,7 +97,7 @@ pub fn analyse_one(
 ) -> Result<Analysed> {
     let read = read(&shape, cached, quiet)?;
     isoscope::check_analysis(job, &[&shape])?;
-    finish(shape, arg, k, [loaded, read], quiet)
+    finish(shape, arg, (k, 0), [loaded, read], quiet)
 }
 
 /// Reads a cached matrix where one is given; the seconds it took (timed as the shape's
@@ -113,12 +122,13 @@ pub fn load_checked(arg: &Path, k: usize, repair: &RepairOptions) -> Result<(Sha
     Ok((shape, loaded))
 }
 
-/// Gives a loaded shape its distances (computed unless read already) and spectrum, timed;
-/// `[loaded, read]` are the seconds its loading and the reading of a cached matrix took.
+/// Gives a loaded shape its distances (computed unless read already), spectrum of `k` pairs and
+/// `laplace` Laplace–Beltrami eigenpairs (0: none), timed; `[loaded, read]` are the seconds its
+/// loading and the reading of a cached matrix took.
 fn finish(
     shape: Shape,
     arg: &Path,
-    k: usize,
+    (k, laplace): (usize, usize),
     [loaded, read]: [f64; 2],
     quiet: bool,
 ) -> Result<Analysed> {
@@ -129,7 +139,12 @@ fn finish(
     let spectrum = shape
         .spectrum(k, &isoscope::Unattended)
         .with_context(|| format!("eigensolver on {}", arg.display()))?;
-    let seconds = [loaded, measured, t.elapsed().as_secs_f64()];
+    let eigen = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    shape
+        .ensure_laplace_basis(laplace)
+        .with_context(|| format!("Laplace–Beltrami basis of {}", arg.display()))?;
+    let seconds = [loaded, measured, eigen, t.elapsed().as_secs_f64()];
     tracing::debug!(shape = %arg.display(), ?seconds, "load, distances, spectrum");
     Ok(Analysed {
         shape,

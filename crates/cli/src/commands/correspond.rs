@@ -317,11 +317,17 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         };
         (c, evaluation, Some(report), stages, sx)
     } else {
+        // ZoomOut's bases, computed beside the distances (the size is capped at each mesh's).
+        let laplace = if options.zoomout.enabled() {
+            options.zoomout.basis_size(usize::MAX)
+        } else {
+            0
+        };
         let (x, y) = analyse_loaded(
             "the correspondence",
             (sx, lx, &args.x, args.distances_x.as_deref()),
             (sy, ly, &args.y, args.distances_y.as_deref()),
-            args.k,
+            (args.k, laplace),
             quiet,
         )?;
         let c = isoscope::correspond(&x.shape, &y.shape, args.k, options, &isoscope::Unattended)?;
@@ -331,9 +337,10 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
         let stages = [("x", &x), ("y", &y)]
             .into_iter()
             .flat_map(|(side, a)| {
-                ["load", "distances", "spectrum"]
+                ["load", "distances", "spectrum", "laplace-beltrami"]
                     .into_iter()
                     .zip(a.seconds)
+                    .filter(|(stage, s)| *stage != "laplace-beltrami" || *s > 0.0)
                     .map(move |(stage, s)| (format!("{stage} {side}"), s))
             })
             .chain(c.stages.merged())
