@@ -394,12 +394,16 @@ fn correspond_checked(
             let extra_r: Extra<'_> = (beta > 0.0).then_some((&extras.1, &extras.0));
             let balls_r = (&balls.1, &balls.0, options.balls.score);
             let (k, free) = options.searches(x.k().min(y.k()))[0];
+            let reverse_options = SearchOptions {
+                finalists: options.reverse_finalists.max(1),
+                ..options
+            };
             let found = sign_search(
                 pair.reversed(),
                 (dy, y, area_y),
                 (dx, x, area_x),
                 balls_r,
-                options,
+                reverse_options,
                 (k, free),
                 (extra_r, &[]),
             );

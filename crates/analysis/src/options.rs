@@ -46,6 +46,8 @@ pub struct CorrespondenceOptions {
     /// The sign search run from Y to X as well, its best map inverted and sharpened beside the
     /// finalists.
     pub reverse: bool,
+    /// The reverse search's candidates refined to the end before its best is inverted.
+    pub reverse_finalists: usize,
     /// Local geometry (geodesic ball areas) in the scores and the refinement.
     pub balls: BallWeights,
     /// Shapes above a size are analysed on a decimation and the map lifted to every vertex
@@ -70,6 +72,7 @@ impl Default for CorrespondenceOptions {
             balance: s.balance,
             zoomout: s.zoomout,
             reverse: s.reverse,
+            reverse_finalists: s.reverse_finalists,
             balls: s.balls,
             multiresolution: MultiresolutionOptions::default(),
         }
@@ -96,6 +99,7 @@ impl CorrespondenceOptions {
             balance: self.balance,
             zoomout: self.zoomout,
             reverse: self.reverse,
+            reverse_finalists: self.reverse_finalists,
             balls: self.balls,
         }
     }

@@ -214,6 +214,11 @@ pub struct SearchOptions {
     /// 0.0302 → 0.0259 (six and seven pairs better by over 0.002, five and three worse, the worst
     /// tr_reg_014 → 019 0.025 → 0.191), for 0.4–0.5 s a 5k pair.
     pub reverse: bool,
+    /// The reverse search's candidates refined to the end before its best is inverted. 1: on
+    /// the tuning half, 2 / 1 gave TOSCA 83 pairs 0.0329 / 0.0326 and FAUST 96 pairs 0.0259 /
+    /// 0.0254 (no flips either way), one finalist's refinement less (fewer candidates, 8 or 4
+    /// with one finalist, flipped a FAUST pair: 0.0305 / 0.0308).
+    pub reverse_finalists: usize,
     /// Local geometry, the vertices' geodesic ball areas ([`crate::ball_area`]), in the scores
     /// and the functional-map refinement (symmetry maps: only where the mesh is given).
     pub balls: BallWeights,
@@ -238,6 +243,7 @@ impl Default for SearchOptions {
             balance: BalanceOptions::default(),
             zoomout: ZoomOutOptions::default(),
             reverse: true,
+            reverse_finalists: 1,
             balls: BallWeights::default(),
         }
     }

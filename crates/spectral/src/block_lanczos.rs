@@ -46,6 +46,7 @@ pub(crate) fn block_lanczos(
     q.subcols_mut(0, BLOCK).copy_from(&w);
     let mut aq = Mat::<f64>::zeros(n, BLOCK);
     let mut m = 0;
+    let mut looked = 0;
     while m + BLOCK <= max_dim {
         apply(aq.as_mut(), q.as_ref().subcols(m, BLOCK));
         let basis = q.as_ref().subcols(0, m + BLOCK);
@@ -63,8 +64,12 @@ pub(crate) fn block_lanczos(
         m += BLOCK;
         // The next block and its coefficients B (R = Q_next B).
         let b = orthonormalise(basis, w.as_mut(), &mut random);
-        // The Ritz pairs of T_m, symmetrised (its upper part holds Q_mᵀ A Q_m exactly).
-        if m >= k + BLOCK {
+        // The Ritz pairs of T_m, symmetrised (its upper part holds Q_mᵀ A Q_m exactly): looked
+        // at whenever the basis has grown by an eighth since the last look (or is full), so that
+        // the m × m decompositions cost little beside the products however large m gets.
+        let look = m >= k + BLOCK && (8 * m >= 9 * looked || m + BLOCK > max_dim);
+        if look {
+            looked = m;
             let tm = Mat::<f64>::from_fn(m, m, |i, j| {
                 let (a, b) = if i <= j { (i, j) } else { (j, i) };
                 t[(a, b)]

@@ -109,9 +109,10 @@ pub fn top_k_using(
             "asked for {k} eigenpairs of a {n}×{n} matrix (1..={n})"
         )));
     }
-    // A basis of up to four times the pairs and a block more (64 at least); small matrices go
-    // to Krylov–Schur, whose basis may span most of the space.
-    let max_dim = (4 * (k + BLOCK)).max(64);
+    // A basis of up to six times the pairs and a block more (96 at least: BCICP's 5k TOSCA and
+    // FAUST matrices converge at 80–92 for k = 20); small matrices go to Krylov–Schur, whose
+    // basis may span most of the space.
+    let max_dim = (6 * (k + BLOCK)).max(96);
     if solver == Solver::BlockLanczos && n >= 2 * max_dim {
         let apply =
             |out: faer::MatMut<'_, f64>, rhs: faer::MatRef<'_, f64>| op.apply_four(out, rhs);
