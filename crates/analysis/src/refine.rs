@@ -293,13 +293,12 @@ impl SearchOptions {
     /// candidates, 2 finalists and one refinement round per basis size (a quicker search: the
     /// map is sharpened locally after the repair). The partial search stays: without it the
     /// symmetry of an asymmetric pose comes out wrong and so does the repair (tuning half, TOSCA
-    /// cat0 → cat4: 0.046 with it, 0.551 without); on 6 eigenvectors (3⁵ patterns) instead of
-    /// the symmetry map's 8 (3⁷): on the tuning half 6 and 7 gave the same maps, and against 8
-    /// TOSCA 83 pairs 0.0326 → 0.0330 (three cats worse, cat4 → cat7 by 0.029), FAUST 96 pairs
-    /// 0.0254 → 0.0252, for 0.17 s less where the partial search runs (cat4: 0.53 → 0.35 s).
+    /// cat0 → cat4: 0.046 with it, 0.551 without). On fewer eigenvectors than the symmetry map's
+    /// 8 (tuning half, TOSCA 83 / FAUST 96 pairs, 0.0326 / 0.0254 with 8): 7 gave 0.0330 / 0.0252
+    /// for about 0.1 s less where it runs, 6 broke the mirror of six cat pairs (TOSCA 0.0449, 6
+    /// flips), so 8 stays with a margin.
     pub fn for_mirror() -> Self {
         SearchOptions {
-            partial_search: Some(6),
             candidates: 6,
             finalists: 2,
             rounds: 1,
