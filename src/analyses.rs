@@ -100,7 +100,10 @@ pub(crate) fn correspond_direct(
         let spectrum = s.spectrum(k, control)?;
         if options.zoomout.enabled() {
             control.check()?;
-            s.ensure_laplace_basis(options.zoomout.basis_size(s.vertex_count()))?;
+            // Not fatal here: ZoomOut tries again and goes without the bases, with a warning.
+            if let Err(e) = s.ensure_laplace_basis(options.zoomout.basis_size(s.vertex_count())) {
+                tracing::debug!("Laplace–Beltrami basis ahead of ZoomOut: {e}");
+            }
         }
         Ok(spectrum)
     };

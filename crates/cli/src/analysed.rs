@@ -141,9 +141,10 @@ fn finish(
         .with_context(|| format!("eigensolver on {}", arg.display()))?;
     let eigen = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    shape
-        .ensure_laplace_basis(laplace)
-        .with_context(|| format!("Laplace–Beltrami basis of {}", arg.display()))?;
+    // Not fatal here: ZoomOut tries again and goes without the bases, with a warning.
+    if let Err(e) = shape.ensure_laplace_basis(laplace) {
+        tracing::debug!(shape = %arg.display(), "Laplace–Beltrami basis ahead of ZoomOut: {e}");
+    }
     let seconds = [loaded, measured, eigen, t.elapsed().as_secs_f64()];
     tracing::debug!(shape = %arg.display(), ?seconds, "load, distances, spectrum");
     Ok(Analysed {

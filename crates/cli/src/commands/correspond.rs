@@ -130,8 +130,9 @@ struct Report {
     /// Where the shapes were analysed on decimations: what that path did.
     #[serde(skip_serializing_if = "Option::is_none")]
     multiresolution: Option<MultiresReport>,
-    /// Wall seconds of each stage, in order: both shapes' loading, distances and spectra, then
-    /// the correspondence's steps.
+    /// Wall seconds of each stage, in order: both shapes' loading, distances, spectra and
+    /// Laplace–Beltrami bases (the two shapes prepared side by side, so their stages overlap),
+    /// then the correspondence's steps.
     stages: Vec<(String, f64)>,
     seconds: f64,
 }
