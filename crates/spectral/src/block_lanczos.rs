@@ -11,7 +11,11 @@
 //! the `k` Ritz pairs of largest |θ| have residuals at most `tol` · |θ_1|, or gives up at the
 //! basis size it is allowed (the caller then falls back to faer's restarted solver).
 
-use faer::{Mat, MatMut, MatRef, Side};
+use faer::diag::Diag;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_scratch};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use crate::operator::BLOCK;
 
@@ -54,8 +58,8 @@ pub(crate) fn block_lanczos(
         w.copy_from(&aq);
         let mut h = Mat::<f64>::zeros(m + BLOCK, BLOCK);
         for _ in 0..2 {
-            let c = basis.transpose() * &w;
-            w -= basis * &c;
+            let c = product(basis.transpose(), w.as_ref());
+            subtract_product(w.as_mut(), basis, c.as_ref());
             h += &c;
         }
         t.as_mut()
@@ -74,8 +78,7 @@ pub(crate) fn block_lanczos(
                 let (a, b) = if i <= j { (i, j) } else { (j, i) };
                 t[(a, b)]
             });
-            let eig = tm.self_adjoint_eigen(Side::Upper).ok()?;
-            let (u, s) = (eig.U(), eig.S().column_vector());
+            let (u, s) = eigen(tm.as_ref())?;
             let mut order: Vec<usize> = (0..m).collect();
             order.sort_by(|&a, &b| s[b].abs().total_cmp(&s[a].abs()).then(a.cmp(&b)));
             order.truncate(k);
@@ -94,7 +97,7 @@ pub(crate) fn block_lanczos(
             });
             if converged {
                 let y = Mat::<f64>::from_fn(m, k, |i, c| u[(i, order[c])]);
-                let vectors = q.as_ref().subcols(0, m) * &y;
+                let vectors = product(q.as_ref().subcols(0, m), y.as_ref());
                 let values = order.iter().map(|&j| s[j]).collect();
                 tracing::debug!(n, k, basis = m, "block Lanczos converged");
                 return Some((values, vectors));
@@ -166,10 +169,47 @@ fn orthogonalise_column(basis: MatRef<'_, f64>, mut w: MatMut<'_, f64>, c: usize
         col -= dot * before.as_ref().col(l);
     }
     if basis.ncols() > 0 {
-        let coef = basis.transpose() * col.as_ref();
-        col -= basis * &coef;
+        let coef = product(basis.transpose(), col.as_ref().as_mat());
+        subtract_product(col.as_mat_mut(), basis, coef.as_ref());
     }
     dots
+}
+
+// The dense algebra runs on one thread: faer's parallel products split their sums by the
+// threads available, and the spectrum must not depend on the machine's thread count (a cluster
+// task and the CLI give the same maps bit for bit).
+
+/// a · b, sequentially.
+fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(a.nrows(), b.ncols());
+    matmul(out.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
+    out
+}
+
+/// out −= a · b, sequentially.
+fn subtract_product(out: MatMut<'_, f64>, a: MatRef<'_, f64>, b: MatRef<'_, f64>) {
+    matmul(out, Accum::Add, a, b, -1.0, Par::Seq);
+}
+
+/// The eigenvectors (columns) and eigenvalues of the symmetric `a` (its lower triangle read),
+/// sequentially; None where the decomposition fails.
+fn eigen(a: MatRef<'_, f64>) -> Option<(Mat<f64>, Vec<f64>)> {
+    let n = a.nrows();
+    let mut u = Mat::<f64>::zeros(n, n);
+    let mut s = Diag::<f64>::zeros(n);
+    let scratch =
+        self_adjoint_evd_scratch::<f64>(n, ComputeEigenvectors::Yes, Par::Seq, Default::default());
+    self_adjoint_evd(
+        a,
+        s.as_mut(),
+        Some(u.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(scratch)),
+        Default::default(),
+    )
+    .ok()?;
+    let values = (0..n).map(|i| s[i]).collect();
+    Some((u, values))
 }
 
 #[cfg(test)]

@@ -175,3 +175,23 @@ fn nystrom_from_landmark_rows_approximates_the_exact_top_eigenpairs() {
     // More landmarks, no worse.
     assert!(report[1].1[4] >= report[0].1[4] - 1e-9);
 }
+
+#[test]
+fn the_spectrum_is_the_same_bit_for_bit_on_one_thread_and_on_several() {
+    // Large enough for block Lanczos (the default solver), a geodesic matrix of a creature.
+    let mesh = shapes::creature_with_vertices(600, 0.5).mesh;
+    let n = mesh.vertex_count();
+    let d = geodesic_matrix(&mesh);
+    let op = DistanceOperator::new(&d, n, Kernel::Raw).unwrap();
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| top_k(&op, 20, 1e-10).unwrap())
+    };
+    let one = on(1);
+    for threads in [2, 3] {
+        assert_eq!(one, on(threads), "{threads} threads changed the spectrum");
+    }
+}
