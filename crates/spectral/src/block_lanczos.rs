@@ -17,6 +17,7 @@ use faer::linalg::evd::{ComputeEigenvectors, self_adjoint_evd, self_adjoint_evd_
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
+use crate::eigen::start_values;
 use crate::operator::BLOCK;
 
 /// The `k` eigenpairs of largest |λ| of the symmetric operator `apply` (n × n, applied to n ×
@@ -37,25 +38,17 @@ pub(crate) fn block_lanczos(
     let mut q = Mat::<f64>::zeros(n, max_dim);
     // T_m = Q_mᵀ A Q_m, filled a block of columns at a time.
     let mut t = Mat::<f64>::zeros(max_dim, max_dim);
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut random = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    };
+    let mut random = start_values();
     // The start block: deterministic pseudo-random columns, orthonormalised.
     let mut w = Mat::<f64>::from_fn(n, BLOCK, |_, _| random());
     orthonormalise(q.as_ref().subcols(0, 0), w.as_mut(), &mut random);
     q.subcols_mut(0, BLOCK).copy_from(&w);
-    let mut aq = Mat::<f64>::zeros(n, BLOCK);
     let mut m = 0;
     let mut looked = 0;
     while m + BLOCK <= max_dim {
-        apply(aq.as_mut(), q.as_ref().subcols(m, BLOCK));
+        apply(w.as_mut(), q.as_ref().subcols(m, BLOCK));
         let basis = q.as_ref().subcols(0, m + BLOCK);
         // R = A Q_j − Q_m (Q_mᵀ A Q_j), twice; the two coefficient blocks sum to Q_mᵀ A Q_j.
-        w.copy_from(&aq);
         let mut h = Mat::<f64>::zeros(m + BLOCK, BLOCK);
         for _ in 0..2 {
             let c = product(basis.transpose(), w.as_ref());

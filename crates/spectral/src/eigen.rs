@@ -115,7 +115,7 @@ pub fn top_k_using(
     let max_dim = (6 * (k + BLOCK)).max(96);
     if solver == Solver::BlockLanczos && n >= 2 * max_dim {
         let apply =
-            |out: faer::MatMut<'_, f64>, rhs: faer::MatRef<'_, f64>| op.apply_four(out, rhs);
+            |out: faer::MatMut<'_, f64>, rhs: faer::MatRef<'_, f64>| op.apply_block(out, rhs);
         if let Some((vals, vecs)) = block_lanczos(n, apply, k, tol, max_dim) {
             let order: Vec<usize> = (0..k).collect();
             return Ok(ordered(n, &order, |i, j| vecs[(i, j)], |j| vals[j]));
@@ -136,6 +136,18 @@ pub fn top_k_using(
     order.truncate(k);
     tracing::debug!(n, k, converged, "eigenpairs");
     Ok(ordered(n, &order, |i, j| vecs[(i, j)], |j| vals[j]))
+}
+
+/// The iterations' deterministic pseudo-random start entries in [−½, ½) (a linear congruential
+/// sequence: the same start on every machine).
+pub(crate) fn start_values() -> impl FnMut() -> f64 {
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
 }
 
 /// The `want` eigenpairs of largest eigenvalue (in magnitude) of the symmetric operator `op`
@@ -162,13 +174,8 @@ pub(crate) fn krylov_largest(
     let mut vals = vec![0.0f64; want];
     // A deterministic start vector with components in every direction (the all-ones vector is
     // in the null space of the MDS kernel).
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let v0 = Col::<f64>::from_fn(n, |_| {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-    });
+    let mut next = start_values();
+    let v0 = Col::<f64>::from_fn(n, |_| next());
     let mut mem = MemBuffer::new(partial_self_adjoint_eigen_scratch::<f64>(
         op, want, par, params,
     ));

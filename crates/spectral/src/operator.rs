@@ -159,8 +159,9 @@ impl<'a> DistanceOperator<'a> {
         self.n
     }
 
-    /// `out = K · rhs` for an n×c block, columns at a time, rows in parallel.
-    fn apply_block(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
+    /// `out = K · rhs` for an n×c block, rows in parallel: [`BLOCK`] columns in one pass over the
+    /// upper triangle, up to [`UPPER_MAX_COLUMNS`] others a column at a time, more row by row.
+    pub(crate) fn apply_block(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
         let n = self.n;
         let c = rhs.ncols();
         // The inputs as contiguous columns; for MDS, centred first (J x).
@@ -173,7 +174,17 @@ impl<'a> DistanceOperator<'a> {
                 col.iter_mut().for_each(|x| *x -= mean);
             }
         }
-        let result = if self.traversal == Traversal::Upper && c <= UPPER_MAX_COLUMNS {
+        let result = if self.traversal == Traversal::Upper && c == BLOCK {
+            // A block (block Lanczos): every entry multiplies all the columns in one pass.
+            let x: Vec<[f64; BLOCK]> = (0..n)
+                .map(|i| std::array::from_fn(|j| cols[j][i]))
+                .collect();
+            let y = match self.kernel {
+                Kernel::Raw => self.upper_block_product(&x, |d| d),
+                Kernel::Squared | Kernel::Mds => self.upper_block_product(&x, |d| d * d),
+            };
+            y.into_iter().flatten().collect()
+        } else if self.traversal == Traversal::Upper && c <= UPPER_MAX_COLUMNS {
             match self.kernel {
                 Kernel::Raw => self.upper_product(&cols, |d| d),
                 Kernel::Squared | Kernel::Mds => self.upper_product(&cols, |d| d * d),
@@ -247,7 +258,7 @@ impl DistanceOperator<'_> {
     /// K·x for a block of [`BLOCK`] columns from the upper triangle, all columns in one pass
     /// over each entry (the block Lanczos iteration's product: one read of the matrix serves
     /// four vectors). `x` and the result are row-major n × [`BLOCK`].
-    pub(crate) fn upper_block_product(
+    fn upper_block_product(
         &self,
         x: &[[f64; BLOCK]],
         f: impl Fn(f64) -> f64 + Sync + Copy,
@@ -280,48 +291,10 @@ impl DistanceOperator<'_> {
         }
         result
     }
-
-    /// `out = K · rhs` for an n × [`BLOCK`] block by [`Self::upper_block_product`] (the MDS
-    /// kernel centred as [`Self::apply_block`] does).
-    pub(crate) fn apply_four(&self, mut out: MatMut<'_, f64>, rhs: MatRef<'_, f64>) {
-        let n = self.n;
-        assert_eq!(rhs.ncols(), BLOCK);
-        if self.traversal == Traversal::Rows {
-            return self.apply_block(out, rhs);
-        }
-        let mut x: Vec<[f64; BLOCK]> = (0..n)
-            .map(|i| std::array::from_fn(|c| rhs[(i, c)]))
-            .collect();
-        if self.kernel == Kernel::Mds {
-            centre(&mut x);
-        }
-        let mut y = match self.kernel {
-            Kernel::Raw => self.upper_block_product(&x, |d| d),
-            Kernel::Squared | Kernel::Mds => self.upper_block_product(&x, |d| d * d),
-        };
-        if self.kernel == Kernel::Mds {
-            centre(&mut y);
-            y.iter_mut().flatten().for_each(|v| *v *= -0.5);
-        }
-        for (i, row) in y.iter().enumerate() {
-            for c in 0..BLOCK {
-                out[(i, c)] = row[c];
-            }
-        }
-    }
 }
 
 /// Columns in the block product ([`DistanceOperator::upper_block_product`]).
 pub(crate) const BLOCK: usize = 4;
-
-/// Subtracts each column's mean (J x for the MDS kernel).
-fn centre(x: &mut [[f64; BLOCK]]) {
-    let n = x.len().max(1) as f64;
-    for c in 0..BLOCK {
-        let mean = x.iter().map(|r| r[c]).sum::<f64>() / n;
-        x.iter_mut().for_each(|r| r[c] -= mean);
-    }
-}
 
 /// y += (upper-triangle rows `rows` of f(D), mirrored) · x for a block of [`BLOCK`] columns
 /// (row-major): AVX2 build where the CPU has it, as [`upper_rows`].
@@ -342,7 +315,7 @@ fn upper_rows_block(
     upper_rows_block_generic(d, n, rows, x, y, f);
 }
 
-/// [`upper_rows_block_generic`] compiled for AVX2 (and FMA where the CPU has it).
+/// [`upper_rows_block_generic`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn upper_rows_block_avx2(
@@ -606,7 +579,7 @@ mod tests {
             for kernel in [Kernel::Raw, Kernel::Squared, Kernel::Mds] {
                 let op = DistanceOperator::new(&d, n, kernel).unwrap();
                 let mut four = faer::Mat::<f64>::zeros(n, BLOCK);
-                op.apply_four(four.as_mut(), rhs.as_ref());
+                op.apply_block(four.as_mut(), rhs.as_ref());
                 let mut rows = faer::Mat::<f64>::zeros(n, BLOCK);
                 op.reading(Traversal::Rows)
                     .apply_block(rows.as_mut(), rhs.as_ref());
