@@ -279,9 +279,9 @@ impl Shape {
         if k == 0 || self.laplace.get().is_some() {
             return Ok(());
         }
-        let basis = isoscope_spectral::laplace_beltrami(&self.mesh, k, 1e-10)
+        // Computed into the cell as ZoomOut would (it is empty: the basis is kept there).
+        isoscope_analysis::laplace_basis_in(Some(&self.laplace), &self.mesh, k)
             .map_err(|e| Error::Invalid(format!("{}: {e}", self.name)))?;
-        let _ = self.laplace.set(basis);
         Ok(())
     }
 

@@ -613,7 +613,7 @@ fn correspond_checked(
     if let (Some(mx), Some(my), true) = (surface_x, surface_y, options.zoomout.enabled()) {
         map = stages.step(control, "zoomout", || {
             let size = |m: &TriMesh| options.zoomout.basis_size(m.vertex_count());
-            let lb = |m: &TriMesh, cell| basis_in(cell, m, size(m));
+            let lb = |m: &TriMesh, cell| laplace_basis_in(cell, m, size(m));
             match rayon::join(|| lb(mx, laplace_cells.0), || lb(my, laplace_cells.1)) {
                 (Ok(bx), Ok(by)) => zoomout(&bx, &by, map, options.zoomout),
                 (Err(e), _) | (_, Err(e)) => {
@@ -683,7 +683,7 @@ fn inverted(map_yx: &[u32], dx: &[f32], nx: usize) -> Vec<u32> {
 
 /// A mesh's first `k` Laplace–Beltrami eigenpairs from its cell (None: no cell), computed and
 /// kept there on first need; a basis in the cell with fewer pairs is left and not used.
-fn basis_in<'a>(
+pub fn laplace_basis_in<'a>(
     cell: Option<&'a OnceLock<LaplaceBeltrami>>,
     mesh: &TriMesh,
     k: usize,
@@ -837,17 +837,20 @@ mod tests {
     #[test]
     fn a_shapes_basis_is_computed_once_into_its_cell_and_a_smaller_one_is_not_used() {
         let mesh = isoscope_mesh::shapes::creature(24, 0.0).mesh;
-        assert!(matches!(basis_in(None, &mesh, 8).unwrap(), Cow::Owned(_)));
+        assert!(matches!(
+            laplace_basis_in(None, &mesh, 8).unwrap(),
+            Cow::Owned(_)
+        ));
         let cell = OnceLock::new();
-        let first = basis_in(Some(&cell), &mesh, 8).unwrap();
+        let first = laplace_basis_in(Some(&cell), &mesh, 8).unwrap();
         assert!(matches!(first, Cow::Borrowed(_)) && first.k() == 8);
         assert_eq!(cell.get().map(LaplaceBeltrami::k), Some(8));
         // Fewer pairs than the cell holds: the cell's; more: computed apart, the cell kept.
         assert!(matches!(
-            basis_in(Some(&cell), &mesh, 6).unwrap(),
+            laplace_basis_in(Some(&cell), &mesh, 6).unwrap(),
             Cow::Borrowed(_)
         ));
-        let more = basis_in(Some(&cell), &mesh, 10).unwrap();
+        let more = laplace_basis_in(Some(&cell), &mesh, 10).unwrap();
         assert!(matches!(more, Cow::Owned(_)) && more.k() == 10);
         assert_eq!(cell.get().map(LaplaceBeltrami::k), Some(8));
     }

@@ -39,7 +39,7 @@ pub use balance::{BalanceOptions, refine_balanced};
 pub use ball_area::{BallAreas, BallWeights};
 pub use bulge::Bulges;
 pub use control::{CancelOnly, Cancelled, Control, Unattended};
-pub use correspondence::{Correspondence, Shape, correspond, correspond_with};
+pub use correspondence::{Correspondence, Shape, correspond, correspond_with, laplace_basis_in};
 pub use coverage::{CoverageOptions, fill_uncovered};
 pub use distance_refine::{DistanceRefineOptions, refine_by_distances};
 pub use embedding::Embedding;
