@@ -35,6 +35,37 @@ impl Stages {
         Ok(self.time(name, f))
     }
 
+    /// Runs `a`, `b` and `c` side by side (rayon's join) as stages `names`, each timed on its
+    /// own: their times overlap, so together they exceed the wall time they took. A stage
+    /// named None is not recorded (a step switched off, whose closure returns at once). Err
+    /// without running any when the caller has asked to stop.
+    pub fn side_by_side<A: Send, B: Send, C: Send>(
+        &mut self,
+        control: &dyn Control,
+        names: [Option<&str>; 3],
+        a: impl FnOnce() -> A + Send,
+        b: impl FnOnce() -> B + Send,
+        c: impl FnOnce() -> C + Send,
+    ) -> Result<(A, B, C), Cancelled> {
+        control.check()?;
+        let shown: Vec<&str> = names.iter().flatten().copied().collect();
+        control.stage(&shown.join(", "));
+        fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+            let start = Instant::now();
+            let out = f();
+            (out, start.elapsed().as_secs_f64())
+        }
+        let ((ra, ta), ((rb, tb), (rc, tc))) =
+            rayon::join(|| timed(a), || rayon::join(|| timed(b), || timed(c)));
+        for (name, seconds) in names.into_iter().zip([ta, tb, tc]) {
+            if let Some(name) = name {
+                tracing::debug!(stage = name, seconds, "stage");
+                self.entries.push((name.to_string(), seconds));
+            }
+        }
+        Ok((ra, rb, rc))
+    }
+
     /// The seconds of every stage called `name`, added up.
     pub fn total(&self, name: &str) -> f64 {
         self.entries
@@ -74,6 +105,50 @@ mod tests {
         );
         assert!((s.total("a") - merged[0].1).abs() < 1e-12);
         assert_eq!(s.total("c"), 0.0);
+    }
+
+    #[test]
+    fn stages_side_by_side_each_keep_their_own_time_and_an_unnamed_one_is_not_recorded() {
+        use std::sync::Mutex;
+        use std::sync::atomic::{AtomicBool, Ordering};
+        struct Log(Mutex<Vec<String>>, AtomicBool);
+        impl Control for Log {
+            fn stage(&self, name: &str) {
+                self.0.lock().unwrap().push(name.into());
+            }
+            fn cancelled(&self) -> bool {
+                self.1.load(Ordering::Relaxed)
+            }
+        }
+        let log = Log(Mutex::new(Vec::new()), AtomicBool::new(false));
+        let mut s = Stages::default();
+        let nap = |ms| std::thread::sleep(std::time::Duration::from_millis(ms));
+        let out = s.side_by_side(
+            &log,
+            [Some("a"), None, Some("c")],
+            || {
+                nap(30);
+                1
+            },
+            || "off",
+            || {
+                nap(5);
+                3.0
+            },
+        );
+        assert_eq!(out, Ok((1, "off", 3.0)));
+        assert_eq!(*log.0.lock().unwrap(), ["a, c"]);
+        let names: Vec<&str> = s.entries.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, ["a", "c"]);
+        assert!(s.total("a") >= 0.03 && s.total("c") >= 0.005, "{s:?}");
+        // Asked to stop, none of them runs.
+        log.1.store(true, Ordering::Relaxed);
+        let ran = AtomicBool::new(false);
+        let run = || ran.store(true, Ordering::Relaxed);
+        let out = s.side_by_side(&log, [Some("d"); 3], run, run, run);
+        assert_eq!(out, Err(Cancelled));
+        assert!(!ran.load(Ordering::Relaxed));
+        assert_eq!(s.entries.len(), 2);
     }
 
     #[test]

@@ -123,6 +123,24 @@ fn upper_blocks(n: usize, parts: usize) -> Vec<usize> {
     bounds
 }
 
+/// The index of the first non-finite entry of `data`: blocks scanned in parallel by a
+/// branch-free fold (it vectorises; a per-entry parallel search pays a shared flag's check on
+/// every entry, a quarter of a second for a 5,000-vertex matrix on one core), then the first
+/// block with one searched entry by entry.
+fn first_non_finite(data: &[f32]) -> Option<usize> {
+    const BLOCK: usize = 1 << 14;
+    let block = data.par_chunks(BLOCK).position_first(|b| {
+        b.iter().fold(false, |bad, d| {
+            bad | (d.to_bits() & 0x7f80_0000 == 0x7f80_0000)
+        })
+    })?;
+    let start = block * BLOCK;
+    data[start..]
+        .iter()
+        .position(|d| !d.is_finite())
+        .map(|i| start + i)
+}
+
 impl<'a> DistanceOperator<'a> {
     /// Wraps an n×n matrix; refuses a wrong length and non-finite entries (distances across
     /// disconnected components are +inf: decompose each component on its own).
@@ -133,7 +151,7 @@ impl<'a> DistanceOperator<'a> {
                 data.len()
             )));
         }
-        if let Some(i) = data.par_iter().position_any(|d| !d.is_finite()) {
+        if let Some(i) = first_non_finite(data) {
             return Err(SpectralError::Shape(format!(
                 "entry ({}, {}) is {}: the mesh is not connected (decompose each component)",
                 i / n,
@@ -538,6 +556,27 @@ mod tests {
             }
         }
         d
+    }
+
+    #[test]
+    fn the_first_non_finite_entry_is_found_in_any_block_and_named() {
+        let n = 300;
+        let clean = symmetric(n);
+        assert_eq!(first_non_finite(&clean), None);
+        assert!(DistanceOperator::new(&clean, n, Kernel::Raw).is_ok());
+        // Entries in the first block, on a block's edge and in the last block; the first wins.
+        for bad in [[5usize, 70_000], [16_383, 16_384], [89_999, 89_998]] {
+            for value in [f32::INFINITY, f32::NEG_INFINITY, f32::NAN] {
+                let mut d = clean.clone();
+                d[bad[0]] = value;
+                d[bad[1]] = f32::INFINITY;
+                let first = bad[0].min(bad[1]);
+                assert_eq!(first_non_finite(&d), Some(first), "{bad:?} {value}");
+                let e = DistanceOperator::new(&d, n, Kernel::Raw).unwrap_err();
+                let named = format!("entry ({}, {})", first / n, first % n);
+                assert!(e.to_string().contains(&named), "{e}");
+            }
+        }
     }
 
     #[test]
