@@ -91,6 +91,20 @@ impl Stages {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    /// The stages reported, and a cancel flag.
+    struct Log(Mutex<Vec<String>>, AtomicBool);
+
+    impl Control for Log {
+        fn stage(&self, name: &str) {
+            self.0.lock().unwrap().push(name.into());
+        }
+        fn cancelled(&self) -> bool {
+            self.1.load(Ordering::Relaxed)
+        }
+    }
 
     #[test]
     fn stages_add_up_by_name_in_order() {
@@ -109,17 +123,6 @@ mod tests {
 
     #[test]
     fn stages_side_by_side_each_keep_their_own_time_and_an_unnamed_one_is_not_recorded() {
-        use std::sync::Mutex;
-        use std::sync::atomic::{AtomicBool, Ordering};
-        struct Log(Mutex<Vec<String>>, AtomicBool);
-        impl Control for Log {
-            fn stage(&self, name: &str) {
-                self.0.lock().unwrap().push(name.into());
-            }
-            fn cancelled(&self) -> bool {
-                self.1.load(Ordering::Relaxed)
-            }
-        }
         let log = Log(Mutex::new(Vec::new()), AtomicBool::new(false));
         let mut s = Stages::default();
         let nap = |ms| std::thread::sleep(std::time::Duration::from_millis(ms));
@@ -153,17 +156,6 @@ mod tests {
 
     #[test]
     fn a_step_reports_its_stage_and_a_cancelled_one_does_not_run() {
-        use std::sync::Mutex;
-        use std::sync::atomic::{AtomicBool, Ordering};
-        struct Log(Mutex<Vec<String>>, AtomicBool);
-        impl Control for Log {
-            fn stage(&self, name: &str) {
-                self.0.lock().unwrap().push(name.into());
-            }
-            fn cancelled(&self) -> bool {
-                self.1.load(Ordering::Relaxed)
-            }
-        }
         let log = Log(Mutex::new(Vec::new()), AtomicBool::new(false));
         let mut s = Stages::default();
         assert_eq!(s.step(&log, "a", || 3), Ok(3));
