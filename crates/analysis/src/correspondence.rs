@@ -72,8 +72,7 @@
 //!    the Laplacian's eigenfunctions stretch with a stretched limb where D_g's distances do
 //!    not, so the map that carries X's onto Y's follows the truth where steps 4–8 slide.
 //!
-//! [`Correspondence::stages`] has the wall time of each step. The search, the reverse search and
-//! Y's self-maps (step 4's turn, step 5's symmetry) run side by side, so their times overlap.
+//! [`Correspondence::stages`] has the wall time of each step.
 
 use std::borrow::Cow;
 use std::sync::OnceLock;
@@ -368,12 +367,7 @@ fn correspond_checked(
     };
     // What picks the search's extra finalist beside its score: the indecision and the bulges.
     let beside = |map: &[u32]| indecision(map) + bulged(map);
-    // Step 6's neighbourhoods, shared by every local refinement below (and Y's self-maps).
-    let local = stages.step(control, "local neighbourhoods", || {
-        LocalRefiner::new(pair, options.local)
-    })?;
-    // The search from X to Y.
-    let search = || {
+    let finished: Vec<Scored<Vec<u32>>> = stages.step(control, "search", || {
         options
             .searches(x.k().min(y.k()))
             .into_iter()
@@ -391,81 +385,84 @@ fn correspond_checked(
                 tracing::debug!(k0 = k, free, score = best, "correspondence search");
                 finished
             })
-            .collect::<Vec<Scored<Vec<u32>>>>()
-    };
+            .collect()
+    })?;
     // The search from Y to X, where asked: its best map inverted joins the finalists.
-    let reverse = || {
-        if !options.reverse {
-            return None;
-        }
-        let extra_r: Extra<'_> = (beta > 0.0).then_some((&extras.1, &extras.0));
-        let balls_r = (&balls.1, &balls.0, options.balls.score);
-        let (k, free) = options.searches(x.k().min(y.k()))[0];
-        let reverse_options = SearchOptions {
-            finalists: options.reverse_finalists.max(1),
-            ..options
-        };
-        let found = sign_search(
-            pair.reversed(),
-            (dy, y, area_y),
-            (dx, x, area_x),
-            balls_r,
-            reverse_options,
-            (k, free),
-            (extra_r, &[]),
-        );
-        found
-            .into_iter()
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(score, kept, map)| (score, kept, inverted(&map, dx, nx)))
-    };
-    // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
-    // competes beside it. Found with Y's symmetry (step 5) in one search where that is not
-    // known yet.
-    let self_maps = || {
-        let (Some(mesh_y), true) = (surface_y, sharpen) else {
-            return None;
-        };
-        let t = in_cell(turn_cell, || {
-            if cell_y.get().is_some() {
-                return turn_checked(dy, y, Some(mesh_y), SearchOptions::for_turn(), &Unattended);
-            }
-            // Y's ball areas and nearest-vertex lists, as computed above.
-            let known = Known {
-                balls: Some(&balls.1),
-                around: Some(local.around()),
+    let mut finished = finished;
+    if options.reverse {
+        let reversed = stages.step(control, "reverse search", || {
+            let extra_r: Extra<'_> = (beta > 0.0).then_some((&extras.1, &extras.0));
+            let balls_r = (&balls.1, &balls.0, options.balls.score);
+            let (k, free) = options.searches(x.k().min(y.k()))[0];
+            let reverse_options = SearchOptions {
+                finalists: options.reverse_finalists.max(1),
+                ..options
             };
-            let (mirror, turn) = mirror_and_turn_checked(dy, y, Some(mesh_y), known, &Unattended)?;
-            let _ = cell_y.set(mirror);
-            Ok(turn)
-        });
-        let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&t.map);
-        let still = still_share(dy, ny, &t.map);
-        let plausible = turn::plausible(&t, keeps, still);
-        tracing::debug!(
-            distortion = t.distortion,
-            keeps,
-            still,
-            plausible,
-            "Y's turn"
-        );
-        plausible.then_some(t)
-    };
-    // The three side by side: each has sequential parts (between refinement rounds, in its
-    // set-up) that the others fill.
-    let finds_turn = surface_y.is_some() && sharpen;
-    let names = [
-        Some("search"),
-        options.reverse.then_some("reverse search"),
-        finds_turn.then_some("self-maps of Y"),
-    ];
-    let (mut finished, reversed, turn_y) =
-        stages.side_by_side(control, names, search, reverse, self_maps)?;
-    tracing::debug!(score = reversed.as_ref().map(|r| r.0), "reverse search");
-    finished.extend(reversed);
+            let found = sign_search(
+                pair.reversed(),
+                (dy, y, area_y),
+                (dx, x, area_x),
+                balls_r,
+                reverse_options,
+                (k, free),
+                (extra_r, &[]),
+            );
+            found
+                .into_iter()
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(score, kept, map)| (score, kept, inverted(&map, dx, nx)))
+        })?;
+        tracing::debug!(score = reversed.as_ref().map(|r| r.0), "reverse search");
+        finished.extend(reversed);
+    }
     // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
     // indecision of the orientation (either orientation is fine: step 5 mends a mirror image)
     // plus the bulges' mismatch, each finalist sharpened first (above).
+    // Step 6's neighbourhoods, shared by every local refinement below.
+    let local = stages.step(control, "local neighbourhoods", || {
+        LocalRefiner::new(pair, options.local)
+    })?;
+    // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
+    // competes beside it.
+    let turn_y = match (surface_y, sharpen) {
+        (Some(mesh_y), true) => {
+            // Found with Y's symmetry (step 5) in one search where that is not known yet.
+            let t = stages.step(control, "self-maps of Y", || {
+                in_cell(turn_cell, || {
+                    if cell_y.get().is_some() {
+                        return turn_checked(
+                            dy,
+                            y,
+                            Some(mesh_y),
+                            SearchOptions::for_turn(),
+                            &Unattended,
+                        );
+                    }
+                    // Y's ball areas and nearest-vertex lists, as computed above.
+                    let known = Known {
+                        balls: Some(&balls.1),
+                        around: Some(local.around()),
+                    };
+                    let (mirror, turn) =
+                        mirror_and_turn_checked(dy, y, Some(mesh_y), known, &Unattended)?;
+                    let _ = cell_y.set(mirror);
+                    Ok(turn)
+                })
+            })?;
+            let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&t.map);
+            let still = still_share(dy, ny, &t.map);
+            let plausible = turn::plausible(&t, keeps, still);
+            tracing::debug!(
+                distortion = t.distortion,
+                keeps,
+                still,
+                plausible,
+                "Y's turn"
+            );
+            plausible.then_some(t)
+        }
+        _ => None,
+    };
     let finished: Vec<(f64, Vec<u32>)> = stages.step(control, "finalists sharpened", || {
         // The finalists side by side (a refinement has sequential parts between its rounds).
         finished

@@ -35,37 +35,6 @@ impl Stages {
         Ok(self.time(name, f))
     }
 
-    /// Runs `a`, `b` and `c` side by side (rayon's join) as stages `names`, each timed on its
-    /// own: their times overlap, so together they exceed the wall time they took. A stage
-    /// named None is not recorded (a step switched off, whose closure returns at once). Err
-    /// without running any when the caller has asked to stop.
-    pub fn side_by_side<A: Send, B: Send, C: Send>(
-        &mut self,
-        control: &dyn Control,
-        names: [Option<&str>; 3],
-        a: impl FnOnce() -> A + Send,
-        b: impl FnOnce() -> B + Send,
-        c: impl FnOnce() -> C + Send,
-    ) -> Result<(A, B, C), Cancelled> {
-        control.check()?;
-        let shown: Vec<&str> = names.iter().flatten().copied().collect();
-        control.stage(&shown.join(", "));
-        fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
-            let start = Instant::now();
-            let out = f();
-            (out, start.elapsed().as_secs_f64())
-        }
-        let ((ra, ta), ((rb, tb), (rc, tc))) =
-            rayon::join(|| timed(a), || rayon::join(|| timed(b), || timed(c)));
-        for (name, seconds) in names.into_iter().zip([ta, tb, tc]) {
-            if let Some(name) = name {
-                tracing::debug!(stage = name, seconds, "stage");
-                self.entries.push((name.to_string(), seconds));
-            }
-        }
-        Ok((ra, rb, rc))
-    }
-
     /// The seconds of every stage called `name`, added up.
     pub fn total(&self, name: &str) -> f64 {
         self.entries
@@ -91,20 +60,6 @@ impl Stages {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::Mutex;
-    use std::sync::atomic::{AtomicBool, Ordering};
-
-    /// The stages reported, and a cancel flag.
-    struct Log(Mutex<Vec<String>>, AtomicBool);
-
-    impl Control for Log {
-        fn stage(&self, name: &str) {
-            self.0.lock().unwrap().push(name.into());
-        }
-        fn cancelled(&self) -> bool {
-            self.1.load(Ordering::Relaxed)
-        }
-    }
 
     #[test]
     fn stages_add_up_by_name_in_order() {
@@ -122,40 +77,18 @@ mod tests {
     }
 
     #[test]
-    fn stages_side_by_side_each_keep_their_own_time_and_an_unnamed_one_is_not_recorded() {
-        let log = Log(Mutex::new(Vec::new()), AtomicBool::new(false));
-        let mut s = Stages::default();
-        let nap = |ms| std::thread::sleep(std::time::Duration::from_millis(ms));
-        let out = s.side_by_side(
-            &log,
-            [Some("a"), None, Some("c")],
-            || {
-                nap(30);
-                1
-            },
-            || "off",
-            || {
-                nap(5);
-                3.0
-            },
-        );
-        assert_eq!(out, Ok((1, "off", 3.0)));
-        assert_eq!(*log.0.lock().unwrap(), ["a, c"]);
-        let names: Vec<&str> = s.entries.iter().map(|(n, _)| n.as_str()).collect();
-        assert_eq!(names, ["a", "c"]);
-        assert!(s.total("a") >= 0.03 && s.total("c") >= 0.005, "{s:?}");
-        // Asked to stop, none of them runs.
-        log.1.store(true, Ordering::Relaxed);
-        let ran = AtomicBool::new(false);
-        let run = || ran.store(true, Ordering::Relaxed);
-        let out = s.side_by_side(&log, [Some("d"); 3], run, run, run);
-        assert_eq!(out, Err(Cancelled));
-        assert!(!ran.load(Ordering::Relaxed));
-        assert_eq!(s.entries.len(), 2);
-    }
-
-    #[test]
     fn a_step_reports_its_stage_and_a_cancelled_one_does_not_run() {
+        use std::sync::Mutex;
+        use std::sync::atomic::{AtomicBool, Ordering};
+        struct Log(Mutex<Vec<String>>, AtomicBool);
+        impl Control for Log {
+            fn stage(&self, name: &str) {
+                self.0.lock().unwrap().push(name.into());
+            }
+            fn cancelled(&self) -> bool {
+                self.1.load(Ordering::Relaxed)
+            }
+        }
         let log = Log(Mutex::new(Vec::new()), AtomicBool::new(false));
         let mut s = Stages::default();
         assert_eq!(s.step(&log, "a", || 3), Ok(3));

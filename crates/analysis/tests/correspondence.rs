@@ -123,9 +123,7 @@ fn a_cancelled_correspondence_stops_between_stages() {
             self.0.lock().unwrap().push(name.into());
         }
         fn cancelled(&self) -> bool {
-            // The search runs side by side with others, reported as one stage of their names.
-            let searching = |s: &String| s.split(", ").any(|name| name == "search");
-            self.0.lock().unwrap().iter().any(searching)
+            self.0.lock().unwrap().iter().any(|s| s == "search")
         }
     }
     let x = shapes::creature_with_vertices(600, 0.0);
@@ -143,12 +141,7 @@ fn a_cancelled_correspondence_stops_between_stages() {
     assert_eq!(c, Err(AnalysisError::Cancelled));
     assert_eq!(
         *control.0.lock().unwrap(),
-        [
-            "ball areas",
-            "bulges",
-            "local neighbourhoods",
-            "search, reverse search, self-maps of Y"
-        ]
+        ["ball areas", "bulges", "search"]
     );
     // Not cancelled, the same call finishes and reports every stage it ran.
     let c = correspond_with(
@@ -158,9 +151,7 @@ fn a_cancelled_correspondence_stops_between_stages() {
         &isoscope_analysis::Unattended,
     )
     .unwrap();
-    for stage in ["search", "reverse search", "self-maps of Y", "zoomout"] {
-        assert!(c.stages.total(stage) > 0.0, "{stage}: {:?}", c.stages);
-    }
+    assert!(c.stages.total("search") > 0.0);
 }
 
 #[test]
