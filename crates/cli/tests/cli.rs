@@ -926,21 +926,44 @@ fn correspond_evaluate_and_stable_on_two_poses() {
     let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let e = &json["evaluation"];
     assert!(e["mean_error"].as_f64().unwrap() <= 0.02, "{json}");
-    // evaluate reproduces the number from the written map.
-    let o = run(&[
-        "evaluate",
+    // A map named .npy is a numpy array with the same ids.
+    run(&[
+        "correspond",
         &p("x.off"),
         &p("y.off"),
-        "--map",
-        &p("map.txt"),
-        "--gt",
-        "identity",
-        "--flip",
-        &p("sym.txt"),
-        "--json",
+        "-o",
+        &p("map.npy"),
+        "-q",
     ]);
-    let ev: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(ev["mean_error"], e["mean_error"]);
+    let bytes = std::fs::read(p("map.npy")).unwrap();
+    assert_eq!(&bytes[..6], b"\x93NUMPY");
+    let text: Vec<u32> = std::fs::read_to_string(p("map.txt"))
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect();
+    let header = bytes.len() - 4 * text.len();
+    assert!(String::from_utf8_lossy(&bytes[..header]).contains("'<u4'"));
+    let ids: Vec<u32> = bytes[header..]
+        .chunks_exact(4)
+        .map(|b| u32::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    assert_eq!(ids, text);
+    // `isoscope evaluate` of a map file against the identity, and more arguments.
+    let evaluate = |map: &str, more: &[&str]| {
+        let (x, y, map) = (p("x.off"), p("y.off"), p(map));
+        let mut args = vec!["evaluate", &x, &y, "--map", &map, "--gt", "identity"];
+        args.extend_from_slice(more);
+        isoscope(&args)
+    };
+    // evaluate reproduces the number from the written map, text or numpy.
+    let sym = p("sym.txt");
+    for map in ["map.txt", "map.npy"] {
+        let o = evaluate(map, &["--flip", &sym, "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let ev: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(ev["mean_error"], e["mean_error"], "{map}");
+    }
     // Stable regions under the identity (the truth) and under a scrambled map.
     let n = std::fs::read_to_string(p("map.txt"))
         .unwrap()
@@ -978,18 +1001,20 @@ fn correspond_evaluate_and_stable_on_two_poses() {
     let st: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(st["stable_share"].as_f64().unwrap() <= 0.2, "{st}");
     assert!(st["mean_local_distortion"].as_f64().unwrap() > 0.3, "{st}");
-    // A map of the wrong length is refused.
+    // A .npy map with one id out of range, and a text map of the wrong length: exit 2, the
+    // file and the problem named.
+    let mut bad_ids = bytes.clone();
+    let last = bad_ids.len() - 4;
+    bad_ids[last..].copy_from_slice(&u32::MAX.to_le_bytes());
+    std::fs::write(p("bad.npy"), bad_ids).unwrap();
     std::fs::write(p("short.txt"), "0\n").unwrap();
-    let bad = isoscope(&[
-        "evaluate",
-        &p("x.off"),
-        &p("y.off"),
-        "--map",
-        &p("short.txt"),
-        "--gt",
-        "identity",
-    ]);
-    assert_eq!(bad.status.code(), Some(2));
+    let out_of_range = format!("entry {}", text.len() - 1);
+    for (map, problem) in [("bad.npy", out_of_range.as_str()), ("short.txt", "1 ids")] {
+        let bad = evaluate(map, &[]);
+        assert_eq!(bad.status.code(), Some(2), "{map}");
+        let said = String::from_utf8_lossy(&bad.stderr);
+        assert!(said.contains(map) && said.contains(problem), "{said}");
+    }
 }
 
 #[test]

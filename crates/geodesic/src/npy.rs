@@ -11,6 +11,12 @@ const MAGIC: &[u8] = b"\x93NUMPY";
 
 /// The header of a `float32` array of `shape`, padded so the data starts on a 64-byte boundary.
 pub fn header(shape: &[usize]) -> Vec<u8> {
+    header_of("<f4", shape)
+}
+
+/// The header of an array of NumPy dtype `descr` (`<f4`, `<u4`, …) and `shape`, padded so the
+/// data starts on a 64-byte boundary.
+pub fn header_of(descr: &str, shape: &[usize]) -> Vec<u8> {
     let dims = match shape {
         [n] => format!("({n},)"),
         _ => format!(
@@ -22,7 +28,7 @@ pub fn header(shape: &[usize]) -> Vec<u8> {
                 .join(", ")
         ),
     };
-    let mut dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {dims}, }}");
+    let mut dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {dims}, }}");
     let unpadded = MAGIC.len() + 2 + 2 + dict.len() + 1;
     dict.push_str(&" ".repeat((64 - unpadded % 64) % 64));
     dict.push('\n');
@@ -114,6 +120,22 @@ pub fn parse_header_dict(h: &str) -> std::result::Result<NpyHeader, String> {
 /// Parses a `.npy` header of a C-order little-endian `float32` array; returns the shape and the
 /// byte offset of the data.
 pub fn read_header(path: &Path, file: &mut File) -> Result<(Vec<usize>, u64)> {
+    let (header, offset) = read_any_header(path, file)?;
+    if header.descr != "<f4" {
+        return Err(bad(
+            path,
+            format!(
+                "dtype {:?}: expected little-endian float32 ('<f4')",
+                header.descr
+            ),
+        ));
+    }
+    Ok((header.shape, offset))
+}
+
+/// Parses a `.npy` header of a C-order array of any dtype; returns it and the byte offset of
+/// the data.
+fn read_any_header(path: &Path, file: &mut File) -> Result<(NpyHeader, u64)> {
     let mut pre = Vec::with_capacity(12);
     Read::by_ref(file)
         .take(12)
@@ -129,19 +151,61 @@ pub fn read_header(path: &Path, file: &mut File) -> Result<(Vec<usize>, u64)> {
     file.read_exact(&mut h)
         .map_err(|_| bad(path, "truncated header"))?;
     let header = parse_header_dict(&String::from_utf8_lossy(&h)).map_err(|m| bad(path, m))?;
-    if header.descr != "<f4" {
-        return Err(bad(
-            path,
-            format!(
-                "dtype {:?}: expected little-endian float32 ('<f4')",
-                header.descr
-            ),
-        ));
-    }
     if header.fortran {
         return Err(bad(path, "Fortran-order arrays are not supported"));
     }
-    Ok((header.shape, (start + hlen) as u64))
+    Ok((header, (start + hlen) as u64))
+}
+
+/// Reads a 1-D little-endian integer `.npy` array (`<u4`, `<i4`, `<u8` or `<i8`, as numpy
+/// writes vertex ids) as `u32`s; an error names the first entry that is negative or too large.
+pub fn read_ids(path: &Path) -> Result<Vec<u32>> {
+    let mut file = File::open(path).map_err(io(path, "cannot open"))?;
+    let (header, offset) = read_any_header(path, &mut file)?;
+    let [n] = header.shape[..] else {
+        return Err(bad(
+            path,
+            format!("shape {:?}: expected one dimension", header.shape),
+        ));
+    };
+    let (size, signed) = match header.descr.as_str() {
+        "<u4" => (4, false),
+        "<i4" => (4, true),
+        "<u8" => (8, false),
+        "<i8" => (8, true),
+        d => {
+            return Err(bad(
+                path,
+                format!(
+                    "dtype {d:?}: expected little-endian integers ('<u4', '<i4', '<u8', '<i8')"
+                ),
+            ));
+        }
+    };
+    let len = file.metadata().map_err(io(path, "cannot stat"))?.len();
+    if (n as u128) * size as u128 + offset as u128 != len as u128 {
+        return Err(bad(
+            path,
+            format!("{len} bytes for {n} entries of {size} bytes after a {offset}-byte header"),
+        ));
+    }
+    let mut bytes = Vec::with_capacity(n * size);
+    file.read_to_end(&mut bytes)
+        .map_err(io(path, "cannot read"))?;
+    bytes
+        .chunks_exact(size)
+        .enumerate()
+        .map(|(i, b)| {
+            let mut w = [0u8; 8];
+            w[..size].copy_from_slice(b);
+            let negative = signed && b[size - 1] & 0x80 != 0;
+            let v = u64::from_le_bytes(w);
+            u32::try_from(v)
+                .ok()
+                .filter(|_| !negative)
+                .ok_or_else(|| bad(path, format!("entry {i} is not a vertex id (out of range)")))
+        })
+        .collect()
 }
 
 /// Reads a 2-D `float32` `.npy` file: (rows, cols, row-major data).
@@ -458,6 +522,43 @@ pub fn write_matrix(path: &Path, rows: usize, cols: usize, data: &[f32]) -> Resu
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn integer_id_arrays_are_read_in_every_width_and_bad_ones_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, descr: &str, shape: &[usize], payload: &[u8]| {
+            let p = dir.path().join(name);
+            let mut bytes = header_of(descr, shape);
+            bytes.extend_from_slice(payload);
+            std::fs::write(&p, bytes).unwrap();
+            p
+        };
+        let ids = [3u32, 0, 7, 4_000_000_000];
+        let u4: Vec<u8> = ids.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let u8s: Vec<u8> = ids
+            .iter()
+            .flat_map(|&v| u64::from(v).to_le_bytes())
+            .collect();
+        assert_eq!(read_ids(&write("a.npy", "<u4", &[4], &u4)).unwrap(), ids);
+        assert_eq!(read_ids(&write("b.npy", "<i8", &[4], &u8s)).unwrap(), ids);
+        assert_eq!(read_ids(&write("c.npy", "<u8", &[4], &u8s)).unwrap(), ids);
+        let small: Vec<u8> = [5i32, 6].iter().flat_map(|v| v.to_le_bytes()).collect();
+        assert_eq!(
+            read_ids(&write("d.npy", "<i4", &[2], &small)).unwrap(),
+            [5, 6]
+        );
+        let negative: Vec<u8> = [5i64, -1].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let e = read_ids(&write("e.npy", "<i8", &[2], &negative)).unwrap_err();
+        assert!(e.to_string().contains("entry 1"), "{e}");
+        let e = read_ids(&write("f.npy", "<u8", &[1], &(1u64 << 40).to_le_bytes())).unwrap_err();
+        assert!(e.to_string().contains("entry 0"), "{e}");
+        let e = read_ids(&write("g.npy", "<f4", &[1], &1f32.to_le_bytes())).unwrap_err();
+        assert!(e.to_string().contains("<f4"), "{e}");
+        let e = read_ids(&write("h.npy", "<u4", &[2, 2], &u4)).unwrap_err();
+        assert!(e.to_string().contains("one dimension"), "{e}");
+        let e = read_ids(&write("i.npy", "<u4", &[5], &u4)).unwrap_err();
+        assert!(e.to_string().contains("5 entries"), "{e}");
+    }
 
     #[test]
     fn round_trip_and_alignment() {

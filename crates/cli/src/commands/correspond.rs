@@ -10,7 +10,7 @@ use isoscope_mesh::io::PlyOptions;
 use isoscope_mesh::{SaveOptions, VertexField};
 use serde::Serialize;
 
-use super::{Context, RepairArgs, SearchArgs, UsageError, write_id_list};
+use super::{Context, RepairArgs, SearchArgs, UsageError, read_id_list, write_id_list};
 use crate::analysed::{analyse_loaded, ensure_distances, load, load_checked};
 use crate::progress::BarControl;
 use isoscope_mesh::io::read_ids;
@@ -35,7 +35,8 @@ pub struct Args {
     x: PathBuf,
     /// The target shape Y.
     y: PathBuf,
-    /// Output map: line p holds the 0-based vertex of Y matched to vertex p of X.
+    /// Output map: entry p is the 0-based vertex of Y matched to vertex p of X (`.npy`: a uint32
+    /// numpy array; any other name: text, one vertex per line).
     #[arg(short, long)]
     output: PathBuf,
     /// Cached distance matrix of X (`isoscope distances --symmetrize`).
@@ -80,7 +81,7 @@ pub struct EvaluateArgs {
     x: PathBuf,
     /// The target shape Y.
     y: PathBuf,
-    /// The map to evaluate (one 0-based Y vertex per vertex of X).
+    /// The map to evaluate (one 0-based Y vertex per vertex of X: `.npy` or text, as written).
     #[arg(long)]
     map: PathBuf,
     /// Cached distance matrix of Y.
@@ -151,7 +152,7 @@ fn truth_of(truth: &TruthArgs, nx: usize, ny: usize) -> Result<Option<isoscope::
         let flipped = truth
             .flip
             .as_deref()
-            .map(|p| read_ids(p, ny, Some(ny), false))
+            .map(|p| read_id_list(p, ny, Some(ny)))
             .transpose()?;
         return Ok(Some(isoscope::Truth::identity(nx, flipped)));
     }
@@ -435,7 +436,7 @@ pub fn run_evaluate(args: EvaluateArgs, ctx: &Context) -> Result<()> {
     let x = load(&args.x, &repair)?;
     let y = load(&args.y, &repair)?;
     let nx = x.vertex_count();
-    let map = read_ids(&args.map, y.vertex_count(), Some(nx), false)?;
+    let map = read_id_list(&args.map, y.vertex_count(), Some(nx))?;
     let e = if args.distances_y.is_none() && y.vertex_count() > isoscope::DIRECT_EVALUATION_LIMIT {
         // No n² matrix above the limit: rows from the truth's points only.
         let control = BarControl::new(ctx.quiet || args.json);

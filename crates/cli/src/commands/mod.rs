@@ -79,14 +79,56 @@ fn geodesic_code(g: &isoscope_geodesic::GeodesicError) -> u8 {
 #[error("{0}")]
 pub struct UsageError(pub String);
 
-/// Writes vertex ids, one per line, atomically (kept-id lists, symmetry maps).
+/// Whether `path` names a `.npy` file (a vertex map or id list goes out as a numpy array).
+fn is_npy(path: &std::path::Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npy"))
+}
+
+/// Writes vertex ids atomically (maps, kept-id lists, symmetry maps): a 1-D `uint32` numpy
+/// array where the path ends in `.npy`, else text, one id per line.
 pub fn write_id_list(path: &std::path::Path, ids: &[u32]) -> Result<(), isoscope_mesh::MeshError> {
+    let npy = is_npy(path);
     isoscope_mesh::io::atomic_write(path, |w| {
+        if npy {
+            w.write_all(&isoscope_geodesic::npy::header_of("<u4", &[ids.len()]))?;
+            let bytes: Vec<u8> = ids.iter().flat_map(|id| id.to_le_bytes()).collect();
+            return w.write_all(&bytes);
+        }
         for id in ids {
             writeln!(w, "{id}")?;
         }
         Ok(())
     })
+}
+
+/// Reads 0-based vertex ids, each below `n`, `count` of them when given: a 1-D integer numpy
+/// array where the path ends in `.npy`, else text as [`isoscope_mesh::io::read_ids`] reads it.
+pub fn read_id_list(
+    path: &std::path::Path,
+    n: usize,
+    count: Option<usize>,
+) -> anyhow::Result<Vec<u32>> {
+    if !is_npy(path) {
+        return Ok(isoscope_mesh::io::read_ids(path, n, count, false)?);
+    }
+    let ids = isoscope_geodesic::npy::read_ids(path)?;
+    let invalid = |m: String| anyhow::Error::from(MeshError::invalid(m));
+    if let Some((i, v)) = ids.iter().enumerate().find(|(_, v)| **v as usize >= n) {
+        return Err(invalid(format!(
+            "{}: entry {i} is vertex {v}, out of range (the mesh has {n} vertices)",
+            path.display()
+        )));
+    }
+    match count {
+        Some(c) if ids.len() != c => Err(invalid(format!(
+            "{}: {} ids, expected {c}",
+            path.display(),
+            ids.len()
+        ))),
+        _ if ids.is_empty() => Err(invalid(format!("{}: no vertex ids", path.display()))),
+        _ => Ok(ids),
+    }
 }
 
 /// A `--x` / `--no-x` flag pair as an override: Some(true), Some(false) or None (neither given).

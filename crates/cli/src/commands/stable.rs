@@ -14,7 +14,6 @@ use serde::Serialize;
 
 use super::{Context, RepairArgs, UsageError};
 use crate::analysed::analyse_pair;
-use isoscope_mesh::io::read_ids;
 
 /// Arguments of `isoscope stable`.
 #[derive(clap::Args, Debug)]
@@ -26,7 +25,8 @@ pub struct Args {
     /// Output PLY of X with fields `stability`, `stable` (1 in S_XY) and `local_distortion`.
     #[arg(short, long)]
     output: PathBuf,
-    /// A map X → Y to use (one 0-based Y vertex per line) instead of computing one.
+    /// A map X → Y to use (one 0-based Y vertex per vertex of X: `.npy` or text, one per line)
+    /// instead of computing one.
     #[arg(long)]
     map: Option<PathBuf>,
     /// ε of S_XY (default: from Y's spectrum, the stability a displacement of the image by
@@ -79,7 +79,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let (nx, ny) = (x.shape.mesh.vertex_count(), y.shape.mesh.vertex_count());
     let (map, stability) = match &args.map {
         Some(path) => {
-            let map = read_ids(path, ny, Some(nx), false)?;
+            let map = super::read_id_list(path, ny, Some(nx))?;
             let s = stability_under_map(&x.spectrum, &y.spectrum, &map, 10);
             (map, s)
         }

@@ -104,7 +104,7 @@ pub fn run(args: Args, ctx: &Context) -> Result<()> {
     let truth = args
         .gt
         .as_deref()
-        .map(|p| isoscope_mesh::io::read_ids(p, n, Some(n), false))
+        .map(|p| super::read_id_list(p, n, Some(n)))
         .transpose()?;
     if args.k == 0 || args.k > n || options.k0 == 0 || options.k0 > args.k {
         return Err(UsageError(format!(
