@@ -123,17 +123,14 @@ fn upper_blocks(n: usize, parts: usize) -> Vec<usize> {
     bounds
 }
 
-/// The index of the first non-finite entry of `data`: blocks scanned in parallel by a
-/// branch-free fold (it vectorises; a per-entry parallel search pays a shared flag's check on
-/// every entry, a quarter of a second for a 5,000-vertex matrix on one core), then the first
-/// block with one searched entry by entry.
+/// The index of the first non-finite entry of `data`: blocks scanned in parallel by a fold
+/// without early exit (a parallel per-entry search checks a shared stop flag at every entry),
+/// then the first block with one searched entry by entry.
 fn first_non_finite(data: &[f32]) -> Option<usize> {
     const BLOCK: usize = 1 << 14;
-    let block = data.par_chunks(BLOCK).position_first(|b| {
-        b.iter().fold(false, |bad, d| {
-            bad | (d.to_bits() & 0x7f80_0000 == 0x7f80_0000)
-        })
-    })?;
+    let block = data
+        .par_chunks(BLOCK)
+        .position_first(|b| b.iter().fold(false, |bad, d| bad | !d.is_finite()))?;
     let start = block * BLOCK;
     data[start..]
         .iter()
