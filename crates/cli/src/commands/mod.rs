@@ -113,22 +113,7 @@ pub fn read_id_list(
         return Ok(isoscope_mesh::io::read_ids(path, n, count, false)?);
     }
     let ids = isoscope_geodesic::npy::read_ids(path)?;
-    let invalid = |m: String| anyhow::Error::from(MeshError::invalid(m));
-    if let Some((i, v)) = ids.iter().enumerate().find(|(_, v)| **v as usize >= n) {
-        return Err(invalid(format!(
-            "{}: entry {i} is vertex {v}, out of range (the mesh has {n} vertices)",
-            path.display()
-        )));
-    }
-    match count {
-        Some(c) if ids.len() != c => Err(invalid(format!(
-            "{}: {} ids, expected {c}",
-            path.display(),
-            ids.len()
-        ))),
-        _ if ids.is_empty() => Err(invalid(format!("{}: no vertex ids", path.display()))),
-        _ => Ok(ids),
-    }
+    Ok(isoscope_mesh::io::check_ids(path, ids, n, count)?)
 }
 
 /// A `--x` / `--no-x` flag pair as an override: Some(true), Some(false) or None (neither given).

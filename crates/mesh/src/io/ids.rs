@@ -42,6 +42,24 @@ pub fn read_ids(path: &Path, n: usize, count: Option<usize>, one_based: bool) ->
         }
         ids.push(v as u32);
     }
+    counted(path, ids, count)
+}
+
+/// Vertex ids read from `path` in another format (a numpy array), checked as [`read_ids`]
+/// checks a text list's: each below `n` (an error names the entry), `count` of them when
+/// given, at least one.
+pub fn check_ids(path: &Path, ids: Vec<u32>, n: usize, count: Option<usize>) -> Result<Vec<u32>> {
+    if let Some((i, v)) = ids.iter().enumerate().find(|(_, v)| **v as usize >= n) {
+        return Err(MeshError::invalid(format!(
+            "{}: entry {i} is vertex {v}, out of range (the mesh has {n} vertices)",
+            path.display()
+        )));
+    }
+    counted(path, ids, count)
+}
+
+/// `ids` where there are `count` of them (when given) and at least one.
+fn counted(path: &Path, ids: Vec<u32>, count: Option<usize>) -> Result<Vec<u32>> {
     if let Some(c) = count
         && ids.len() != c
     {
@@ -75,6 +93,12 @@ mod tests {
         assert!(e.contains("a.vts:2") && e.contains("out of range"), "{e}");
         let e = read_ids(&p, 3, Some(4), true).unwrap_err().to_string();
         assert!(e.contains("3 ids, expected 4"), "{e}");
+        let e = check_ids(&p, vec![0, 3], 3, None).unwrap_err().to_string();
+        assert!(e.contains("a.vts: entry 1 is vertex 3"), "{e}");
+        let e = check_ids(&p, vec![0], 3, Some(2)).unwrap_err().to_string();
+        assert!(e.contains("1 ids, expected 2"), "{e}");
+        assert!(check_ids(&p, vec![], 3, None).is_err());
+        assert_eq!(check_ids(&p, vec![2, 0], 3, Some(2)).unwrap(), [2, 0]);
         std::fs::write(&p, "0\n").unwrap();
         assert!(
             read_ids(&p, 3, None, true)

@@ -15,7 +15,7 @@ use crate::error::{MeshError, Result};
 use crate::repair::{RawMesh, RepairOptions, RepairReport, repair};
 use crate::topology::Topology;
 use crate::trimesh::TriMesh;
-pub use ids::read_ids;
+pub use ids::{check_ids, read_ids};
 pub use ply::{PlyOptions, VertexField};
 
 /// A mesh file format.
