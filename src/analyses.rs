@@ -100,10 +100,7 @@ pub(crate) fn correspond_direct(
         let spectrum = s.spectrum(k, control)?;
         if options.zoomout.enabled() {
             control.check()?;
-            // Not fatal here: ZoomOut tries again and goes without the bases, with a warning.
-            if let Err(e) = s.ensure_laplace_basis(options.zoomout.basis_size(s.vertex_count())) {
-                tracing::debug!("Laplace–Beltrami basis ahead of ZoomOut: {e}");
-            }
+            s.prefetch_laplace_basis(options.zoomout.basis_size(s.vertex_count()));
         }
         Ok(spectrum)
     };

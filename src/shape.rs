@@ -285,6 +285,15 @@ impl Shape {
         Ok(())
     }
 
+    /// [`Shape::ensure_laplace_basis`] ahead of a correspondence's ZoomOut, where a failure is
+    /// not fatal: it is logged, and ZoomOut tries again and goes without the bases, with a
+    /// warning.
+    pub fn prefetch_laplace_basis(&self, k: usize) {
+        if let Err(e) = self.ensure_laplace_basis(k) {
+            tracing::debug!("Laplace–Beltrami basis ahead of ZoomOut: {e}");
+        }
+    }
+
     /// Gives the shape its Laplace–Beltrami eigenpairs, computed elsewhere (checked: n entries
     /// per eigenvector); ignored when it already has a basis.
     pub fn set_laplace_basis(&self, basis: Spectrum) -> Result<()> {
@@ -404,6 +413,10 @@ mod tests {
         // Held already: a later request does not replace it.
         shape.ensure_laplace_basis(12).unwrap();
         assert_eq!(shape.laplace_basis().map(LaplaceBeltrami::k), Some(10));
+        // Prefetched ahead of a correspondence: the same basis in the cell.
+        let ahead = Shape::load(Path::new("builtin:creature:24"), &Default::default()).unwrap();
+        ahead.prefetch_laplace_basis(10);
+        assert_eq!(ahead.laplace_basis(), Some(&direct));
         // Capped at the vertex count.
         let small = Shape::load(Path::new("builtin:creature:24"), &Default::default()).unwrap();
         small.ensure_laplace_basis(usize::MAX).unwrap();

@@ -141,10 +141,7 @@ fn finish(
         .with_context(|| format!("eigensolver on {}", arg.display()))?;
     let eigen = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    // Not fatal here: ZoomOut tries again and goes without the bases, with a warning.
-    if let Err(e) = shape.ensure_laplace_basis(laplace) {
-        tracing::debug!(shape = %arg.display(), "Laplace–Beltrami basis ahead of ZoomOut: {e}");
-    }
+    shape.prefetch_laplace_basis(laplace);
     let seconds = [loaded, measured, eigen, t.elapsed().as_secs_f64()];
     tracing::debug!(shape = %arg.display(), ?seconds, "load, distances, spectrum");
     Ok(Analysed {
