@@ -1,6 +1,7 @@
-//! Laplace–Beltrami benchmark: the first k eigenpairs (shift-and-invert Krylov–Schur) of a
-//! generated creature and of any mesh files given, at a few tolerances, with 1 and 2 threads;
-//! the eigenvalues of each looser tolerance are compared with the tightest one's.
+//! Laplace–Beltrami benchmark: the first k eigenpairs (shift and invert) of a generated creature
+//! and of any mesh files given, by faer's Krylov–Schur (the baseline) and by block Lanczos (the
+//! default), with 1 and 2 threads, at tolerance 1e-10; block Lanczos's eigenvalues are compared
+//! with Krylov–Schur's.
 //!
 //! `cargo bench -p isoscope-spectral --bench laplace_beltrami [-- K [MESH…]]` (default K 100;
 //! without meshes, a generated 5,000-vertex creature).
@@ -9,7 +10,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use isoscope_mesh::{RepairOptions, TriMesh, io::load, shapes};
-use isoscope_spectral::laplace_beltrami;
+use isoscope_spectral::{Solver, laplace_beltrami_using};
 
 fn main() {
     let args: Vec<String> = std::env::args()
@@ -29,7 +30,9 @@ fn main() {
         let creature = shapes::creature_with_vertices(5000, 0.5).mesh;
         meshes.push(("creature".to_string(), creature));
     }
-    println!("| mesh | n | k | threads | tol | seconds | ratio to 1e-10 | largest |Δλ| / λ |");
+    println!(
+        "| mesh | n | k | threads | solver | seconds | ratio to Krylov–Schur | largest |Δλ| / λ |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     for (name, mesh) in &meshes {
         for threads in [1, 2] {
@@ -38,9 +41,10 @@ fn main() {
                 .build()
                 .unwrap();
             let mut base: Option<(f64, Vec<f64>)> = None;
-            for tol in [1e-10, 1e-6] {
+            for solver in [Solver::KrylovSchur, Solver::BlockLanczos] {
                 let t = Instant::now();
-                let lb = pool.install(|| laplace_beltrami(mesh, k, tol).expect("converges"));
+                let lb = pool
+                    .install(|| laplace_beltrami_using(mesh, k, 1e-10, solver).expect("converges"));
                 let s = t.elapsed().as_secs_f64();
                 let (b, ref_values) = base.get_or_insert_with(|| (s, lb.values().to_vec()));
                 let worst = lb
@@ -51,7 +55,7 @@ fn main() {
                     .map(|(a, r)| (a - r).abs() / r.abs())
                     .fold(0.0, f64::max);
                 println!(
-                    "| {name} | {} | {k} | {threads} | {tol:.0e} | {s:.3} | {:.2} | {worst:.1e} |",
+                    "| {name} | {} | {k} | {threads} | {solver:?} | {s:.3} | {:.2} | {worst:.1e} |",
                     mesh.vertex_count(),
                     s / *b
                 );

@@ -116,7 +116,7 @@ pub fn top_k_using(
     if solver == Solver::BlockLanczos && n >= 2 * max_dim {
         let apply =
             |out: faer::MatMut<'_, f64>, rhs: faer::MatRef<'_, f64>| op.apply_block(out, rhs);
-        if let Some((vals, vecs)) = block_lanczos(n, apply, k, tol, max_dim) {
+        if let Some((vals, vecs)) = block_lanczos(n, apply, k, tol, (max_dim, BLOCK)) {
             let order: Vec<usize> = (0..k).collect();
             return Ok(ordered(n, &order, |i, j| vecs[(i, j)], |j| vals[j]));
         }

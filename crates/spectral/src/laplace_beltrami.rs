@@ -5,7 +5,8 @@
 //!
 //! Solved by shift and invert: the largest eigenvalues μ = 1 / (λ + σ) of the symmetric
 //! operator M^½ (W + σM)⁻¹ M^½, applied through one sparse Cholesky factorisation of W + σM
-//! (positive definite for σ > 0), with faer's Krylov–Schur iteration. σ = [`SHIFT`] / area, of
+//! (positive definite for σ > 0), with block Lanczos (`crate::block_lanczos`; faer's Krylov–Schur
+//! iteration where its basis runs out). σ = [`SHIFT`] / area, of
 //! the order of the first non-zero eigenvalues (a unit sphere's 2 is 25 / area; BCICP's TOSCA
 //! and FAUST shapes 9–11 / area): with σ a hundred times smaller the constant's μ = 1/σ dwarfs
 //! the rest and the iteration stalls before the last pairs converge (a 302-vertex creature, 40
@@ -17,12 +18,17 @@ use faer::sparse::{SparseColMat, Triplet};
 use faer::{MatMut, MatRef, Side};
 use isoscope_mesh::{TriMesh, VertexAreaKind};
 
-use crate::eigen::{Spectrum, krylov_largest, ordered};
+use crate::block_lanczos::block_lanczos;
+use crate::eigen::{Solver, Spectrum, krylov_largest, ordered};
 use crate::error::{Result, SpectralError};
+use crate::operator::BLOCK;
 use crate::symmetric_op::symmetric_lin_op;
 
 /// σ × area, the shift of the shift-and-invert iteration (module doc).
 pub const SHIFT: f64 = 100.0;
+
+/// The block Lanczos basis allowed, in multiples of the pairs sought (with four more).
+const BLOCK_BASIS: usize = 4;
 
 /// Krylov–Schur restarts before the solver gives up (an error, not a stall).
 const RESTARTS: usize = 300;
@@ -86,6 +92,17 @@ fn lumped_mass(mesh: &TriMesh) -> Vec<f64> {
 /// The `k` smallest eigenpairs of `mesh`'s cotangent Laplacian (module doc), to relative
 /// tolerance `tol` (1e-10 is plenty).
 pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBeltrami> {
+    laplace_beltrami_using(mesh, k, tol, Solver::BlockLanczos)
+}
+
+/// [`laplace_beltrami`] with the iteration chosen (block Lanczos falls back to Krylov–Schur
+/// where its basis runs out).
+pub fn laplace_beltrami_using(
+    mesh: &TriMesh,
+    k: usize,
+    tol: f64,
+    solver: Solver,
+) -> Result<LaplaceBeltrami> {
     let n = mesh.vertex_count();
     if k == 0 || k > n {
         return Err(SpectralError::Request(format!(
@@ -106,10 +123,28 @@ pub fn laplace_beltrami(mesh: &TriMesh, k: usize, tol: f64) -> Result<LaplaceBel
         return dense(mesh, &mass, k);
     }
     let op = ShiftInvert::new(mesh, &mass, sigma)?;
-    // Four pairs more than asked for, a basis of three times that: with twice (as for D_g) one
-    // of BCICP's TOSCA cats (cat5, 100 pairs) stalled past 1000 restarts; with three times every
-    // TOSCA and FAUST shape converges in 0.2–0.5 s. A stall ends after RESTARTS.
+    // Four pairs more than asked for, and for Krylov–Schur a basis of three times that: with
+    // twice (as for D_g) one of BCICP's TOSCA cats (cat5, 100 pairs) stalled past 1000 restarts;
+    // with three times every TOSCA and FAUST shape converges in 0.2–0.5 s. A stall ends after
+    // RESTARTS.
     let want = (k + 4).min(n);
+    // Block Lanczos first (four vectors a solve and a pass over the basis: BCICP's 78 TOSCA and
+    // FAUST shapes converge at 340–384 vectors for k = 120, in half of Krylov–Schur's time, the
+    // eigenvalues within 2·10⁻¹³ relative of its); Krylov–Schur where its basis runs out.
+    if solver == Solver::BlockLanczos && BLOCK_BASIS * want < n {
+        let apply = |out: MatMut<'_, f64>, rhs: MatRef<'_, f64>| op.apply_block(out, rhs);
+        if let Some((vals, vecs)) = block_lanczos(n, apply, k, tol, (BLOCK_BASIS * want, BLOCK)) {
+            let order: Vec<usize> = (0..k).collect();
+            let basis = ordered(
+                n,
+                &order,
+                |i, j| vecs[(i, j)] / op.root[i],
+                |j| 1.0 / vals[j] - sigma,
+            );
+            tracing::debug!(n, k, "Laplace–Beltrami eigenpairs (block Lanczos)");
+            return Ok(LaplaceBeltrami { basis, mass });
+        }
+    }
     let (vals, vecs, converged) = krylov_largest(&op, want, tol, (3 * want, RESTARTS));
     if converged < k {
         return Err(SpectralError::NotConverged {
@@ -295,6 +330,38 @@ mod tests {
         let spread = first.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
             - first.iter().cloned().fold(f64::INFINITY, f64::min);
         assert!(spread < 1e-8, "the first eigenvector varies by {spread}");
+    }
+
+    #[test]
+    fn block_lanczos_and_krylov_schur_give_the_same_pairs() {
+        // 2,562 vertices, 60 pairs: block Lanczos runs (4 × 64 < n), near-multiple eigenvalues.
+        let sphere = jittered_sphere(16);
+        let k = 60;
+        let block = laplace_beltrami_using(&sphere, k, 1e-10, Solver::BlockLanczos).unwrap();
+        let krylov = laplace_beltrami_using(&sphere, k, 1e-10, Solver::KrylovSchur).unwrap();
+        for j in 0..k {
+            let (a, b) = (block.values()[j], krylov.values()[j]);
+            assert!((a - b).abs() <= 1e-9 * (1.0 + b), "λ_{j}: {a} vs {b}");
+        }
+        // Each eigenvector the same up to sign where its eigenvalue is separated from the next
+        // ones (the eigenspaces of near-multiple ones are the same, their bases need not be).
+        let separated = |j: usize| {
+            let v = krylov.values();
+            (j == 0 || v[j] - v[j - 1] > 1e-3 * v[j])
+                && (j + 1 == k || v[j + 1] - v[j] > 1e-3 * v[j])
+        };
+        let mut compared = 0;
+        for j in (0..k).filter(|&j| separated(j)) {
+            let dot: f64 = (0..block.n())
+                .map(|p| block.mass[p] * block.vector(j)[p] * krylov.vector(j)[p])
+                .sum();
+            assert!(
+                (dot.abs() - 1.0).abs() < 1e-8,
+                "φ_{j}: ⟨block, Krylov⟩_M = {dot}"
+            );
+            compared += 1;
+        }
+        assert!(compared >= 1, "no separated eigenvalue to compare");
     }
 
     #[test]
