@@ -610,17 +610,28 @@ fn correspond_checked(
         })?;
     }
     // Step 9: ZoomOut in the meshes' Laplace–Beltrami eigenbases (crate::zoomout).
+    let mut zoomed = false;
     if let (Some(mx), Some(my), true) = (surface_x, surface_y, options.zoomout.enabled()) {
         map = stages.step(control, "zoomout", || {
             let size = |m: &TriMesh| options.zoomout.basis_size(m.vertex_count());
             let lb = |m: &TriMesh, cell| laplace_basis_in(cell, m, size(m));
             match rayon::join(|| lb(mx, laplace_cells.0), || lb(my, laplace_cells.1)) {
-                (Ok(bx), Ok(by)) => zoomout(&bx, &by, map, options.zoomout),
+                (Ok(bx), Ok(by)) => {
+                    zoomed = true;
+                    zoomout(&bx, &by, map, options.zoomout)
+                }
                 (Err(e), _) | (_, Err(e)) => {
                     tracing::warn!("no ZoomOut: {e}");
                     map
                 }
             }
+        })?;
+    }
+    // Step 10: ZoomOut's map sharpened by the local refinement once more (crate::zoomout,
+    // `sharpen`).
+    if zoomed && options.zoomout.sharpen {
+        map = stages.step(control, "sharpened after ZoomOut", || {
+            local.refine(map, false)
         })?;
     }
     let matched = match_eigenvectors(x, y, k0);

@@ -42,6 +42,11 @@ pub struct ZoomOutOptions {
     pub step: usize,
     /// Vertices of X mapped in the iterations before the last (0: every vertex).
     pub sample: usize,
+    /// ZoomOut's map sharpened by the correspondence's local refinement once more: ZoomOut maps
+    /// each vertex to the nearest image of Y's basis, which follows the stretch of a limb but
+    /// not the vertex spacing; distances to near anchors place it on the right vertex nearby
+    /// (tuning half, TOSCA cat + horse 83 pairs: 0.0326 → 0.0311 with flips counted).
+    pub sharpen: bool,
 }
 
 impl Default for ZoomOutOptions {
@@ -51,6 +56,7 @@ impl Default for ZoomOutOptions {
             k_end: 120,
             step: 5,
             sample: 1000,
+            sharpen: true,
         }
     }
 }
@@ -190,6 +196,7 @@ mod tests {
             k_end: 40,
             step: 5,
             sample: 0,
+            sharpen: false,
         };
         let after = error(mesh, &zoomout(&lb, &lb, noisy, options), |p| p);
         assert!(
@@ -209,6 +216,7 @@ mod tests {
             k_end: 30,
             step: 5,
             sample: 0,
+            sharpen: false,
         };
         let kept = zoomout(&lb, &lb, mirror.clone(), options);
         let sym = |p: usize| mirror[p] as usize;

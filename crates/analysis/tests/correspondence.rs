@@ -1,7 +1,9 @@
 //! Pose-to-pose correspondence of the procedural creature with no prior map: Y's vertices are
 //! renumbered at random, so vertex order cannot help; the truth is the renumbering.
 
-use isoscope_analysis::{CorrespondenceOptions, Shape, correspond, map_error};
+use isoscope_analysis::{
+    CorrespondenceOptions, Shape, ZoomOutOptions, correspond, map_error, refine_locally,
+};
 use isoscope_mesh::{TriMesh, shapes};
 use isoscope_spectral::{DistanceOperator, Kernel, Spectrum, top_k};
 
@@ -110,6 +112,40 @@ fn rest_pose_to_bent_pose_of_the_creature_with_shuffled_vertices() {
         same * 100 >= n * 99,
         "{same} of {n} agree after renumbering Y"
     );
+}
+
+#[test]
+fn zoomouts_map_is_sharpened_by_the_local_refinement_last() {
+    let x = shapes::creature_with_vertices(1200, 0.0);
+    let y = shapes::creature_with_vertices(1200, 0.7);
+    let n = x.mesh.vertex_count();
+    let (dx, dy) = (distances(&x.mesh), distances(&y.mesh));
+    let (sx, sy) = (spectrum(&dx, n), spectrum(&dy, n));
+    let on = CorrespondenceOptions::default();
+    let off = CorrespondenceOptions {
+        zoomout: ZoomOutOptions {
+            sharpen: false,
+            ..on.zoomout
+        },
+        ..on
+    };
+    let run =
+        |options| correspond(shape(&dx, &sx, &x.mesh), shape(&dy, &sy, &y.mesh), options).unwrap();
+    let (sharpened, zoomed) = (run(on), run(off));
+    let has = |c: &isoscope_analysis::Correspondence| {
+        c.stages
+            .entries
+            .iter()
+            .any(|(name, _)| name == "sharpened after ZoomOut")
+    };
+    assert!(
+        has(&sharpened) && !has(&zoomed),
+        "the stage runs where asked only"
+    );
+    // The last map is where the local refinement stops; ZoomOut's own is not.
+    let refine = |map: &[u32]| refine_locally(&dx, n, &dy, n, map.to_vec(), on.local);
+    assert_eq!(refine(&sharpened.map), sharpened.map);
+    assert_ne!(refine(&zoomed.map), zoomed.map);
 }
 
 #[test]
