@@ -130,33 +130,34 @@ pub fn laplace_beltrami_using(
     let want = (k + 4).min(n);
     // Block Lanczos first (four vectors a solve and a pass over the basis: BCICP's 78 TOSCA and
     // FAUST shapes converge at 340–384 vectors for k = 120, in half of Krylov–Schur's time, the
-    // eigenvalues within 2·10⁻¹³ relative of its); Krylov–Schur where its basis runs out.
-    if solver == Solver::BlockLanczos && BLOCK_BASIS * want < n {
-        let apply = |out: MatMut<'_, f64>, rhs: MatRef<'_, f64>| op.apply_block(out, rhs);
-        if let Some((vals, vecs)) = block_lanczos(n, apply, k, tol, (BLOCK_BASIS * want, BLOCK)) {
-            let order: Vec<usize> = (0..k).collect();
-            let basis = ordered(
-                n,
-                &order,
-                |i, j| vecs[(i, j)] / op.root[i],
-                |j| 1.0 / vals[j] - sigma,
-            );
+    // eigenvalues within 2·10⁻¹³ relative of its); Krylov–Schur where its basis runs out. Either
+    // way: μ (descending, λ ascending), ψ, and the order of the k kept.
+    let block = (solver == Solver::BlockLanczos && BLOCK_BASIS * want < n)
+        .then(|| {
+            let apply = |out: MatMut<'_, f64>, rhs: MatRef<'_, f64>| op.apply_block(out, rhs);
+            block_lanczos(n, apply, k, tol, (BLOCK_BASIS * want, BLOCK))
+        })
+        .flatten();
+    let (vals, vecs, order) = match block {
+        Some((vals, vecs)) => {
             tracing::debug!(n, k, "Laplace–Beltrami eigenpairs (block Lanczos)");
-            return Ok(LaplaceBeltrami { basis, mass });
+            (vals, vecs, (0..k).collect())
         }
-    }
-    let (vals, vecs, converged) = krylov_largest(&op, want, tol, (3 * want, RESTARTS));
-    if converged < k {
-        return Err(SpectralError::NotConverged {
-            converged,
-            wanted: k,
-        });
-    }
-    // μ descending is λ ascending.
-    let mut order: Vec<usize> = (0..converged.min(want)).collect();
-    order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]).then(a.cmp(&b)));
-    order.truncate(k);
-    tracing::debug!(n, k, converged, "Laplace–Beltrami eigenpairs");
+        None => {
+            let (vals, vecs, converged) = krylov_largest(&op, want, tol, (3 * want, RESTARTS));
+            if converged < k {
+                return Err(SpectralError::NotConverged {
+                    converged,
+                    wanted: k,
+                });
+            }
+            let mut order: Vec<usize> = (0..converged.min(want)).collect();
+            order.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]).then(a.cmp(&b)));
+            order.truncate(k);
+            tracing::debug!(n, k, converged, "Laplace–Beltrami eigenpairs");
+            (vals, vecs, order)
+        }
+    };
     // φ = M^-½ ψ, M-orthonormal where ψ is orthonormal; λ = 1/μ − σ.
     let basis = ordered(
         n,
