@@ -84,7 +84,7 @@ use rayon::prelude::*;
 use crate::balance::balance;
 use crate::ball_area::BallAreas;
 use crate::bulge::Bulges;
-use crate::control::{Cancelled, Control, Unattended};
+use crate::control::{CancelOnly, Cancelled, Control, Unattended};
 use crate::coverage::{
     COVERAGE_GAIN, COVERAGE_SLACK, fill_uncovered_in, uncovered_fraction_within,
 };
@@ -367,102 +367,116 @@ fn correspond_checked(
     };
     // What picks the search's extra finalist beside its score: the indecision and the bulges.
     let beside = |map: &[u32]| indecision(map) + bulged(map);
-    let finished: Vec<Scored<Vec<u32>>> = stages.step(control, "search", || {
-        options
-            .searches(x.k().min(y.k()))
-            .into_iter()
-            .flat_map(|(k, free)| {
-                let finished = sign_search(
-                    pair,
-                    (dx, x, area_x),
-                    (dy, y, area_y),
-                    scored_balls,
-                    options,
-                    (k, free),
-                    (extra, &[&indecision, &beside]),
-                );
-                let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
-                tracing::debug!(k0 = k, free, score = best, "correspondence search");
-                finished
-            })
-            .collect()
-    })?;
-    // The search from Y to X, where asked: its best map inverted joins the finalists.
-    let mut finished = finished;
-    if options.reverse {
-        let reversed = stages.step(control, "reverse search", || {
-            let extra_r: Extra<'_> = (beta > 0.0).then_some((&extras.1, &extras.0));
-            let balls_r = (&balls.1, &balls.0, options.balls.score);
-            let (k, free) = options.searches(x.k().min(y.k()))[0];
-            let reverse_options = SearchOptions {
-                finalists: options.reverse_finalists.max(1),
-                ..options
-            };
-            let found = sign_search(
-                pair.reversed(),
-                (dy, y, area_y),
-                (dx, x, area_x),
-                balls_r,
-                reverse_options,
-                (k, free),
-                (extra_r, &[]),
-            );
-            found
-                .into_iter()
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .map(|(score, kept, map)| (score, kept, inverted(&map, dx, nx)))
-        })?;
-        tracing::debug!(score = reversed.as_ref().map(|r| r.0), "reverse search");
-        finished.extend(reversed);
-    }
-    // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
-    // indecision of the orientation (either orientation is fine: step 5 mends a mirror image)
-    // plus the bulges' mismatch, each finalist sharpened first (above).
-    // Step 6's neighbourhoods, shared by every local refinement below.
+    // Step 6's neighbourhoods, shared by every local refinement below (and by Y's self-maps).
     let local = stages.step(control, "local neighbourhoods", || {
         LocalRefiner::new(pair, options.local)
     })?;
-    // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
-    // competes beside it.
-    let turn_y = match (surface_y, sharpen) {
-        (Some(mesh_y), true) => {
-            // Found with Y's symmetry (step 5) in one search where that is not known yet.
-            let t = stages.step(control, "self-maps of Y", || {
-                in_cell(turn_cell, || {
-                    if cell_y.get().is_some() {
-                        return turn_checked(
-                            dy,
-                            y,
-                            Some(mesh_y),
-                            SearchOptions::for_turn(),
-                            &Unattended,
-                        );
-                    }
-                    // Y's ball areas and nearest-vertex lists, as computed above.
-                    let known = Known {
-                        balls: Some(&balls.1),
-                        around: Some(local.around()),
-                    };
-                    let (mirror, turn) =
-                        mirror_and_turn_checked(dy, y, Some(mesh_y), known, &Unattended)?;
-                    let _ = cell_y.set(mirror);
-                    Ok(turn)
+    // The searches X → Y (and Y → X) and Y's self-maps (its turn and symmetry, step 4) need
+    // nothing of each other: they run side by side, each parallel inside, so one's sequential
+    // parts leave the other the idle core. Their stages are timed apart (they overlap).
+    let searched = || -> Result<(Searched, Stages), Cancelled> {
+        let mut stages = Stages::default();
+        let finished: Searched = stages.step(control, "search", || {
+            options
+                .searches(x.k().min(y.k()))
+                .into_iter()
+                .flat_map(|(k, free)| {
+                    let finished = sign_search(
+                        pair,
+                        (dx, x, area_x),
+                        (dy, y, area_y),
+                        scored_balls,
+                        options,
+                        (k, free),
+                        (extra, &[&indecision, &beside]),
+                    );
+                    let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+                    tracing::debug!(k0 = k, free, score = best, "correspondence search");
+                    finished
                 })
+                .collect()
+        })?;
+        // The search from Y to X, where asked: its best map inverted joins the finalists.
+        let mut finished = finished;
+        if options.reverse {
+            let reversed = stages.step(control, "reverse search", || {
+                let extra_r: Extra<'_> = (beta > 0.0).then_some((&extras.1, &extras.0));
+                let balls_r = (&balls.1, &balls.0, options.balls.score);
+                let (k, free) = options.searches(x.k().min(y.k()))[0];
+                let reverse_options = SearchOptions {
+                    finalists: options.reverse_finalists.max(1),
+                    ..options
+                };
+                let found = sign_search(
+                    pair.reversed(),
+                    (dy, y, area_y),
+                    (dx, x, area_x),
+                    balls_r,
+                    reverse_options,
+                    (k, free),
+                    (extra_r, &[]),
+                );
+                found
+                    .into_iter()
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(score, kept, map)| (score, kept, inverted(&map, dx, nx)))
             })?;
-            let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&t.map);
-            let still = still_share(dy, ny, &t.map);
-            let plausible = turn::plausible(&t, keeps, still);
-            tracing::debug!(
-                distortion = t.distortion,
-                keeps,
-                still,
-                plausible,
-                "Y's turn"
-            );
-            plausible.then_some(t)
+            tracing::debug!(score = reversed.as_ref().map(|r| r.0), "reverse search");
+            finished.extend(reversed);
         }
-        _ => None,
+        Ok((finished, stages))
     };
+    // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
+    // competes beside it. Found with Y's symmetry (step 5) in one search where that is not
+    // known yet.
+    let turned = || -> Result<(Option<SymmetryMap>, Stages), Cancelled> {
+        let mut stages = Stages::default();
+        let (Some(mesh_y), true) = (surface_y, sharpen) else {
+            return Ok((None, stages));
+        };
+        // Beside the searches, which report their stages: cancel requests only.
+        let beside_control = CancelOnly(control);
+        let t = stages.step(&beside_control, "self-maps of Y", || {
+            in_cell(turn_cell, || {
+                if cell_y.get().is_some() {
+                    return turn_checked(
+                        dy,
+                        y,
+                        Some(mesh_y),
+                        SearchOptions::for_turn(),
+                        &Unattended,
+                    );
+                }
+                // Y's ball areas and nearest-vertex lists, as computed above.
+                let known = Known {
+                    balls: Some(&balls.1),
+                    around: Some(local.around()),
+                };
+                let (mirror, turn) =
+                    mirror_and_turn_checked(dy, y, Some(mesh_y), known, &Unattended)?;
+                let _ = cell_y.set(mirror);
+                Ok(turn)
+            })
+        })?;
+        let keeps = !Orientation::new(mesh_y, mesh_y).reverses(&t.map);
+        let still = still_share(dy, ny, &t.map);
+        let plausible = turn::plausible(&t, keeps, still);
+        tracing::debug!(
+            distortion = t.distortion,
+            keeps,
+            still,
+            plausible,
+            "Y's turn"
+        );
+        Ok((plausible.then_some(t), stages))
+    };
+    let (searched, turned) = rayon::join(searched, turned);
+    let ((finished, searched_stages), (turn_y, turned_stages)) = (searched?, turned?);
+    stages.entries.extend(searched_stages.entries);
+    stages.entries.extend(turned_stages.entries);
+    // Among the finalists, with the meshes: the score plus ORIENTATION_WEIGHT times the
+    // indecision of the orientation (either orientation is fine: step 5 mends a mirror image)
+    // plus the bulges' mismatch, each finalist sharpened first (above).
     let finished: Vec<(f64, Vec<u32>)> = stages.step(control, "finalists sharpened", || {
         // The finalists side by side (a refinement has sequential parts between its rounds).
         finished
@@ -726,6 +740,9 @@ fn in_cell(
         None => compute(),
     }
 }
+
+/// The searches' finalists (score, keeps the orientation, map), before they are sharpened.
+type Searched = Vec<Scored<Vec<u32>>>;
 
 /// The two shapes' ball areas ([`crate::ball_area`]) and the weight of their mismatch in a score.
 type Balls<'a> = (&'a BallAreas, &'a BallAreas, f64);

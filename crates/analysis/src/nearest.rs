@@ -180,21 +180,26 @@ fn pattern_block_generic(
     for &pattern in patterns {
         for (i, row) in scores.chunks_exact_mut(nt).enumerate() {
             let q = &chunk[i * k..(i + 1) * k];
-            match previous {
-                None => {
-                    row.copy_from_slice(norms);
-                    for j in 0..k {
-                        add_scaled(row, (-2.0 * pattern[j] * q[j]) as f32, &columns[j]);
-                    }
-                }
-                Some(before) => {
-                    for j in (0..k).filter(|&j| pattern[j] != before[j]) {
-                        let a = -2.0 * (pattern[j] - before[j]) * q[j];
-                        add_scaled(row, a as f32, &columns[j]);
-                    }
+            // Each changed coordinate's term added (all of them for the first pattern), the last
+            // in one pass with the search for the least score.
+            let weight = |j: usize| match previous {
+                None => -2.0 * pattern[j] * q[j],
+                Some(before) => -2.0 * (pattern[j] - before[j]) * q[j],
+            };
+            let changed = |j: &usize| previous.is_none_or(|before| pattern[*j] != before[*j]);
+            if previous.is_none() {
+                row.copy_from_slice(norms);
+            }
+            let mut last = None;
+            for j in (0..k).filter(changed) {
+                if let Some(l) = last.replace(j) {
+                    add_scaled(row, weight(l) as f32, &columns[l]);
                 }
             }
-            images.push(argmin_sum(row, zeros));
+            images.push(match last {
+                Some(l) => add_scaled_argmin(row, weight(l) as f32, &columns[l]),
+                None => argmin_sum(row, zeros),
+            });
         }
         previous = Some(pattern);
     }
@@ -289,6 +294,84 @@ fn argmin_sum(a: &[f32], b: &[f32]) -> u32 {
 
 /// Sums per block in [`argmin_sum`].
 const BLOCK_SUMS: usize = 64;
+
+/// row += a · column, then [`argmin_sum`] of the result (with zeros): the same values and the
+/// same index (−0 and +0 compare equal), in one pass over the row.
+#[inline(always)]
+fn add_scaled_argmin(row: &mut [f32], a: f32, column: &[f32]) -> u32 {
+    let n = row.len().min(column.len());
+    let (row, column) = (&mut row[..n], &column[..n]);
+    assert!(n / ARGMIN_LANES < 1 << 24, "chunk numbers exact in f32");
+    let mut least = Least::default();
+    let whole = n / ARGMIN_LANES * ARGMIN_LANES;
+    let (body, tail) = row.split_at_mut(whole);
+    for (chunk, (r, c)) in body
+        .chunks_exact_mut(ARGMIN_LANES)
+        .zip(column.chunks_exact(ARGMIN_LANES))
+        .enumerate()
+    {
+        let sums: [f32; ARGMIN_LANES] = std::array::from_fn(|l| r[l] + a * c[l]);
+        r.copy_from_slice(&sums);
+        least.update(chunk as u32, sums);
+    }
+    for (r, &c) in tail.iter_mut().zip(&column[whole..]) {
+        *r += a * c;
+    }
+    least.first(whole, tail.iter().copied())
+}
+
+/// Lanes of [`add_scaled_argmin`]: two 256-bit vectors (two independent chains).
+const ARGMIN_LANES: usize = 16;
+
+/// Per lane of [`add_scaled_argmin`], the least value seen and the first chunk where it was
+/// seen (as an f32, exact below 2^24 chunks: a float select vectorises where an integer one
+/// did not).
+struct Least {
+    values: [f32; ARGMIN_LANES],
+    chunks: [f32; ARGMIN_LANES],
+}
+
+impl Default for Least {
+    fn default() -> Self {
+        Least {
+            values: [f32::INFINITY; ARGMIN_LANES],
+            chunks: [0.0; ARGMIN_LANES],
+        }
+    }
+}
+
+impl Least {
+    /// Chunk `chunk`'s values, one per lane: a lane takes a value only below its least.
+    #[inline(always)]
+    fn update(&mut self, chunk: u32, values: [f32; ARGMIN_LANES]) {
+        let chunk = chunk as f32;
+        for l in 0..ARGMIN_LANES {
+            let below = values[l] < self.values[l];
+            self.values[l] = if below { values[l] } else { self.values[l] };
+            self.chunks[l] = if below { chunk } else { self.chunks[l] };
+        }
+    }
+
+    /// The first index of the least value over the lanes' chunks and then `tail` (the values
+    /// from index `whole` on); 0 where no value is below infinity.
+    #[inline(always)]
+    fn first(&self, whole: usize, tail: impl Iterator<Item = f32>) -> u32 {
+        let mut best = (f32::INFINITY, 0usize);
+        for l in 0..ARGMIN_LANES {
+            let index = self.chunks[l] as usize * ARGMIN_LANES + l;
+            let v = self.values[l];
+            if v < best.0 || (v == best.0 && v < f32::INFINITY && index < best.1) {
+                best = (v, index);
+            }
+        }
+        for (i, v) in tail.enumerate() {
+            if v < best.0 {
+                best = (v, whole + i);
+            }
+        }
+        best.1 as u32
+    }
+}
 
 /// The brute-force search over every target (ties by lower index): the baseline [`nearest`] is
 /// tested and benchmarked against.
@@ -391,6 +474,30 @@ mod tests {
             }
         }
         assert_eq!(argmin_sum(&[], &[]), 0);
+    }
+
+    #[test]
+    fn the_fused_update_finds_what_the_update_then_the_search_finds() {
+        // Rows with repeated minima (in several lanes and chunks, and in the tail), lengths off
+        // the lane count, and signed zeros.
+        for n in [0, 1, 15, 16, 17, 33, 64, 100, 1024] {
+            for step in [3, 5, 7] {
+                let row: Vec<f32> = (0..n).map(|i| ((i * step) % 13) as f32).collect();
+                let column: Vec<f32> = (0..n).map(|i| ((i * 3) % 4) as f32 - 1.5).collect();
+                for a in [0.0f32, -0.0, 2.0, -4.0] {
+                    let mut want = row.clone();
+                    add_scaled(&mut want, a, &column);
+                    let index = argmin_sum(&want, &vec![0.0; n]);
+                    let mut got = row.clone();
+                    assert_eq!(
+                        add_scaled_argmin(&mut got, a, &column),
+                        index,
+                        "n {n} a {a}"
+                    );
+                    assert_eq!(got, want, "n {n}, step {step}, a {a}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -177,7 +177,7 @@ fn a_cancelled_correspondence_stops_between_stages() {
     assert_eq!(c, Err(AnalysisError::Cancelled));
     assert_eq!(
         *control.0.lock().unwrap(),
-        ["ball areas", "bulges", "search"]
+        ["ball areas", "bulges", "local neighbourhoods", "search"]
     );
     // Not cancelled, the same call finishes and reports every stage it ran.
     let c = correspond_with(
