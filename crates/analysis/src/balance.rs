@@ -124,7 +124,7 @@ pub(crate) fn balance(
         let by_column = Columns::new(&candidates, ny, width);
         let kernel_by_column: Vec<f32> = by_column
             .entries
-            .iter()
+            .par_iter()
             .map(|&e| kernel[e as usize])
             .collect();
         let mut u = vec![0.0f32; nx];
@@ -174,6 +174,16 @@ pub(crate) fn balance(
     map
 }
 
+/// Rows of the candidate table per block of [`Columns::new`]'s counting sort.
+const COLUMN_BLOCK_ROWS: usize = 512;
+
+/// The entries vector of [`Columns::new`] shared by its blocks, which write disjoint slots.
+struct SharedSlots(*mut u32);
+
+// SAFETY: only written through by `Columns::new`'s blocks, each to its own slots, while the
+// vector is borrowed mutably for the whole parallel section.
+unsafe impl Sync for SharedSlots {}
+
 /// The entries of an n_X × width candidate table by the vertex of Y they name: a table's
 /// column sums as gathers, computed side by side.
 struct Columns {
@@ -186,22 +196,60 @@ struct Columns {
 }
 
 impl Columns {
-    /// The grouping of `table`'s entries (vertices of Y below `ny`; rows of `width`).
+    /// The grouping of `table`'s entries (vertices of Y below `ny`; rows of `width`): a counting
+    /// sort in parallel over blocks of rows, each block counting its entries per vertex and
+    /// then placing them after those of the blocks before it (so each group stays in ascending
+    /// order).
     fn new(table: &[u32], ny: usize, width: usize) -> Self {
+        let blocks: Vec<&[u32]> = table.chunks(COLUMN_BLOCK_ROWS * width.max(1)).collect();
+        // Per block, its entries per vertex of Y.
+        let counts: Vec<Vec<u32>> = blocks
+            .par_iter()
+            .map(|block| {
+                let mut count = vec![0u32; ny];
+                for &q in *block {
+                    count[q as usize] += 1;
+                }
+                count
+            })
+            .collect();
         let mut starts = vec![0u32; ny + 1];
-        for &q in table {
-            starts[q as usize + 1] += 1;
+        for count in &counts {
+            for (q, &c) in count.iter().enumerate() {
+                starts[q + 1] += c;
+            }
         }
         for q in 0..ny {
             starts[q + 1] += starts[q];
         }
-        let mut next = starts.clone();
-        let mut entries = vec![0u32; table.len()];
-        for (e, &q) in table.iter().enumerate() {
-            entries[next[q as usize] as usize] = e as u32;
-            next[q as usize] += 1;
+        // Where each block's entries of each vertex begin: after the earlier blocks' entries.
+        let mut next: Vec<Vec<u32>> = Vec::with_capacity(blocks.len());
+        let mut at = starts[..ny].to_vec();
+        for count in &counts {
+            next.push(at.clone());
+            for (a, &c) in at.iter_mut().zip(count) {
+                *a += c;
+            }
         }
-        let rows = entries.iter().map(|&e| e / width as u32).collect();
+        let mut entries = vec![0u32; table.len()];
+        let shared = SharedSlots(entries.as_mut_ptr());
+        blocks
+            .par_iter()
+            .zip(next.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (block, next))| {
+                let shared = &shared;
+                let first = b * COLUMN_BLOCK_ROWS * width.max(1);
+                for (i, &q) in block.iter().enumerate() {
+                    let slot = &mut next[q as usize];
+                    // SAFETY: the slots of block b for vertex q are the `counts[b][q]` slots
+                    // from `next[b][q]` on, disjoint from every other block's and vertex's, and
+                    // each is written once; all lie below table.len().
+                    unsafe { *shared.0.add(*slot as usize) = (first + i) as u32 };
+                    *slot += 1;
+                }
+            });
+        let rows = entries.par_iter().map(|&e| e / width as u32).collect();
         Columns {
             starts,
             entries,
@@ -212,5 +260,32 @@ impl Columns {
     /// Where the entries naming vertex `q` of Y lie in `entries` and `rows`.
     fn span(&self, q: usize) -> std::ops::Range<usize> {
         self.starts[q] as usize..self.starts[q + 1] as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_group_every_entry_by_its_vertex_in_table_order() {
+        // A table of more rows than a block of the counting sort, its vertices repeating
+        // irregularly (some vertices of Y named by no entry).
+        let (ny, width, rows) = (97, 7, 3 * COLUMN_BLOCK_ROWS + 5);
+        let table: Vec<u32> = (0..rows * width)
+            .map(|e| ((e * 7919 + e / 13) % (ny - 3)) as u32)
+            .collect();
+        let columns = Columns::new(&table, ny, width);
+        let mut want: Vec<Vec<u32>> = vec![Vec::new(); ny];
+        for (e, &q) in table.iter().enumerate() {
+            want[q as usize].push(e as u32);
+        }
+        for (q, want) in want.iter().enumerate() {
+            let span = columns.span(q);
+            assert_eq!(&columns.entries[span.clone()], &want[..], "vertex {q}");
+            let rows: Vec<u32> = want.iter().map(|&e| e / width as u32).collect();
+            assert_eq!(&columns.rows[span], &rows[..], "vertex {q}");
+        }
+        assert_eq!(columns.starts[ny] as usize, table.len());
     }
 }

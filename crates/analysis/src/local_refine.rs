@@ -69,37 +69,43 @@ fn smallest_in_rows(d: &[f32], width: usize, count: usize) -> Vec<u32> {
     d.par_chunks_exact(width)
         .map_init(
             || Vec::with_capacity(width),
-            |scratch: &mut Vec<f32>, row| smallest_in_row(row, count, scratch),
+            |scratch: &mut Vec<i32>, row| smallest_in_row(row, count, scratch),
         )
         .flatten_iter()
         .collect()
 }
 
+/// An integer that orders as `v` does under `f32::total_cmp` (the same bit transform).
+#[inline(always)]
+fn total_key(v: f32) -> i32 {
+    let bits = v.to_bits() as i32;
+    bits ^ (((bits >> 31) as u32) >> 1) as i32
+}
+
 /// The column indices of the `count` (≥ 1, ≤ row length) smallest entries of `row`, ascending
 /// by entry under `total_cmp`, ties by index: the `count`-th smallest value found by selection
-/// on a copy of the values alone, then the entries below it and as many equal to it as fill
-/// the count, in index order, sorted.
-fn smallest_in_row(row: &[f32], count: usize, scratch: &mut Vec<f32>) -> Vec<u32> {
+/// on a copy of the values' integer keys ([`total_key`]: integer comparisons, not float ones),
+/// then the entries below it and as many equal to it as fill the count, in index order,
+/// sorted.
+fn smallest_in_row(row: &[f32], count: usize, scratch: &mut Vec<i32>) -> Vec<u32> {
     scratch.clear();
-    scratch.extend_from_slice(row);
-    let (_, &mut threshold, _) = scratch.select_nth_unstable_by(count - 1, f32::total_cmp);
-    let below = row
-        .iter()
-        .filter(|v| v.total_cmp(&threshold).is_lt())
-        .count();
+    scratch.extend(row.iter().map(|&v| total_key(v)));
+    let (_, &mut threshold, _) = scratch.select_nth_unstable(count - 1);
+    let below = row.iter().filter(|&&v| total_key(v) < threshold).count();
     let mut equal_left = count - below;
-    let mut order: Vec<(f32, u32)> = Vec::with_capacity(count);
+    let mut order: Vec<(i32, u32)> = Vec::with_capacity(count);
     for (c, &v) in row.iter().enumerate() {
-        match v.total_cmp(&threshold) {
-            std::cmp::Ordering::Less => order.push((v, c as u32)),
+        let key = total_key(v);
+        match key.cmp(&threshold) {
+            std::cmp::Ordering::Less => order.push((key, c as u32)),
             std::cmp::Ordering::Equal if equal_left > 0 => {
                 equal_left -= 1;
-                order.push((v, c as u32));
+                order.push((key, c as u32));
             }
             _ => {}
         }
     }
-    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    order.sort_unstable();
     order.into_iter().map(|(_, c)| c).collect()
 }
 
@@ -245,7 +251,8 @@ impl<'a> LocalRefiner<'a> {
         let k = self.options.nearest.min(self.anchors.len());
         let to_images = self.distances_to_images(map);
         let candidates: Vec<u32> = (0..self.nx)
-            .flat_map(|p| {
+            .into_par_iter()
+            .flat_map_iter(|p| {
                 let centre = map[p] as usize;
                 self.around[centre * c..centre * c + count].iter().copied()
             })
