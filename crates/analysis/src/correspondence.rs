@@ -727,8 +727,12 @@ pub fn laplace_basis_in<'a>(
     }
 }
 
-/// A shape's self-map from its cell (None: no cell), computed there on first need by an
-/// unattended search.
+/// A shape's self-map from its cell (None: no cell), computed on first need by an unattended
+/// search and kept there. The search runs outside the cell, not in `get_or_init`: its parallel
+/// loops let the thread take other queued work while it waits, such as another pair of a
+/// benchmark that needs the same cell, which would then wait on its own thread for ever. Two
+/// pairs that miss the cell at once both search (the same map: the search is deterministic),
+/// and the first stored is kept.
 fn in_cell(
     cell: Option<&OnceLock<SymmetryMap>>,
     search: impl FnOnce() -> Result<SymmetryMap, Cancelled>,
@@ -736,7 +740,13 @@ fn in_cell(
     let compute =
         || search().unwrap_or_else(|_| unreachable!("an unattended search is never cancelled"));
     match cell {
-        Some(c) => c.get_or_init(compute).clone(),
+        Some(c) => match c.get() {
+            Some(map) => map.clone(),
+            None => {
+                let map = compute();
+                c.get_or_init(|| map).clone()
+            }
+        },
         None => compute(),
     }
 }
@@ -860,6 +870,36 @@ mod tests {
         // 0 ← q 1 (image 0), 1 ← q 2 (image 1), 2 ← the first of the images at distance 1
         // (q 0 at 3, q 2 at 1), 3 ← q 0.
         assert_eq!(inverted(&back, &dx, n), vec![1, 2, 0, 0]);
+    }
+
+    #[test]
+    fn a_self_map_needed_again_inside_its_own_search_does_not_wait_for_itself() {
+        let map = |v: u32| SymmetryMap {
+            map: vec![v; 3],
+            signs: Vec::new(),
+            asymmetry: Vec::new(),
+            distortion: 0.0,
+            measure: Vec::new(),
+            epsilon: 0.0,
+        };
+        // The outer search needs the cell again inside (as a stolen task of another pair with
+        // the same shape would): run apart, so that a wait on itself fails instead of hanging.
+        let (done, finished) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let cell = OnceLock::new();
+            let outer = in_cell(Some(&cell), || {
+                let inner = in_cell(Some(&cell), || Ok(map(1)));
+                assert_eq!(inner.map, [1, 1, 1]);
+                Ok(map(2))
+            });
+            // The first stored wins; a later need reads the cell without searching.
+            let again = in_cell(Some(&cell), || unreachable!("the cell is filled"));
+            done.send((outer.map, again.map)).unwrap();
+        });
+        let (outer, again) = finished
+            .recv_timeout(std::time::Duration::from_secs(20))
+            .expect("no wait on itself");
+        assert_eq!((outer, again), (vec![1; 3], vec![1; 3]));
     }
 
     #[test]
