@@ -178,26 +178,27 @@ fn pattern_block_generic(
     let mut images = Vec::with_capacity(patterns.len() * b);
     let mut previous: Option<&[f64]> = None;
     for &pattern in patterns {
+        // The coordinates whose term changes from the pattern before (all for the first).
+        let changed: Vec<usize> = (0..k)
+            .filter(|&j| previous.is_none_or(|before| pattern[j] != before[j]))
+            .collect();
         for (i, row) in scores.chunks_exact_mut(nt).enumerate() {
             let q = &chunk[i * k..(i + 1) * k];
-            // Each changed coordinate's term added (all of them for the first pattern), the last
-            // in one pass with the search for the least score.
             let weight = |j: usize| match previous {
                 None => -2.0 * pattern[j] * q[j],
                 Some(before) => -2.0 * (pattern[j] - before[j]) * q[j],
-            };
-            let changed = |j: &usize| previous.is_none_or(|before| pattern[*j] != before[*j]);
+            } as f32;
             if previous.is_none() {
                 row.copy_from_slice(norms);
             }
-            let mut last = None;
-            for j in (0..k).filter(changed) {
-                if let Some(l) = last.replace(j) {
-                    add_scaled(row, weight(l) as f32, &columns[l]);
+            // Each changed term added, the last in one pass with the search for the least.
+            images.push(match changed.split_last() {
+                Some((&last, rest)) => {
+                    for &j in rest {
+                        add_scaled(row, weight(j), &columns[j]);
+                    }
+                    add_scaled_argmin(row, weight(last), &columns[last])
                 }
-            }
-            images.push(match last {
-                Some(l) => add_scaled_argmin(row, weight(l) as f32, &columns[l]),
                 None => argmin_sum(row, zeros),
             });
         }
@@ -353,14 +354,14 @@ impl Least {
     }
 
     /// The first index of the least value over the lanes' chunks and then `tail` (the values
-    /// from index `whole` on); 0 where no value is below infinity.
+    /// from index `whole` on); 0 where no value is below infinity (no index is below 0).
     #[inline(always)]
     fn first(&self, whole: usize, tail: impl Iterator<Item = f32>) -> u32 {
         let mut best = (f32::INFINITY, 0usize);
         for l in 0..ARGMIN_LANES {
             let index = self.chunks[l] as usize * ARGMIN_LANES + l;
             let v = self.values[l];
-            if v < best.0 || (v == best.0 && v < f32::INFINITY && index < best.1) {
+            if v < best.0 || (v == best.0 && index < best.1) {
                 best = (v, index);
             }
         }
