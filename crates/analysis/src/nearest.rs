@@ -311,8 +311,12 @@ fn add_scaled_argmin(row: &mut [f32], a: f32, column: &[f32]) -> u32 {
         .zip(column.chunks_exact(ARGMIN_LANES))
         .enumerate()
     {
-        let sums: [f32; ARGMIN_LANES] = std::array::from_fn(|l| r[l] + a * c[l]);
-        r.copy_from_slice(&sums);
+        // A plain loop, not `array::from_fn`: that stayed a call, compiled without AVX2.
+        let mut sums = [0.0f32; ARGMIN_LANES];
+        for l in 0..ARGMIN_LANES {
+            sums[l] = r[l] + a * c[l];
+            r[l] = sums[l];
+        }
         least.update(chunk as u32, sums);
     }
     for (r, &c) in tail.iter_mut().zip(&column[whole..]) {
