@@ -145,7 +145,7 @@ fn pattern_block(
         // SAFETY: the CPU supports AVX2 (checked just above).
         return unsafe { pattern_block_avx2(chunk, k, columns, norms, zeros, patterns) };
     }
-    pattern_block_generic(chunk, k, columns, norms, zeros, patterns)
+    pattern_block_generic::<false>(chunk, k, columns, norms, zeros, patterns)
 }
 
 /// [`pattern_block_generic`] compiled for AVX2.
@@ -159,12 +159,13 @@ fn pattern_block_avx2(
     zeros: &[f32],
     patterns: &[&[f64]],
 ) -> Vec<u32> {
-    pattern_block_generic(chunk, k, columns, norms, zeros, patterns)
+    pattern_block_generic::<true>(chunk, k, columns, norms, zeros, patterns)
 }
 
-/// [`pattern_block`] for any CPU (inlined into each compiled variant).
+/// [`pattern_block`] for any CPU (inlined into each compiled variant); `AVX2` only where the
+/// CPU has it (the fused update then runs [`add_scaled_least_avx2`]).
 #[inline(always)]
-fn pattern_block_generic(
+fn pattern_block_generic<const AVX2: bool>(
     chunk: &[f64],
     k: usize,
     columns: &[Vec<f32>],
@@ -197,7 +198,7 @@ fn pattern_block_generic(
                     for &j in rest {
                         add_scaled(row, weight(j), &columns[j]);
                     }
-                    add_scaled_argmin(row, weight(last), &columns[last])
+                    add_scaled_argmin::<AVX2>(row, weight(last), &columns[last])
                 }
                 None => argmin_sum(row, zeros),
             });
@@ -297,32 +298,85 @@ fn argmin_sum(a: &[f32], b: &[f32]) -> u32 {
 const BLOCK_SUMS: usize = 64;
 
 /// row += a · column, then [`argmin_sum`] of the result (with zeros): the same values and the
-/// same index (−0 and +0 compare equal), in one pass over the row.
+/// same index (−0 and +0 compare equal), in one pass over the row. `AVX2` only where the CPU
+/// has it: the whole chunks then go through [`add_scaled_least_avx2`] (the compiler left the
+/// plain loop's sums scalar inside the pattern kernel).
 #[inline(always)]
-fn add_scaled_argmin(row: &mut [f32], a: f32, column: &[f32]) -> u32 {
+fn add_scaled_argmin<const AVX2: bool>(row: &mut [f32], a: f32, column: &[f32]) -> u32 {
     let n = row.len().min(column.len());
     let (row, column) = (&mut row[..n], &column[..n]);
     assert!(n / ARGMIN_LANES < 1 << 24, "chunk numbers exact in f32");
     let mut least = Least::default();
     let whole = n / ARGMIN_LANES * ARGMIN_LANES;
     let (body, tail) = row.split_at_mut(whole);
-    for (chunk, (r, c)) in body
-        .chunks_exact_mut(ARGMIN_LANES)
-        .zip(column.chunks_exact(ARGMIN_LANES))
-        .enumerate()
-    {
-        // A plain loop, not `array::from_fn`: that stayed a call, compiled without AVX2.
-        let mut sums = [0.0f32; ARGMIN_LANES];
-        for l in 0..ARGMIN_LANES {
-            sums[l] = r[l] + a * c[l];
-            r[l] = sums[l];
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: AVX2 is set only by `pattern_block_avx2`, which runs where the CPU has it.
+        unsafe { add_scaled_least_avx2(body, a, &column[..whole], &mut least) };
+    }
+    if !(AVX2 && cfg!(target_arch = "x86_64")) {
+        for (chunk, (r, c)) in body
+            .chunks_exact_mut(ARGMIN_LANES)
+            .zip(column.chunks_exact(ARGMIN_LANES))
+            .enumerate()
+        {
+            let mut sums = [0.0f32; ARGMIN_LANES];
+            for l in 0..ARGMIN_LANES {
+                sums[l] = r[l] + a * c[l];
+                r[l] = sums[l];
+            }
+            least.update(chunk as u32, sums);
         }
-        least.update(chunk as u32, sums);
     }
     for (r, &c) in tail.iter_mut().zip(&column[whole..]) {
         *r += a * c;
     }
     least.first(whole, tail.iter().copied())
+}
+
+/// [`add_scaled_argmin`]'s whole chunks (`body`, a multiple of [`ARGMIN_LANES`] long, as long
+/// as `column`) in AVX2 intrinsics, `least` updated as [`Least::update`] does: the same
+/// product and sum (no fused multiply-add) and the same ordered comparison, two vectors of 8
+/// lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn add_scaled_least_avx2(body: &mut [f32], a: f32, column: &[f32], least: &mut Least) {
+    use std::arch::x86_64::{
+        _CMP_LT_OQ, _mm256_add_ps, _mm256_blendv_ps, _mm256_cmp_ps, _mm256_loadu_ps, _mm256_mul_ps,
+        _mm256_set1_ps, _mm256_storeu_ps,
+    };
+    const _: () = assert!(ARGMIN_LANES == 16, "two vectors of 8 lanes");
+    assert!(
+        body.len() % ARGMIN_LANES == 0 && column.len() == body.len(),
+        "whole chunks, one column entry per row entry"
+    );
+    let scale = _mm256_set1_ps(a);
+    // SAFETY: every load and store below is of 8 floats inside `body`, `column` or `least`'s
+    // arrays (16 floats each): chunk i covers [16 i, 16 i + 16) of `body` and `column`, whose
+    // lengths are whole multiples of 16 (asserted above).
+    unsafe {
+        let (values, chunks) = (least.values.as_mut_ptr(), least.chunks.as_mut_ptr());
+        let mut v = [_mm256_loadu_ps(values), _mm256_loadu_ps(values.add(8))];
+        let mut c = [_mm256_loadu_ps(chunks), _mm256_loadu_ps(chunks.add(8))];
+        for i in 0..body.len() / ARGMIN_LANES {
+            let (r, col) = (body.as_mut_ptr().add(i * 16), column.as_ptr().add(i * 16));
+            let at = _mm256_set1_ps(i as f32);
+            for h in 0..2 {
+                let sum = _mm256_add_ps(
+                    _mm256_loadu_ps(r.add(8 * h)),
+                    _mm256_mul_ps(scale, _mm256_loadu_ps(col.add(8 * h))),
+                );
+                _mm256_storeu_ps(r.add(8 * h), sum);
+                let below = _mm256_cmp_ps::<_CMP_LT_OQ>(sum, v[h]);
+                v[h] = _mm256_blendv_ps(v[h], sum, below);
+                c[h] = _mm256_blendv_ps(c[h], at, below);
+            }
+        }
+        _mm256_storeu_ps(values, v[0]);
+        _mm256_storeu_ps(values.add(8), v[1]);
+        _mm256_storeu_ps(chunks, c[0]);
+        _mm256_storeu_ps(chunks.add(8), c[1]);
+    }
 }
 
 /// Lanes of [`add_scaled_argmin`]: two 256-bit vectors (two independent chains).
@@ -481,6 +535,14 @@ mod tests {
         assert_eq!(argmin_sum(&[], &[]), 0);
     }
 
+    /// Whether this CPU has AVX2 (never on other architectures).
+    fn avx2_here() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        return std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        false
+    }
+
     #[test]
     fn the_fused_update_finds_what_the_update_then_the_search_finds() {
         // Rows with repeated minima (in several lanes and chunks, and in the tail), lengths off
@@ -493,13 +555,18 @@ mod tests {
                     let mut want = row.clone();
                     add_scaled(&mut want, a, &column);
                     let index = argmin_sum(&want, &vec![0.0; n]);
-                    let mut got = row.clone();
-                    assert_eq!(
-                        add_scaled_argmin(&mut got, a, &column),
-                        index,
-                        "n {n} a {a}"
-                    );
-                    assert_eq!(got, want, "n {n}, step {step}, a {a}");
+                    // Both variants: the plain loop, and the AVX2 one where the CPU has it.
+                    let avx2 = cfg!(target_arch = "x86_64") && avx2_here();
+                    for intrinsics in [false, true].into_iter().filter(|&v| !v || avx2) {
+                        let mut got = row.clone();
+                        let found = if intrinsics {
+                            add_scaled_argmin::<true>(&mut got, a, &column)
+                        } else {
+                            add_scaled_argmin::<false>(&mut got, a, &column)
+                        };
+                        assert_eq!(found, index, "n {n} a {a} intrinsics {intrinsics}");
+                        assert_eq!(got, want, "n {n}, step {step}, a {a}");
+                    }
                 }
             }
         }
