@@ -347,7 +347,7 @@ fn add_scaled_least_avx2(body: &mut [f32], a: f32, column: &[f32], least: &mut L
     };
     const _: () = assert!(ARGMIN_LANES == 16, "two vectors of 8 lanes");
     assert!(
-        body.len() % ARGMIN_LANES == 0 && column.len() == body.len(),
+        body.len().is_multiple_of(ARGMIN_LANES) && column.len() == body.len(),
         "whole chunks, one column entry per row entry"
     );
     let scale = _mm256_set1_ps(a);
