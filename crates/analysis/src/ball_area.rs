@@ -61,6 +61,16 @@ pub struct BallAreas {
     pub values: Vec<f32>,
 }
 
+/// The first of the ascending `radii` above `x` (None: none is, or `x` is NaN), as
+/// `radii.iter().position(|&r| x < r)` finds it: most entries of a distance row lie beyond the
+/// largest radius and take one comparison, the others a count without branches.
+#[inline(always)]
+pub(crate) fn first_radius_above<T: PartialOrd + Copy>(x: T, radii: &[T]) -> Option<usize> {
+    let (&largest, smaller) = radii.split_last()?;
+    // x < largest: x is no NaN, so the first radius above it is the count of those at most x.
+    (x < largest).then(|| smaller.iter().filter(|&&r| r <= x).count())
+}
+
 impl BallAreas {
     /// The ball areas of every vertex from the distance matrix `d` (n × n, row-major) and the
     /// vertex areas (which sum to the surface's area).
@@ -79,7 +89,7 @@ impl BallAreas {
                 // The area within each radius: bin every vertex by the first radius it is within.
                 let mut bins = vec![0.0f64; r];
                 for (&x, &a) in row.iter().zip(vertex_areas) {
-                    if let Some(b) = radii.iter().position(|&rad| x < rad) {
+                    if let Some(b) = first_radius_above(x, &radii) {
                         bins[b] += a;
                     }
                 }
@@ -136,5 +146,40 @@ impl BallAreas {
             count += a.len();
         }
         sum / count.max(1) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{BALL_RADII, first_radius_above};
+    use crate::bulge::BULGE_RADII;
+
+    #[test]
+    fn the_first_radius_above_is_what_a_linear_search_finds() {
+        // Both modules' radii are ascending, which the count relies on.
+        assert!(BALL_RADII.is_sorted() && BULGE_RADII.is_sorted());
+        let radii = [0.5f32, 1.0, 1.0, 2.0, 3.5];
+        let probes = [
+            -1.0,
+            0.0,
+            0.25,
+            0.5,
+            0.75,
+            1.0,
+            1.5,
+            2.0,
+            3.0,
+            3.5,
+            4.0,
+            f32::INFINITY,
+            f32::NAN,
+        ];
+        for x in probes {
+            let want = radii.iter().position(|&r| x < r);
+            assert_eq!(first_radius_above(x, &radii), want, "x {x}");
+        }
+        assert_eq!(first_radius_above(1.0f64, &[]), None);
+        // NaN radii (a NaN scale): never above anything, as in the linear search.
+        assert_eq!(first_radius_above(1.0f32, &[f32::NAN; 3]), None);
     }
 }

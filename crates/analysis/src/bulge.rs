@@ -17,6 +17,7 @@ use rayon::prelude::*;
 use isoscope_mesh::TriMesh;
 use isoscope_mesh::trimesh::{dot, sub};
 
+use crate::ball_area::first_radius_above;
 use crate::orientation::outward_normals;
 
 /// The bulges' radii, as fractions of √area.
@@ -48,7 +49,7 @@ impl Bulges {
                 // vertex binned by the first radius it is within, then summed outwards.
                 let mut bins = vec![(0.0f64, [0.0f64; 3]); r];
                 for (q, (&x, &a)) in row.iter().zip(vertex_areas).enumerate() {
-                    if let Some(b) = radii.iter().position(|&rad| (x as f64) < rad) {
+                    if let Some(b) = first_radius_above(x as f64, &radii) {
                         let at = mesh.positions[q];
                         bins[b].0 += a;
                         (0..3).for_each(|k| bins[b].1[k] += a * at[k]);

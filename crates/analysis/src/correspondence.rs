@@ -104,7 +104,7 @@ use crate::refine::{
 };
 use crate::stages::Stages;
 use crate::symmetry::{
-    Known, SymmetryMap, mirror_and_turn_checked, still_share, symmetry_checked, turn_checked,
+    Known, SymmetryMap, mirror_and_turn_checked, still_share, symmetry_knowing, turn_checked,
 };
 use crate::turn;
 use crate::zoomout::zoomout;
@@ -519,19 +519,30 @@ fn correspond_checked(
                 let reverses = mesh.is_some_and(|m| Orientation::new(m, m).reverses(&s.map));
                 mirror::plausible(s.distortion, &s.map, reverses)
             };
-            let symmetry_of = |d: &[f32], s: &Spectrum, mesh, cell| {
+            // Each shape's ball areas as computed above (and Y's nearest-vertex lists): the
+            // same maps as computed afresh.
+            let symmetry_of = |d: &[f32], s: &Spectrum, mesh, cell, known| {
                 in_cell(cell, || {
-                    symmetry_checked(d, s, mesh, SearchOptions::for_mirror(), &Unattended)
+                    let options = SearchOptions::for_mirror();
+                    symmetry_knowing(d, s, mesh, options, known, &Unattended)
                 })
             };
+            let known_y = Known {
+                balls: Some(&balls.1),
+                around: Some(local.around()),
+            };
             let sym_y = stages.step(control, "symmetry of Y", || {
-                symmetry_of(dy, y, surface_y, Some(cell_y))
+                symmetry_of(dy, y, surface_y, Some(cell_y), known_y)
             })?;
             let y_ok = plausible(&sym_y, surface_y);
             // X's symmetry, where it may be needed: Y's is implausible or not clearly right.
             let sym_x = if !y_ok || sym_y.distortion > mirror::RIGHT_SYMMETRY_DISTORTION {
                 Some(stages.step(control, "symmetry of X", || {
-                    symmetry_of(dx, x, surface_x, cell_x)
+                    let known_x = Known {
+                        balls: Some(&balls.0),
+                        around: None,
+                    };
+                    symmetry_of(dx, x, surface_x, cell_x, known_x)
                 })?)
             } else {
                 None

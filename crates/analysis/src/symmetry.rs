@@ -217,7 +217,20 @@ pub(crate) fn symmetry_checked(
     options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
-    self_map_checked(d, spectrum, surface, options, Preference::Reverse, control)
+    symmetry_knowing(d, spectrum, surface, options, Known::default(), control)
+}
+
+/// [`symmetry_checked`] with what the caller has computed for the shape already (the same map).
+pub(crate) fn symmetry_knowing(
+    d: &[f32],
+    spectrum: &Spectrum,
+    surface: Option<&TriMesh>,
+    options: SearchOptions,
+    known: Known<'_>,
+    control: &dyn Control,
+) -> Result<SymmetryMap, Cancelled> {
+    let preference = Preference::Reverse;
+    self_map_checked(d, spectrum, surface, options, preference, known, control)
 }
 
 /// The shape's best self-map other than the identity that *keeps* its orientation — a rotation,
@@ -231,7 +244,16 @@ pub(crate) fn turn_checked(
     options: SearchOptions,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
-    self_map_checked(d, spectrum, surface, options, Preference::Keep, control)
+    let known = Known::default();
+    self_map_checked(
+        d,
+        spectrum,
+        surface,
+        options,
+        Preference::Keep,
+        known,
+        control,
+    )
 }
 
 /// The symmetry search for one preference, applied where [`SearchOptions::orientation`] is on.
@@ -241,10 +263,10 @@ fn self_map_checked(
     surface: Option<&TriMesh>,
     options: SearchOptions,
     preference: Preference,
+    known: Known<'_>,
     control: &dyn Control,
 ) -> Result<SymmetryMap, Cancelled> {
     let preference = options.orientation.then_some(preference);
-    let known = Known::default();
     let mut maps = self_maps_checked(d, spectrum, surface, options, &[preference], known, control)?;
     Ok(maps.pop().expect("one preference"))
 }
