@@ -250,29 +250,42 @@ impl<'a> LocalRefiner<'a> {
         let count = count.min(c);
         let k = self.options.nearest.min(self.anchors.len());
         let to_images = self.distances_to_images(map);
-        let candidates: Vec<u32> = (0..self.nx)
-            .into_par_iter()
-            .flat_map_iter(|p| {
-                let centre = map[p] as usize;
-                self.around[centre * c..centre * c + count].iter().copied()
-            })
-            .collect();
-        let costs: Vec<f32> = (0..self.nx)
-            .into_par_iter()
-            .flat_map_iter(|p| {
+        let mut candidates = vec![0u32; self.nx * count];
+        candidates
+            .par_chunks_mut(count.max(1))
+            .zip(map)
+            .for_each(|(row, &centre)| {
+                let centre = centre as usize;
+                row.copy_from_slice(&self.around[centre * c..centre * c + count]);
+            });
+        // The vertices in the order of their images on Y (neighbours in it read the same
+        // entries of `to_images`), each cost summed from −0 (as `sum` does) over the vertex's
+        // anchors in order; then each row put in its vertex's place.
+        let mut order: Vec<u32> = (0..self.nx as u32).collect();
+        order.sort_unstable_by_key(|&p| (self.rank[map[p as usize] as usize], p));
+        let mut sorted = vec![0.0f32; self.nx * count];
+        sorted
+            .par_chunks_mut(count.max(1))
+            .zip(&order)
+            .for_each(|(row, &p)| {
+                let p = p as usize;
                 let near = &self.near[p * k..(p + 1) * k];
                 let own = &self.own_near[p * k..(p + 1) * k];
                 let centre = map[p] as usize;
                 let ranked = &self.around_ranked[centre * c..centre * c + count];
-                let to_images = &to_images;
-                ranked.iter().map(move |&r| {
-                    near.iter()
-                        .zip(own)
-                        .map(|(&i, &o)| (o - to_images[i as usize * ny + r as usize]).abs())
-                        .sum::<f32>()
-                })
-            })
-            .collect();
+                for (cost, &r) in row.iter_mut().zip(ranked) {
+                    let mut sum = -0.0f32;
+                    for (&i, &o) in near.iter().zip(own) {
+                        sum += (o - to_images[i as usize * ny + r as usize]).abs();
+                    }
+                    *cost = sum;
+                }
+            });
+        let mut costs = vec![0.0f32; self.nx * count];
+        for (row, &p) in sorted.chunks_exact(count.max(1)).zip(&order) {
+            let p = p as usize;
+            costs[p * count..(p + 1) * count].copy_from_slice(row);
+        }
         (candidates, costs)
     }
 
