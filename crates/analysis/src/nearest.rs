@@ -54,27 +54,37 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
         .map(|q| targets.point(q).iter().map(|v| v * v).sum::<f64>() as f32)
         .collect();
     const BLOCK: usize = 64;
+    // Each worker's products kept for its next block (overwritten, never read first).
     queries
         .coords
         .par_chunks(BLOCK * k)
-        .flat_map_iter(|chunk| {
-            let b = chunk.len() / k;
-            let qt = faer::Mat::<f32>::from_fn(k, b, |j, i| chunk[i * k + j] as f32);
-            let mut s = faer::Mat::<f32>::zeros(nt, b);
-            faer::linalg::matmul::matmul(
-                &mut s,
-                faer::Accum::Replace,
-                &t,
-                &qt,
-                -2.0,
-                faer::Par::Seq,
-            );
-            let norms = &norms;
-            (0..b).map(move |i| {
-                let column = s.col(i).try_as_col_major().expect("contiguous column");
-                argmin_sum_native(norms, column.as_slice())
-            })
-        })
+        .map_init(
+            || faer::Mat::<f32>::zeros(nt, BLOCK),
+            |products, chunk| {
+                let b = chunk.len() / k;
+                let qt = faer::Mat::<f32>::from_fn(k, b, |j, i| chunk[i * k + j] as f32);
+                let mut s = products.as_mut().subcols_mut(0, b);
+                faer::linalg::matmul::matmul(
+                    &mut s,
+                    faer::Accum::Replace,
+                    &t,
+                    &qt,
+                    -2.0,
+                    faer::Par::Seq,
+                );
+                (0..b)
+                    .map(|i| {
+                        let column = s
+                            .as_ref()
+                            .col(i)
+                            .try_as_col_major()
+                            .expect("contiguous column");
+                        argmin_sum_native(&norms, column.as_slice())
+                    })
+                    .collect::<Vec<u32>>()
+            },
+        )
+        .flatten_iter()
         .collect()
 }
 
