@@ -95,14 +95,17 @@ pub(crate) fn correspond_direct(
     }
     crate::budget::check_analysis("the correspondence", &[x, y])?;
     // Each shape's distances, spectrum and (for ZoomOut) Laplace–Beltrami basis, the two shapes
-    // side by side; Y's progress goes unreported beside X's.
+    // side by side; Y's progress goes unreported beside X's. The basis needs no distances: it
+    // is computed first, beside them, so that its sequential parts overlap their parallel work.
     let prepare = |s: &Shape, control: &dyn Control| -> Result<Arc<Spectrum>> {
-        let spectrum = s.spectrum(k, control)?;
-        if options.zoomout.enabled() {
-            control.check()?;
-            s.prefetch_laplace_basis(options.zoomout.basis_size(s.vertex_count()));
-        }
-        Ok(spectrum)
+        let basis = || {
+            if options.zoomout.enabled() && control.check().is_ok() {
+                s.prefetch_laplace_basis(options.zoomout.basis_size(s.vertex_count()));
+            }
+        };
+        let ((), spectrum) = rayon::join(basis, || s.spectrum(k, control));
+        control.check()?;
+        spectrum
     };
     let (sx, sy) = rayon::join(|| prepare(x, control), || prepare(y, &CancelOnly(control)));
     let (sx, sy) = (sx?, sy?);

@@ -132,17 +132,29 @@ fn finish(
     [loaded, read]: [f64; 2],
     quiet: bool,
 ) -> Result<Analysed> {
-    let t = Instant::now();
-    ensure_distances(&shape, None, quiet)?;
-    let measured = read + t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let spectrum = shape
-        .spectrum(k, &isoscope::Unattended)
-        .with_context(|| format!("eigensolver on {}", arg.display()))?;
-    let eigen = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    shape.prefetch_laplace_basis(laplace);
-    let seconds = [loaded, measured, eigen, t.elapsed().as_secs_f64()];
+    // The Laplace–Beltrami basis needs no distances: it is computed first, on this thread,
+    // while the distances' parallel work fills the other cores, so that its sequential parts
+    // (the factorisation, the triangular solves, the orthogonalisations) leave no core idle at
+    // the end (the stages' times overlap).
+    let (basis, prepared) = rayon::join(
+        || {
+            let t = Instant::now();
+            shape.prefetch_laplace_basis(laplace);
+            t.elapsed().as_secs_f64()
+        },
+        || -> Result<_> {
+            let t = Instant::now();
+            ensure_distances(&shape, None, quiet)?;
+            let measured = read + t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let spectrum = shape
+                .spectrum(k, &isoscope::Unattended)
+                .with_context(|| format!("eigensolver on {}", arg.display()))?;
+            Ok((measured, spectrum, t.elapsed().as_secs_f64()))
+        },
+    );
+    let (measured, spectrum, eigen) = prepared?;
+    let seconds = [loaded, measured, eigen, basis];
     tracing::debug!(shape = %arg.display(), ?seconds, "load, distances, spectrum");
     Ok(Analysed {
         shape,
