@@ -349,14 +349,17 @@ impl<'a> LocalRefiner<'a> {
             }
             // The anchors whose images moved: their rows of Y's distances, and the vertices
             // they are near to (or that moved themselves), are due again.
+            // (In parallel: in the first rounds most anchors move, and these rows are the
+            // round's largest sequential part.)
             let anchor_moved: Vec<bool> = self.anchors.iter().map(|&a| moved[a]).collect();
-            for (i, _) in anchor_moved.iter().enumerate().filter(|(_, m)| **m) {
-                self.fill(
-                    &mut to_images[i * ny..(i + 1) * ny],
-                    map[self.anchors[i]] as usize,
-                );
-            }
+            to_images
+                .par_chunks_mut(ny)
+                .zip(&self.anchors)
+                .zip(&anchor_moved)
+                .filter(|(_, moved)| **moved)
+                .for_each(|((row, &a), _)| self.fill(row, map[a] as usize));
             due = (0..nx)
+                .into_par_iter()
                 .map(|p| {
                     moved[p]
                         || near[p * k..(p + 1) * k]
