@@ -148,17 +148,21 @@ def test_a_killed_task_loses_only_itself_and_a_rerun_redoes_it(local_ray, data, 
                 break
             time.sleep(0.005)
 
+    # The good pairs only: the broken mesh's pair task is ready as soon as crit0's shape is,
+    # so the killer could otherwise catch that one (which fails anyway) and lose nothing.
+    good = tmp_path / "good.txt"
+    good.write_text("".join(f"{a}\t{b}\n" for a, b in PAIRS))
     killer = threading.Thread(target=kill_one_pair_task)
     killer.start()
-    first = cluster.benchmark(data / "pairs.txt", output=out, gt="identity", max_retries=0)
+    first = cluster.benchmark(good, data=data, output=out, gt="identity", max_retries=0)
     killer.join()
     assert killed, "no pair task was seen running"
-    lost = [f["what"] for f in first["failed"] if "broken" not in f["what"]]
+    lost = [f["what"] for f in first["failed"]]
     assert len(lost) == 1, first["failed"]
     assert first["computed_now"] == len(PAIRS) - 1
     assert len(rows(out / "pairs.csv")) == len(PAIRS) - 1
     # The rerun computes only the lost pair; every row is the CLI's.
-    second = cluster.benchmark(data / "pairs.txt", output=out, gt="identity")
+    second = cluster.benchmark(good, data=data, output=out, gt="identity")
     assert second["computed_now"] == 1 and second["reused"] == len(PAIRS) - 1, second
     assert rows(out / "pairs.csv") == cli_rows
 
