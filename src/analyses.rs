@@ -103,9 +103,7 @@ pub(crate) fn correspond_direct(
                 s.prefetch_laplace_basis(options.zoomout.basis_size(s.vertex_count()));
             }
         };
-        let ((), spectrum) = rayon::join(basis, || s.spectrum(k, control));
-        control.check()?;
-        spectrum
+        rayon::join(basis, || s.spectrum(k, control)).1
     };
     let (sx, sy) = rayon::join(|| prepare(x, control), || prepare(y, &CancelOnly(control)));
     let (sx, sy) = (sx?, sy?);

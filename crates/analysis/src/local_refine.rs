@@ -261,8 +261,7 @@ impl<'a> LocalRefiner<'a> {
         // The vertices in the order of their images on Y (neighbours in it read the same
         // entries of `to_images`), each cost summed from −0 (as `sum` does) over the vertex's
         // anchors in order; then each row put in its vertex's place.
-        let mut order: Vec<u32> = (0..self.nx as u32).collect();
-        order.sort_unstable_by_key(|&p| (self.rank[map[p as usize] as usize], p));
+        let order = self.in_image_order((0..self.nx as u32).collect(), |p| map[p] as usize);
         let mut sorted = vec![0.0f32; self.nx * count];
         sorted
             .par_chunks_mut(count.max(1))
@@ -289,6 +288,13 @@ impl<'a> LocalRefiner<'a> {
         (candidates, costs)
     }
 
+    /// `vertices` of X sorted by the place of their `image` on Y in [`locality_order`] (ties by
+    /// vertex): neighbours in this order read the same entries of the anchors' distance table.
+    fn in_image_order(&self, mut vertices: Vec<u32>, image: impl Fn(usize) -> usize) -> Vec<u32> {
+        vertices.sort_unstable_by_key(|&p| (self.rank[image(p as usize)], p));
+        vertices
+    }
+
     /// How many anchors score each vertex's candidates (the terms of a cost).
     pub(crate) fn terms(&self) -> usize {
         self.options.nearest.min(self.anchors.len())
@@ -305,7 +311,7 @@ impl<'a> LocalRefiner<'a> {
         let k = self.options.nearest.min(m);
         let c = self.options.candidates.min(ny);
         let (near, own_near, around) = (&self.near, &self.own_near, &self.around);
-        let (rank, around_ranked) = (&self.rank, &self.around_ranked);
+        let around_ranked = &self.around_ranked;
         let start = map.clone();
         // Y's distances to the anchors' images, anchors × ny (each anchor's row in the locality
         // order of Y, so that a neighbourhood's entries lie close together), scaled to X's.
@@ -318,8 +324,8 @@ impl<'a> LocalRefiner<'a> {
             let centre = |p: usize| if tethered { start[p] } else { map[p] } as usize;
             // The vertices due, in the order of their centres on Y: neighbours in this order
             // read the same entries of `to_images`.
-            let mut order: Vec<u32> = (0..nx as u32).filter(|&p| due[p as usize]).collect();
-            order.sort_unstable_by_key(|&p| (rank[centre(p as usize)], p));
+            let due_now = (0..nx as u32).filter(|&p| due[p as usize]).collect();
+            let order = self.in_image_order(due_now, centre);
             let best: Vec<u32> = order
                 .par_iter()
                 .map_init(

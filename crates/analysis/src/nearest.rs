@@ -321,7 +321,8 @@ fn add_scaled_argmin<const AVX2: bool>(row: &mut [f32], a: f32, column: &[f32]) 
     let (body, tail) = row.split_at_mut(whole);
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
-        // SAFETY: AVX2 is set only by `pattern_block_avx2`, which runs where the CPU has it.
+        // SAFETY: AVX2 is set only where the CPU has it (`pattern_block_avx2`, and the tests
+        // after checking).
         unsafe { add_scaled_least_avx2(body, a, &column[..whole], &mut least) };
     }
     if !(AVX2 && cfg!(target_arch = "x86_64")) {
@@ -566,7 +567,7 @@ mod tests {
                     add_scaled(&mut want, a, &column);
                     let index = argmin_sum(&want, &vec![0.0; n]);
                     // Both variants: the plain loop, and the AVX2 one where the CPU has it.
-                    let avx2 = cfg!(target_arch = "x86_64") && avx2_here();
+                    let avx2 = avx2_here();
                     for intrinsics in [false, true].into_iter().filter(|&v| !v || avx2) {
                         let mut got = row.clone();
                         let found = if intrinsics {
