@@ -25,6 +25,7 @@ mod lift;
 mod local_refine;
 mod mirror;
 pub mod nearest;
+mod nearest_kernel;
 pub mod neighbourhood;
 mod options;
 mod orientation;

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use crate::embedding::Embedding;
 use crate::kd_tree::{KdTree, SQUARED_EUCLIDEAN, squared_euclidean};
+use crate::nearest_kernel;
 
 /// For every point of `queries`, the index of its nearest point in `targets` (same dimension).
 pub fn nearest(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
@@ -48,11 +49,52 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
     if k == 0 || nt == 0 {
         return vec![0; queries.n];
     }
+    if nearest_kernel::available() {
+        return nearest_fused(queries, targets);
+    }
+    nearest_by_products(queries, targets)
+}
+
+/// [`nearest_dense`] through the fused kernel ([`nearest_kernel`]): the same products, summed
+/// in the same order, in registers (the scores are never written out); the same images.
+fn nearest_fused(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
+    use nearest_kernel::QUERIES;
+    let (k, nt) = (targets.k, targets.n);
+    let coords: Vec<f32> = targets.coords.iter().map(|&v| v as f32).collect();
+    let norms = target_norms(targets);
+    let mut found = vec![0u32; queries.n];
+    found
+        .par_chunks_mut(QUERIES)
+        .zip(queries.coords.par_chunks(QUERIES * k))
+        .for_each(|(images, chunk)| {
+            // The block coordinate-major, padded with zero queries (their images dropped).
+            let mut block = vec![0.0f32; k * QUERIES];
+            for (i, q) in chunk.chunks_exact(k).enumerate() {
+                for (j, &v) in q.iter().enumerate() {
+                    block[j * QUERIES + i] = v as f32;
+                }
+            }
+            let nearest = nearest_kernel::nearest_block(&coords, &norms, k, &block);
+            images.copy_from_slice(&nearest[..images.len()]);
+        });
+    debug_assert!(nt > 0);
+    found
+}
+
+/// Each target's squared norm, summed in f64 and rounded once to f32.
+fn target_norms(targets: &Embedding) -> Vec<f32> {
+    (0..targets.n)
+        .map(|q| targets.point(q).iter().map(|v| v * v).sum::<f64>() as f32)
+        .collect()
+}
+
+/// [`nearest_dense`] through matrix products (blocks of queries' scores against every target
+/// formed, then searched): where the CPU lacks the fused kernel's instructions.
+fn nearest_by_products(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
+    let (k, nt) = (targets.k, targets.n);
     // f32 products: twice the speed of f64, and ample for ranking neighbours.
     let t = faer::Mat::<f32>::from_fn(nt, k, |q, j| targets.coords[q * k + j] as f32);
-    let norms: Vec<f32> = (0..nt)
-        .map(|q| targets.point(q).iter().map(|v| v * v).sum::<f64>() as f32)
-        .collect();
+    let norms = target_norms(targets);
     const BLOCK: usize = 64;
     // Each worker's products kept for its next block (overwritten, never read first).
     queries
@@ -579,6 +621,32 @@ mod tests {
                         assert_eq!(got, want, "n {n}, step {step}, a {a}");
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_fused_kernel_finds_what_the_products_then_the_search_find() {
+        if !nearest_kernel::available() {
+            eprintln!("no AVX2 and FMA here: the fused kernel is not used");
+            return;
+        }
+        // Dimensions and counts off the kernel's blocks (16 queries, 4 targets), points of
+        // several scales, and targets repeated (exact ties: the first index wins).
+        for k in [1, 2, 3, 5, 8, 12, 17, 24, 33] {
+            for (nt, nq) in [(1, 1), (3, 15), (4, 16), (61, 17), (700, 300)] {
+                let mut targets = cloud(nt, k, 0.0);
+                for (i, v) in targets.coords.iter_mut().enumerate() {
+                    *v *= 1.0 + (i % 7) as f64 * 10.0;
+                }
+                if nt > 10 {
+                    let first: Vec<f64> = targets.point(2).to_vec();
+                    targets.coords[9 * k..10 * k].copy_from_slice(&first);
+                }
+                let queries = cloud(nq, k, 0.4);
+                let fused = nearest_fused(&queries, &targets);
+                let products = nearest_by_products(&queries, &targets);
+                assert_eq!(fused, products, "k {k}, {nt} targets, {nq} queries");
             }
         }
     }
