@@ -129,26 +129,33 @@ pub(crate) fn balance(
             .collect();
         let mut u = vec![0.0f32; nx];
         for _ in 0..options.iterations {
-            u.par_iter_mut()
-                .zip(kernel.par_chunks_exact(width))
-                .zip(candidates.par_chunks_exact(width))
-                .zip(&a)
-                .for_each(|(((u, k), q), &a)| {
-                    let s: f32 = k.iter().zip(q).map(|(&k, &q)| k * v[q as usize]).sum();
-                    *u = a / s.max(f32::MIN_POSITIVE);
+            // Four rows (columns) side by side: each sum is one chain of additions, which
+            // their latency bounds, not their count.
+            u.par_chunks_mut(SIDE_BY_SIDE)
+                .zip(kernel.par_chunks(SIDE_BY_SIDE * width))
+                .zip(candidates.par_chunks(SIDE_BY_SIDE * width))
+                .zip(a.par_chunks(SIDE_BY_SIDE))
+                .for_each(|(((u, k), q), a)| {
+                    let spans: [_; SIDE_BY_SIDE] =
+                        std::array::from_fn(|i| i * width..(i + 1) * width);
+                    let sums = scaled_sums(k, q, &spans[..u.len()], &v);
+                    for ((u, &a), s) in u.iter_mut().zip(a).zip(sums) {
+                        *u = a / s.max(f32::MIN_POSITIVE);
+                    }
                 });
-            v.par_iter_mut()
+            v.par_chunks_mut(SIDE_BY_SIDE)
                 .enumerate()
-                .zip(&b)
-                .for_each(|((q, v), &b)| {
-                    let span = by_column.span(q);
-                    let column: f32 = kernel_by_column[span.clone()]
-                        .iter()
-                        .zip(&by_column.rows[span])
-                        .map(|(&k, &p)| k * u[p as usize])
-                        .sum();
-                    if column > 0.0 {
-                        *v = (b / column).min(MAX_SCALING);
+                .zip(b.par_chunks(SIDE_BY_SIDE))
+                .for_each(|((g, v), b)| {
+                    let first = g * SIDE_BY_SIDE;
+                    let spans: [_; SIDE_BY_SIDE] =
+                        std::array::from_fn(|i| by_column.span((first + i).min(ny - 1)));
+                    let columns =
+                        scaled_sums(&kernel_by_column, &by_column.rows, &spans[..v.len()], &u);
+                    for ((v, &b), column) in v.iter_mut().zip(b).zip(columns) {
+                        if column > 0.0 {
+                            *v = (b / column).min(MAX_SCALING);
+                        }
                     }
                 });
         }
@@ -172,6 +179,43 @@ pub(crate) fn balance(
         map = next;
     }
     map
+}
+
+/// Sums [`scaled_sums`] computes side by side.
+const SIDE_BY_SIDE: usize = 4;
+
+/// For each of `spans` (at most [`SIDE_BY_SIDE`]) of `weights` and `indices`, Σ weights[e] ·
+/// scale[indices[e]] over the span, summed in order from −0 as `sum` sums it (the same value);
+/// the spans' sums side by side as long as all last, then each to its end.
+#[inline]
+fn scaled_sums(
+    weights: &[f32],
+    indices: &[u32],
+    spans: &[std::ops::Range<usize>],
+    scale: &[f32],
+) -> [f32; SIDE_BY_SIDE] {
+    let mut sums = [-0.0f32; SIDE_BY_SIDE];
+    let term = |e: usize| weights[e] * scale[indices[e] as usize];
+    if let Ok(spans) = <&[std::ops::Range<usize>; SIDE_BY_SIDE]>::try_from(spans) {
+        let common = spans.iter().map(|s| s.len()).min().unwrap_or(0);
+        for j in 0..common {
+            for (sum, span) in sums.iter_mut().zip(spans) {
+                *sum += term(span.start + j);
+            }
+        }
+        for (sum, span) in sums.iter_mut().zip(spans) {
+            for e in span.start + common..span.end {
+                *sum += term(e);
+            }
+        }
+        return sums;
+    }
+    for (sum, span) in sums.iter_mut().zip(spans) {
+        for e in span.clone() {
+            *sum += term(e);
+        }
+    }
+    sums
 }
 
 /// Rows of the candidate table per block of [`Columns::new`]'s counting sort.
@@ -287,5 +331,30 @@ mod tests {
             assert_eq!(&columns.rows[span], &rows[..], "vertex {q}");
         }
         assert_eq!(columns.starts[ny] as usize, table.len());
+    }
+
+    #[test]
+    fn sums_side_by_side_are_the_sums_one_after_another() {
+        // Spans of unequal lengths (one empty), fewer spans than side by side, and terms whose
+        // sum depends on the order of the additions.
+        let weights: Vec<f32> = (0..200)
+            .map(|i| 1.0 + (i as f32 * 0.37).sin() * 1e-3)
+            .collect();
+        let indices: Vec<u32> = (0..200).map(|i| (i * 37 % 50) as u32).collect();
+        let scale: Vec<f32> = (0..50).map(|q| 10f32.powi(q % 9 - 4)).collect();
+        for spans in [
+            vec![0..40, 40..41, 41..90, 90..200],
+            vec![0..0, 3..60, 60..61, 100..200],
+            vec![5..100, 100..199],
+        ] {
+            let got = scaled_sums(&weights, &indices, &spans, &scale);
+            for (s, span) in got.iter().zip(&spans) {
+                let want: f32 = span
+                    .clone()
+                    .map(|e| weights[e] * scale[indices[e] as usize])
+                    .sum();
+                assert_eq!(s.to_bits(), want.to_bits(), "{span:?}");
+            }
+        }
     }
 }

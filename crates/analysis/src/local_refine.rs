@@ -272,12 +272,18 @@ impl<'a> LocalRefiner<'a> {
                 let own = &self.own_near[p * k..(p + 1) * k];
                 let centre = map[p] as usize;
                 let ranked = &self.around_ranked[centre * c..centre * c + count];
-                for (cost, &r) in row.iter_mut().zip(ranked) {
-                    let mut sum = -0.0f32;
+                // LANES candidates side by side (independent sums, each in order).
+                for (costs, rs) in row.chunks_mut(LANES).zip(ranked.chunks(LANES)) {
+                    let rs: [usize; LANES] =
+                        std::array::from_fn(|l| rs[l.min(rs.len() - 1)] as usize);
+                    let mut sum = [-0.0f32; LANES];
                     for (&i, &o) in near.iter().zip(own) {
-                        sum += (o - to_images[i as usize * ny + r as usize]).abs();
+                        let row = &to_images[i as usize * ny..(i as usize + 1) * ny];
+                        for l in 0..LANES {
+                            sum[l] += (o - row[rs[l]]).abs();
+                        }
                     }
-                    *cost = sum;
+                    costs.copy_from_slice(&sum[..costs.len()]);
                 }
             });
         let mut costs = vec![0.0f32; self.nx * count];
