@@ -39,8 +39,8 @@ pub fn nearest_in(targets: &Targets<'_>, queries: &Embedding) -> Vec<u32> {
         .collect()
 }
 
-/// [`nearest`] by brute force through matrix products, |t|² − 2 q·t minimised over the targets
-/// for blocks of queries in parallel: faster than the k-d tree where the queries lie far from
+/// [`nearest`] by brute force, |t|² − 2 q·t minimised over the targets for blocks of queries in
+/// parallel (the fused kernel where the CPU has AVX2 and FMA, else matrix products): faster than the k-d tree where the queries lie far from
 /// the targets' surface (a wrong sign pattern's points), where the tree prunes little. Rounding
 /// can break near-ties differently from [`nearest`].
 pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
@@ -59,7 +59,7 @@ pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
 /// in the same order, in registers (the scores are never written out); the same images.
 fn nearest_fused(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
     use nearest_kernel::QUERIES;
-    let (k, nt) = (targets.k, targets.n);
+    let k = targets.k;
     let coords: Vec<f32> = targets.coords.iter().map(|&v| v as f32).collect();
     let norms = target_norms(targets);
     let mut found = vec![0u32; queries.n];
@@ -77,7 +77,6 @@ fn nearest_fused(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
             let nearest = nearest_kernel::nearest_block(&coords, &norms, k, &block);
             images.copy_from_slice(&nearest[..images.len()]);
         });
-    debug_assert!(nt > 0);
     found
 }
 
@@ -632,7 +631,8 @@ mod tests {
             return;
         }
         // Dimensions and counts off the kernel's blocks (16 queries, 4 targets), points of
-        // several scales, and targets repeated (exact ties: the first index wins).
+        // several scales, and targets repeated within a group of four and across groups (exact
+        // ties: the first index wins).
         for k in [1, 2, 3, 5, 8, 12, 17, 24, 33] {
             for (nt, nq) in [(1, 1), (3, 15), (4, 16), (61, 17), (700, 300)] {
                 let mut targets = cloud(nt, k, 0.0);
@@ -642,11 +642,21 @@ mod tests {
                 if nt > 10 {
                     let first: Vec<f64> = targets.point(2).to_vec();
                     targets.coords[9 * k..10 * k].copy_from_slice(&first);
+                    // And one within a group of four.
+                    targets.coords[3 * k..4 * k].copy_from_slice(&first);
                 }
-                let queries = cloud(nq, k, 0.4);
+                let mut queries = cloud(nq, k, 0.4);
+                if nt > 10 && nq > 10 {
+                    // A query on the repeated target: the first of the three ties.
+                    let on: Vec<f64> = targets.point(2).to_vec();
+                    queries.coords[5 * k..6 * k].copy_from_slice(&on);
+                }
                 let fused = nearest_fused(&queries, &targets);
                 let products = nearest_by_products(&queries, &targets);
                 assert_eq!(fused, products, "k {k}, {nt} targets, {nq} queries");
+                if nt > 10 && nq > 10 {
+                    assert_eq!(fused[5], 2, "k {k}: the first of equal targets");
+                }
             }
         }
     }

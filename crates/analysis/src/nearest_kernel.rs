@@ -48,7 +48,8 @@ pub(crate) fn nearest_block(
 #[target_feature(enable = "avx2,fma")]
 fn nearest_block_avx2(targets: &[f32], norms: &[f32], k: usize, block: &[f32]) -> [u32; QUERIES] {
     use std::arch::x86_64::{
-        _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps,
+        __m256, _CMP_LT_OQ, _mm256_cmp_ps, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_movemask_ps,
+        _mm256_or_ps, _mm256_set1_ps, _mm256_setzero_ps, _mm256_storeu_ps,
     };
     let nt = norms.len();
     let (t, q) = (targets.as_ptr(), block.as_ptr());
@@ -73,8 +74,22 @@ fn nearest_block_avx2(targets: &[f32], norms: &[f32], k: usize, block: &[f32]) -
                     acc[1] = _mm256_fmadd_ps(c, qs[1], acc[1]);
                 }
             }
-            for (u, &acc) in acc.iter().enumerate() {
-                keep_least(acc, norms[first + u], first + u, &mut best, &mut at);
+            // The group's scores; only where one of them is below a lane's least (rare once the
+            // near targets are found) are they kept one after another, as below.
+            let scores: [[__m256; 2]; TARGETS] = std::array::from_fn(|u| {
+                let norm = _mm256_set1_ps(norms[first + u]);
+                acc[u].map(|a| _mm256_fmadd_ps(a, _mm256_set1_ps(-2.0), norm))
+            });
+            let mut any = _mm256_setzero_ps();
+            for score in &scores {
+                for h in 0..2 {
+                    any = _mm256_or_ps(any, _mm256_cmp_ps::<_CMP_LT_OQ>(score[h], best[h]));
+                }
+            }
+            if _mm256_movemask_ps(any) != 0 {
+                for (u, score) in scores.iter().enumerate() {
+                    keep_below(*score, first + u, &mut best, &mut at);
+                }
             }
         }
         for target in whole..nt {
@@ -84,7 +99,9 @@ fn nearest_block_avx2(targets: &[f32], norms: &[f32], k: usize, block: &[f32]) -
                 acc[0] = _mm256_fmadd_ps(c, _mm256_loadu_ps(q.add(j * QUERIES)), acc[0]);
                 acc[1] = _mm256_fmadd_ps(c, _mm256_loadu_ps(q.add(j * QUERIES + 8)), acc[1]);
             }
-            keep_least(acc, norms[target], target, &mut best, &mut at);
+            let norm = _mm256_set1_ps(norms[target]);
+            let score = acc.map(|a| _mm256_fmadd_ps(a, _mm256_set1_ps(-2.0), norm));
+            keep_below(score, target, &mut best, &mut at);
         }
     }
     let mut found = [0.0f32; QUERIES];
@@ -96,27 +113,22 @@ fn nearest_block_avx2(targets: &[f32], norms: &[f32], k: usize, block: &[f32]) -
     found.map(|i| i as u32)
 }
 
-/// One target's products with both query vectors (`acc`) scored against its `norm` (−2 ·
-/// product + norm, one rounding) and kept, with the target's index, in the lanes where below
-/// the least so far.
+/// One target's scores against both query vectors (−2 · product + norm, one rounding) kept,
+/// with the target's index, in the lanes where below the least so far.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
-fn keep_least(
-    acc: [std::arch::x86_64::__m256; 2],
-    norm: f32,
+fn keep_below(
+    score: [std::arch::x86_64::__m256; 2],
     target: usize,
     best: &mut [std::arch::x86_64::__m256; 2],
     at: &mut [std::arch::x86_64::__m256; 2],
 ) {
-    use std::arch::x86_64::{
-        _CMP_LT_OQ, _mm256_blendv_ps, _mm256_cmp_ps, _mm256_fmadd_ps, _mm256_set1_ps,
-    };
-    let (norm, index) = (_mm256_set1_ps(norm), _mm256_set1_ps(target as f32));
+    use std::arch::x86_64::{_CMP_LT_OQ, _mm256_blendv_ps, _mm256_cmp_ps, _mm256_set1_ps};
+    let index = _mm256_set1_ps(target as f32);
     for h in 0..2 {
-        let score = _mm256_fmadd_ps(acc[h], _mm256_set1_ps(-2.0), norm);
-        let below = _mm256_cmp_ps::<_CMP_LT_OQ>(score, best[h]);
-        best[h] = _mm256_blendv_ps(best[h], score, below);
+        let below = _mm256_cmp_ps::<_CMP_LT_OQ>(score[h], best[h]);
+        best[h] = _mm256_blendv_ps(best[h], score[h], below);
         at[h] = _mm256_blendv_ps(at[h], index, below);
     }
 }
