@@ -403,13 +403,24 @@ fn best_candidate(
     fallback: u32,
 ) -> u32 {
     let mut best = (f32::INFINITY, fallback);
+    // Every lookup below is of a row start plus a rank: inside the table where the largest of
+    // each is (checked once here, not at each of the lookups).
+    let last_row = rows.iter().copied().max().unwrap_or(0);
+    let last_rank = ranked.iter().copied().max().unwrap_or(0) as usize;
+    assert!(
+        ranked.is_empty() || last_row + last_rank < to_images.len(),
+        "a candidate's rank or an anchor's row beyond the table"
+    );
     for (qs, rs) in ids.chunks(LANES).zip(ranked.chunks(LANES)) {
         let rs: [usize; LANES] = std::array::from_fn(|l| rs[l.min(rs.len() - 1)] as usize);
         let mut cost = [0.0f32; LANES];
         for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
             for (&row, &o) in few.iter().zip(own) {
                 for l in 0..LANES {
-                    cost[l] += (o - to_images[row + rs[l]]).abs();
+                    // SAFETY: row ≤ last_row and rs[l] ≤ last_rank, whose sum is inside the
+                    // table (asserted above).
+                    let t = unsafe { *to_images.get_unchecked(row + rs[l]) };
+                    cost[l] += (o - t).abs();
                 }
             }
             if cost.iter().all(|&v| v >= best.0) {
