@@ -624,6 +624,31 @@ mod tests {
         }
     }
 
+    /// The fused kernel's arithmetic, one score at a time: the product summed over the
+    /// coordinates in order by f32 fused multiply-adds from 0, then the norm minus twice it in
+    /// one rounding; the first least.
+    fn nearest_one_score_at_a_time(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
+        let norms = target_norms(targets);
+        (0..queries.n)
+            .map(|p| {
+                let q: Vec<f32> = queries.point(p).iter().map(|&v| v as f32).collect();
+                let mut best = (f32::INFINITY, 0u32);
+                for (t, &norm) in norms.iter().enumerate() {
+                    let product = targets
+                        .point(t)
+                        .iter()
+                        .zip(&q)
+                        .fold(0.0f32, |a, (&c, &qj)| (c as f32).mul_add(qj, a));
+                    let score = product.mul_add(-2.0, norm);
+                    if score < best.0 {
+                        best = (score, t as u32);
+                    }
+                }
+                best.1
+            })
+            .collect()
+    }
+
     #[test]
     fn the_fused_kernel_finds_what_the_products_then_the_search_find() {
         if !nearest_kernel::available() {
@@ -652,8 +677,16 @@ mod tests {
                     queries.coords[5 * k..6 * k].copy_from_slice(&on);
                 }
                 let fused = nearest_fused(&queries, &targets);
+                let scalar = nearest_one_score_at_a_time(&queries, &targets);
+                assert_eq!(fused, scalar, "k {k}, {nt} targets, {nq} queries");
+                // The product kernels sum as the fused one does (bit for bit on this project's
+                // machines; a kernel summing otherwise may break a near-tie the other way).
                 let products = nearest_by_products(&queries, &targets);
-                assert_eq!(fused, products, "k {k}, {nt} targets, {nq} queries");
+                let same = fused.iter().zip(&products).filter(|(a, b)| a == b).count();
+                assert!(
+                    same * 100 >= 99 * nq,
+                    "k {k}: {same} of {nq} as the products find"
+                );
                 if nt > 10 && nq > 10 {
                     assert_eq!(fused[5], 2, "k {k}: the first of equal targets");
                 }
