@@ -375,31 +375,40 @@ fn correspond_checked(
     // nothing of each other: they run side by side, each parallel inside, so one's sequential
     // parts leave the other the idle core. Their stages are timed apart (they overlap).
     let searched = || -> Result<(Searched, Stages), Cancelled> {
-        let mut stages = Stages::default();
-        let finished: Searched = stages.step(control, "search", || {
-            options
-                .searches(x.k().min(y.k()))
-                .into_iter()
-                .flat_map(|(k, free)| {
-                    let finished = sign_search(
-                        pair,
-                        (dx, x, area_x),
-                        (dy, y, area_y),
-                        scored_balls,
-                        options,
-                        (k, free),
-                        (extra, &[&indecision, &beside]),
-                    );
-                    let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
-                    tracing::debug!(k0 = k, free, score = best, "correspondence search");
-                    finished
-                })
-                .collect()
-        })?;
-        // The search from Y to X, where asked: its best map inverted joins the finalists.
-        let mut finished = finished;
-        if options.reverse {
-            let reversed = stages.step(control, "reverse search", || {
+        // The search X → Y and, where asked, the search from Y to X (its best map inverted
+        // joins the finalists) side by side too: they need nothing of each other.
+        let forward = || -> Result<(Searched, Stages), Cancelled> {
+            let mut stages = Stages::default();
+            let finished: Searched = stages.step(control, "search", || {
+                options
+                    .searches(x.k().min(y.k()))
+                    .into_iter()
+                    .flat_map(|(k, free)| {
+                        let finished = sign_search(
+                            pair,
+                            (dx, x, area_x),
+                            (dy, y, area_y),
+                            scored_balls,
+                            options,
+                            (k, free),
+                            (extra, &[&indecision, &beside]),
+                        );
+                        let best = finished.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+                        tracing::debug!(k0 = k, free, score = best, "correspondence search");
+                        finished
+                    })
+                    .collect()
+            })?;
+            Ok((finished, stages))
+        };
+        let reverse = || -> Result<(Searched, Stages), Cancelled> {
+            let mut stages = Stages::default();
+            if !options.reverse {
+                return Ok((Vec::new(), stages));
+            }
+            // Beside the forward search, which reports its stage: cancel requests only.
+            let beside_control = CancelOnly(control);
+            let reversed = stages.step(&beside_control, "reverse search", || {
                 let extra_r: Extra<'_> = (beta > 0.0).then_some((&extras.1, &extras.0));
                 let balls_r = (&balls.1, &balls.0, options.balls.score);
                 let (k, free) = options.searches(x.k().min(y.k()))[0];
@@ -422,8 +431,12 @@ fn correspond_checked(
                     .map(|(score, kept, map)| (score, kept, inverted(&map, dx, nx)))
             })?;
             tracing::debug!(score = reversed.as_ref().map(|r| r.0), "reverse search");
-            finished.extend(reversed);
-        }
+            Ok((reversed.into_iter().collect(), stages))
+        };
+        let (forward, reverse) = rayon::join(forward, reverse);
+        let ((mut finished, mut stages), (reversed, reverse_stages)) = (forward?, reverse?);
+        finished.extend(reversed);
+        stages.entries.extend(reverse_stages.entries);
         Ok((finished, stages))
     };
     // Y's turn (crate::turn), where the finalists are sharpened: each finalist turned by it
