@@ -147,9 +147,11 @@ pub(crate) fn balance(
                 .enumerate()
                 .zip(b.par_chunks(SIDE_BY_SIDE))
                 .for_each(|((g, v), b)| {
-                    let first = g * SIDE_BY_SIDE;
-                    let spans: [_; SIDE_BY_SIDE] =
-                        std::array::from_fn(|i| by_column.span((first + i).min(ny - 1)));
+                    // A short last group's lanes past its end stay empty (and are dropped).
+                    let spans: [_; SIDE_BY_SIDE] = std::array::from_fn(|i| match i < v.len() {
+                        true => by_column.span(g * SIDE_BY_SIDE + i),
+                        false => 0..0,
+                    });
                     let columns =
                         scaled_sums(&kernel_by_column, &by_column.rows, &spans[..v.len()], &u);
                     for ((v, &b), column) in v.iter_mut().zip(b).zip(columns) {

@@ -375,8 +375,7 @@ fn correspond_checked(
     // nothing of each other: they run side by side, each parallel inside, so one's sequential
     // parts leave the other the idle core. Their stages are timed apart (they overlap).
     let searched = || -> Result<(Searched, Stages), Cancelled> {
-        // The search X → Y and, where asked, the search from Y to X (its best map inverted
-        // joins the finalists) side by side too: they need nothing of each other.
+        // X → Y, and where asked Y → X (its best map inverted joins the finalists).
         let forward = || -> Result<(Searched, Stages), Cancelled> {
             let mut stages = Stages::default();
             let finished: Searched = stages.step(control, "search", || {

@@ -274,8 +274,7 @@ impl<'a> LocalRefiner<'a> {
                 let ranked = &self.around_ranked[centre * c..centre * c + count];
                 // LANES candidates side by side (independent sums, each in order).
                 for (costs, rs) in row.chunks_mut(LANES).zip(ranked.chunks(LANES)) {
-                    let rs: [usize; LANES] =
-                        std::array::from_fn(|l| rs[l.min(rs.len() - 1)] as usize);
+                    let rs = lane_ranks(rs);
                     let mut sum = [-0.0f32; LANES];
                     for (&i, &o) in near.iter().zip(own) {
                         let row = &to_images[i as usize * ny..(i as usize + 1) * ny];
@@ -384,8 +383,16 @@ impl<'a> LocalRefiner<'a> {
     }
 }
 
-/// How many candidates [`best_candidate`] scores side by side.
+/// How many candidates [`best_candidate`] (and [`LocalRefiner::candidate_costs`]) score side by
+/// side.
 const LANES: usize = 4;
+
+/// A block of at most [`LANES`] (≥ 1) candidates' ranks, one per lane: a short last block
+/// repeats its last rank in the lanes left over (summed, never used).
+#[inline(always)]
+fn lane_ranks(ranks: &[u32]) -> [usize; LANES] {
+    std::array::from_fn(|l| ranks[l.min(ranks.len() - 1)] as usize)
+}
 
 /// The candidate (`ids`, with their places `ranked` in the rows of `to_images`) whose entries
 /// in the rows starting at `rows` differ least, in L1, from `own`; `fallback` where none has a
@@ -412,7 +419,7 @@ fn best_candidate(
         "a candidate's rank or an anchor's row beyond the table"
     );
     for (qs, rs) in ids.chunks(LANES).zip(ranked.chunks(LANES)) {
-        let rs: [usize; LANES] = std::array::from_fn(|l| rs[l.min(rs.len() - 1)] as usize);
+        let rs = lane_ranks(rs);
         let mut cost = [0.0f32; LANES];
         for (few, own) in rows.chunks(8).zip(own.chunks(8)) {
             for (&row, &o) in few.iter().zip(own) {

@@ -40,9 +40,10 @@ pub fn nearest_in(targets: &Targets<'_>, queries: &Embedding) -> Vec<u32> {
 }
 
 /// [`nearest`] by brute force, |t|² − 2 q·t minimised over the targets for blocks of queries in
-/// parallel (the fused kernel where the CPU has AVX2 and FMA, else matrix products): faster than the k-d tree where the queries lie far from
-/// the targets' surface (a wrong sign pattern's points), where the tree prunes little. Rounding
-/// can break near-ties differently from [`nearest`].
+/// parallel (the fused kernel where the CPU has AVX2 and FMA, else matrix products): faster
+/// than the k-d tree where the queries lie far from the targets' surface (a wrong sign
+/// pattern's points), where the tree prunes little. Rounding can break near-ties differently
+/// from [`nearest`].
 pub fn nearest_dense(queries: &Embedding, targets: &Embedding) -> Vec<u32> {
     assert_eq!(queries.k, targets.k, "embeddings of different dimension");
     let (k, nt) = (targets.k, targets.n);

@@ -76,10 +76,8 @@ fn nearest_block_avx2(targets: &[f32], norms: &[f32], k: usize, block: &[f32]) -
             }
             // The group's scores; only where one of them is below a lane's least (rare once the
             // near targets are found) are they kept one after another, as below.
-            let scores: [[__m256; 2]; TARGETS] = std::array::from_fn(|u| {
-                let norm = _mm256_set1_ps(norms[first + u]);
-                acc[u].map(|a| _mm256_fmadd_ps(a, _mm256_set1_ps(-2.0), norm))
-            });
+            let scores: [[__m256; 2]; TARGETS] =
+                std::array::from_fn(|u| scored(acc[u], norms[first + u]));
             let mut any = _mm256_setzero_ps();
             for score in &scores {
                 for h in 0..2 {
@@ -99,9 +97,7 @@ fn nearest_block_avx2(targets: &[f32], norms: &[f32], k: usize, block: &[f32]) -
                 acc[0] = _mm256_fmadd_ps(c, _mm256_loadu_ps(q.add(j * QUERIES)), acc[0]);
                 acc[1] = _mm256_fmadd_ps(c, _mm256_loadu_ps(q.add(j * QUERIES + 8)), acc[1]);
             }
-            let norm = _mm256_set1_ps(norms[target]);
-            let score = acc.map(|a| _mm256_fmadd_ps(a, _mm256_set1_ps(-2.0), norm));
-            keep_below(score, target, &mut best, &mut at);
+            keep_below(scored(acc, norms[target]), target, &mut best, &mut at);
         }
     }
     let mut found = [0.0f32; QUERIES];
@@ -113,8 +109,19 @@ fn nearest_block_avx2(targets: &[f32], norms: &[f32], k: usize, block: &[f32]) -
     found.map(|i| i as u32)
 }
 
-/// One target's scores against both query vectors (−2 · product + norm, one rounding) kept,
-/// with the target's index, in the lanes where below the least so far.
+/// One target's products with both query vectors (`acc`) scored against its `norm`: −2 ·
+/// product + norm, one rounding (the product by −2 is exact).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn scored(acc: [std::arch::x86_64::__m256; 2], norm: f32) -> [std::arch::x86_64::__m256; 2] {
+    use std::arch::x86_64::{_mm256_fmadd_ps, _mm256_set1_ps};
+    let norm = _mm256_set1_ps(norm);
+    acc.map(|a| _mm256_fmadd_ps(a, _mm256_set1_ps(-2.0), norm))
+}
+
+/// One target's scores against both query vectors ([`scored`]) kept, with the target's index,
+/// in the lanes where below the least so far.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
