@@ -35,7 +35,10 @@ use crate::local_refine::{LocalRefineOptions, LocalRefiner};
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BalanceOptions {
-    /// Rounds of transport (0: no balanced refinement).
+    /// Rounds of transport (0: no balanced refinement). 8: on the tuning half, with every step
+    /// after it, 16 / 8 / 4 rounds gave TOSCA cat + horse 83 pairs 0.0311 / 0.0309 / 0.0318 and
+    /// FAUST tr_reg_000–024 32 pairs 0.0191 / 0.0190 / 0.0191 (flips counted, none): half the
+    /// rounds for no loss (about 0.25 s less a 5k pair).
     pub rounds: usize,
     /// Candidate images of a vertex: this many vertices of Y nearest its current image.
     pub candidates: usize,
@@ -52,7 +55,7 @@ pub struct BalanceOptions {
 impl Default for BalanceOptions {
     fn default() -> Self {
         BalanceOptions {
-            rounds: 16,
+            rounds: 8,
             candidates: 128,
             epsilon: 0.01,
             iterations: 10,

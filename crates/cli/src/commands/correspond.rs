@@ -62,7 +62,7 @@ pub struct Args {
     #[arg(long)]
     fill_rounds: Option<usize>,
     /// Rounds of the balanced refinement, the last step: the local refinement's anchors placed
-    /// by an area-balanced transport (0: none; default 16).
+    /// by an area-balanced transport (0: none; default 8).
     #[arg(long)]
     balance_rounds: Option<usize>,
     #[command(flatten)]
