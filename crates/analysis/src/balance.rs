@@ -151,9 +151,12 @@ pub(crate) fn balance(
                 .zip(b.par_chunks(SIDE_BY_SIDE))
                 .for_each(|((g, v), b)| {
                     // A short last group's lanes past its end stay empty (and are dropped).
-                    let spans: [_; SIDE_BY_SIDE] = std::array::from_fn(|i| match i < v.len() {
-                        true => by_column.span(g * SIDE_BY_SIDE + i),
-                        false => 0..0,
+                    let spans: [_; SIDE_BY_SIDE] = std::array::from_fn(|i| {
+                        if i < v.len() {
+                            by_column.span(g * SIDE_BY_SIDE + i)
+                        } else {
+                            0..0
+                        }
                     });
                     let columns =
                         scaled_sums(&kernel_by_column, &by_column.rows, &spans[..v.len()], &u);
