@@ -34,9 +34,12 @@ pub struct ZoomOutOptions {
     /// 0.0380 → 0.0582 / 0.0301 / 0.0301 / 0.0303, TOSCA cat + horse 83 pairs 0.0412 → 0.0343 /
     /// 0.0367 / 0.0370 (from 10 a human's low eigenfunctions cannot tell left from right).
     pub k0: usize,
-    /// The last basis size (the Laplace–Beltrami eigenpairs computed per shape). 120: on the
-    /// tuning half, 80 / 100 / 120 / 150 gave TOSCA 0.0374 / 0.0363 / 0.0359 / 0.0358 and FAUST
-    /// 0.0321 / 0.0311 / 0.0302 / 0.0300 (150: 0.1 s more a pair for next to nothing).
+    /// The last basis size (the Laplace–Beltrami eigenpairs computed per shape). 100: on the
+    /// tuning half, when ZoomOut came, 80 / 100 / 120 / 150 gave TOSCA 0.0374 / 0.0363 / 0.0359 /
+    /// 0.0358 and FAUST 0.0321 / 0.0311 / 0.0302 / 0.0300, and 120 was taken; with every later
+    /// step in place, 120 / 100 give TOSCA 83 pairs 0.0309 / 0.0312, FAUST 32 pairs 0.0190 /
+    /// 0.0191 and the 96 FAUST tuning pairs 0.0239 / 0.0241 (no flips), for about a quarter less
+    /// of each basis's time and of the iterations'.
     pub k_end: usize,
     /// Growth of the basis per iteration.
     pub step: usize,
@@ -53,7 +56,7 @@ impl Default for ZoomOutOptions {
     fn default() -> Self {
         ZoomOutOptions {
             k0: 15,
-            k_end: 120,
+            k_end: 100,
             step: 5,
             sample: 1000,
             sharpen: true,
